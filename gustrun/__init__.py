@@ -1,0 +1,1 @@
+"""The experiment runner: YAML experiments, the ``gustwind`` CLI, MLflow tracking and the report."""

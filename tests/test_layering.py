@@ -1,0 +1,55 @@
+"""The one-way dependencies of the project (docs/style: gustwind stands alone)."""
+import ast
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FORBIDDEN_IN_GUSTWIND = {"ray", "torch", "mlflow"}
+
+
+def _imported_top_level_modules(package: str) -> dict[str, set[str]]:
+    found = {}
+    for path in (ROOT / package).rglob("*.py"):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        names = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names |= {alias.name.split(".")[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names.add(node.module.split(".")[0])
+        found[str(path.relative_to(ROOT))] = names
+    return found
+
+
+def test_gustwind_source_never_imports_ray_torch_or_mlflow():
+    offenders = {
+        path: sorted(names & FORBIDDEN_IN_GUSTWIND)
+        for path, names in _imported_top_level_modules("gustwind").items()
+        if names & FORBIDDEN_IN_GUSTWIND
+    }
+    assert offenders == {}
+
+
+def test_importing_gustwind_loads_no_ray_torch_or_mlflow():
+    code = (
+        "import sys, gustwind, gustwind.info_keys\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in {'ray', 'torch', 'mlflow'})\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_algos_never_import_gustwind_physics():
+    """algos may read gustwind.info_keys (pure constants), never the env or PyBullet."""
+    offenders = {}
+    for path, names in _imported_top_level_modules("algos").items():
+        if "pybullet" in names:
+            offenders[path] = "pybullet"
+        source = (ROOT / path).read_text()
+        for line in source.splitlines():
+            stripped = line.strip()
+            if stripped.startswith(("import gustwind", "from gustwind")) and "info_keys" not in stripped:
+                offenders[path] = stripped
+    assert offenders == {}
