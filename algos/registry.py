@@ -1,0 +1,31 @@
+"""Algorithms by the name an experiment YAML gives them.
+
+Each entry's module provides ``make_config(**settings) -> ray.rllib AlgorithmConfig``, which
+takes the algorithm's training settings (the YAML's ``algorithm.settings``) and raises
+ValueError naming any setting it does not know. The runner then adds environment, env
+runners, resources, seeds and callbacks.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: name in YAML -> module providing make_config
+ALGORITHM_MODULES = {
+    "ddpg": "algos.ddpg",
+    "sac": "algos.sac",
+    "a3c": "algos.a3c",
+}
+
+
+def known_algorithms() -> list[str]:
+    return sorted(ALGORITHM_MODULES)
+
+
+def build_algorithm_config(name: str, settings: dict | None = None):
+    """The AlgorithmConfig of algorithm ``name`` with ``settings`` applied."""
+    if name not in ALGORITHM_MODULES:
+        raise ValueError(
+            f"algorithm.name: unknown algorithm {name!r}; choose one of {known_algorithms()}"
+        )
+    module = importlib.import_module(ALGORITHM_MODULES[name])
+    return module.make_config(**(settings or {}))
