@@ -16,6 +16,10 @@ WIND_FORCE_N = "wind_force_n"
 WIND_FORCE_VEC_N = "wind_force_vec_n"
 #: Wind speed at the torso this step, m/s (float).
 WIND_SPEED_MPS = "wind_speed_mps"
+#: Direction the wind blows towards, rad from world +x about +z (pi/2: across the path) (float).
+WIND_DIRECTION_RAD = "wind_direction_rad"
+#: The episode's Beaufort wind level, 0..12 (int).
+WIND_LEVEL = "wind_level"
 
 # --- progress along the path -----------------------------------------------------------------
 #: Forward distance walked since reset along the path (world +x), metres (float).
@@ -58,7 +62,7 @@ EPISODE_ALTERNATING_STEPS = "episode_alternating_steps"
 REWARD_TERM_PREFIX = "reward/"
 
 ALL_STEP_KEYS = (
-    WIND_FORCE_N, WIND_FORCE_VEC_N, WIND_SPEED_MPS, DISTANCE_M, LATERAL_DEVIATION_M,
+    WIND_FORCE_N, WIND_FORCE_VEC_N, WIND_SPEED_MPS, WIND_DIRECTION_RAD, WIND_LEVEL, DISTANCE_M, LATERAL_DEVIATION_M,
     FORWARD_SPEED_MPS, EPISODE_MEAN_FORWARD_SPEED_MPS, COM_HEIGHT_M, FELL, TERMINATION_REASON,
     STEP, LEFT_FOOT_CONTACT, RIGHT_FOOT_CONTACT, EPISODE_FLIGHT_FRACTION,
     EPISODE_ALTERNATING_STEPS,

@@ -1,0 +1,425 @@
+"""GustyBipedEnv: the paper's 10-joint biped walking along +x in OU wind (PyBullet, Gymnasium).
+
+Observation (44 float32, docs/env.md):
+  [0]      torso y, lateral offset from the path, m
+  [1]      torso z, height of the torso's centre of mass, m
+  [2:5]    torso linear velocity vx, vy, vz (world frame), m/s
+  [5:8]    torso roll, pitch, yaw, rad
+  [8:11]   torso angular velocity (world frame), rad/s
+  [11:21]  joint angles (gustwind.urdf.JOINT_NAMES order), rad
+  [21:31]  joint velocities, rad/s
+  [31:41]  previous action (the one just applied), in [-1, 1]
+  [41:44]  measured wind force on the torso (world frame), N
+Action (10 float32 in [-1, 1]): commanded joint torques / max_torque_nm, same joint order.
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+from gymnasium.envs.registration import EnvSpec
+
+from gustwind import ENV_ID
+from gustwind import info_keys as K
+from gustwind.actuator import Actuators
+from gustwind.config import EnvConfig, make_config
+from gustwind.urdf import FOOT_LINK_NAMES, JOINT_NAMES, LINK_NAMES, write_urdf
+from gustwind.wind import WindModel
+
+OBS_DIM = 44
+N_JOINTS = len(JOINT_NAMES)
+
+#: Observation slices, by field (docs/env.md documents each).
+OBS_FIELDS = {
+    "torso_y_m": slice(0, 1),
+    "torso_z_m": slice(1, 2),
+    "torso_velocity_mps": slice(2, 5),
+    "torso_roll_pitch_yaw_rad": slice(5, 8),
+    "torso_angular_velocity_rad_s": slice(8, 11),
+    "joint_angles_rad": slice(11, 21),
+    "joint_velocities_rad_s": slice(21, 31),
+    "previous_action": slice(31, 41),
+    "wind_force_n": slice(41, 44),
+}
+
+#: Observation bounds per field (the observation is clipped to them): far beyond what a live
+#: episode reaches, so they only guard learners against a numerical blow-up.
+_FIELD_BOUNDS = {
+    "torso_y_m": 10.0, "torso_z_m": 10.0, "torso_velocity_mps": 50.0,
+    "torso_roll_pitch_yaw_rad": math.pi, "torso_angular_velocity_rad_s": 500.0,
+    "joint_angles_rad": math.pi, "joint_velocities_rad_s": 500.0, "previous_action": 1.0,
+    "wind_force_n": 50.0,
+}
+OBS_BOUND = np.zeros(OBS_DIM, np.float32)
+for _name, _slice in OBS_FIELDS.items():
+    OBS_BOUND[_slice] = _FIELD_BOUNDS[_name]
+
+#: The reward terms of each reward, with the RewardConfig field holding each term's weight.
+REWARD_TERMS = {
+    "standard": (
+        ("forward_velocity", "std_forward_velocity"),
+        ("lateral_deviation", "std_lateral_deviation"),
+        ("vertical_velocity", "std_vertical_velocity"),
+        ("alive", "std_alive"),
+        ("action", "std_action"),
+    ),
+    "reshaped": (
+        ("forward_velocity", "rs_forward_velocity"),
+        ("vertical_displacement", "rs_vertical_displacement"),
+        ("action", "rs_action"),
+        ("lateral_deviation", "rs_lateral_deviation"),
+        ("joint_acceleration", "rs_joint_acceleration"),
+        ("alive", "rs_alive"),
+    ),
+}
+
+
+class GustyBipedEnv(gym.Env):
+    """The biped in gusty wind. See the module docstring and docs/env.md.
+
+    ``GustyBipedEnv(wind_level=3, reward="reshaped", render_mode=None, **overrides)``;
+    overrides are fields of :mod:`gustwind.config` by name, e.g. ``max_torque_nm=3.0``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
+
+    def __init__(self, wind_level: int = 3, reward: str = "reshaped", render_mode=None,
+                 **overrides):
+        self.config: EnvConfig = make_config(wind_level=wind_level, reward=reward, **overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        if self.spec is None:
+            # Made directly, not through gymnasium.make: describe how to remake this env, so
+            # tools (check_env, wrappers) can, as they can for gymnasium.make'd envs.
+            self.spec = EnvSpec(id=ENV_ID, entry_point="gustwind.env:GustyBipedEnv",
+                                kwargs=dict(wind_level=wind_level, reward=reward, **overrides))
+        cfg = self.config
+        self.wind_level = int(cfg.wind_level)
+        self.reward_name = cfg.reward
+        self.control_period_s = cfg.physics.control_period_s
+        self.substeps = cfg.physics.substeps
+        self.max_episode_steps = cfg.max_episode_steps
+        self._actuators = Actuators(cfg.actuator, cfg.robot.joint_damping_nms_per_rad,
+                                    cfg.robot.joint_friction_nm)
+        self._max_torque = cfg.actuator.max_torque_nm
+        self._terms = tuple((name, getattr(cfg.rewards, weight))
+                            for name, weight in REWARD_TERMS[cfg.reward])
+        self._term_keys = {name: K.REWARD_TERM_PREFIX + name for name, _ in self._terms}
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (OBS_DIM,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
+        self._client = -1
+        self._connect()
+        self._wind = None
+
+    # ------------------------------------------------------------------ physics set-up --
+    def _connect(self) -> None:
+        cfg = self.config
+        self._client = p.connect(p.DIRECT)
+        cid = self._client
+        p.setGravity(0, 0, -cfg.physics.gravity_mps2, physicsClientId=cid)
+        p.setPhysicsEngineParameter(fixedTimeStep=cfg.physics.physics_timestep_s,
+                                    numSolverIterations=cfg.physics.solver_iterations,
+                                    numSubSteps=0, deterministicOverlappingPairs=1,
+                                    physicsClientId=cid)
+        ground_shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
+        ground_visual = p.createVisualShape(p.GEOM_BOX, halfExtents=[50, 2, 0.0005],
+                                            rgbaColor=[0.85, 0.85, 0.8, 1], physicsClientId=cid)
+        self._ground = p.createMultiBody(0, ground_shape, ground_visual,
+                                         basePosition=[0, 0, 0], physicsClientId=cid)
+        p.changeDynamics(self._ground, -1, lateralFriction=cfg.robot.ground_lateral_friction,
+                         physicsClientId=cid)
+        self._robot = p.loadURDF(write_urdf(cfg.robot), [0, 0, 0.3],
+                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        names = [p.getJointInfo(self._robot, j, physicsClientId=cid)[1].decode()
+                 for j in range(p.getNumJoints(self._robot, physicsClientId=cid))]
+        assert tuple(names) == JOINT_NAMES, names
+        self._joints = list(range(N_JOINTS))
+        self._feet = [LINK_NAMES.index(name) for name in FOOT_LINK_NAMES]
+        for link in range(-1, N_JOINTS):
+            p.changeDynamics(self._robot, link, lateralFriction=cfg.robot.ground_lateral_friction,
+                             physicsClientId=cid)
+        for j in range(N_JOINTS):
+            # Passive + back-EMF damping: the motor's torque-speed curve (gustwind.actuator),
+            # applied implicitly by PyBullet inside every substep.
+            p.changeDynamics(self._robot, j,
+                             jointDamping=self._actuators.joint_damping_nms_per_rad,
+                             physicsClientId=cid)
+        # Motors start off: no torque until the first action.
+        p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
+                                    physicsClientId=cid)
+        e = cfg.episode
+        self._nominal_q = np.zeros(N_JOINTS)
+        for leg in (0, 5):
+            self._nominal_q[leg + 1] = e.init_hip_pitch_rad
+            self._nominal_q[leg + 2] = e.init_knee_rad
+            self._nominal_q[leg + 3] = e.init_ankle_pitch_rad
+        r = cfg.robot
+        # Torso height with the nominal crouch and flat feet on the ground.
+        self._nominal_z = (r.torso_height_m / 2 + r.thigh_length_m * math.cos(e.init_hip_pitch_rad)
+                           + r.shank_length_m * math.cos(e.init_hip_pitch_rad + e.init_knee_rad)
+                           + r.foot_thickness_m)
+        self._foot_corners = np.array(
+            [[r.foot_forward_offset_m + sx * r.foot_length_m / 2, sy * r.foot_width_m / 2,
+              -r.foot_thickness_m] for sx in (1, -1) for sy in (1, -1)])
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, self._nominal_z], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        for j in self._joints:
+            p.resetJointState(self._robot, j, self._nominal_q[j], 0.0, physicsClientId=cid)
+        self._initial_state = p.saveState(physicsClientId=cid)
+
+    def _lowest_sole_z(self) -> float:
+        states = p.getLinkStates(self._robot, self._feet, physicsClientId=self._client)
+        lowest = np.inf
+        for state in states:
+            pos, orn = np.array(state[4]), state[5]
+            rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            lowest = min(lowest, float((pos + self._foot_corners @ rot.T)[:, 2].min()))
+        return lowest
+
+    # ------------------------------------------------------------------ gymnasium API --
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        cid, cfg, rng = self._client, self.config, self.np_random
+        e = cfg.episode
+        p.restoreState(self._initial_state, physicsClientId=cid)
+        q = self._nominal_q.copy()
+        base_velocity = np.zeros(3)
+        self.perturbed = bool(rng.random() < e.init_perturb_probability)
+        if self.perturbed:  # MathWorks: half the episodes start with small random offsets
+            q += rng.uniform(-e.init_joint_noise_rad, e.init_joint_noise_rad, N_JOINTS)
+            base_velocity[:2] = rng.uniform(-e.init_velocity_noise_mps,
+                                            e.init_velocity_noise_mps, 2)
+        for j in self._joints:
+            p.resetJointState(self._robot, j, q[j], 0.0, physicsClientId=cid)
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, self._nominal_z], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        # Put the lowest sole corner on the ground (perturbed joints move the feet).
+        z = self._nominal_z - self._lowest_sole_z() + 1e-4
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, z], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        p.resetBaseVelocity(self._robot, base_velocity.tolist(), [0, 0, 0], physicsClientId=cid)
+        p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
+                                    physicsClientId=cid)
+        self._wind = WindModel(cfg.wind, self.wind_level, rng)
+        self._wind.reset()
+        self._step = 0
+        self._action = np.zeros(N_JOINTS)
+        self._reference_z = z
+        self._flight_steps = 0
+        self._alternating_steps = 0
+        self._last_touchdown = None
+        self._read_state()
+        self._qdd = np.zeros(N_JOINTS)
+        p.performCollisionDetection(physicsClientId=cid)
+        self._contacts = self._foot_contacts()
+        self._terminated_reason = K.TERMINATION_NONE
+        info = self._info(reward_terms={name: 0.0 for name, _ in self._terms})
+        return self._observation(), info
+
+    def step(self, action):
+        if self._wind is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (N_JOINTS,):
+            raise ValueError(f"action must have shape ({N_JOINTS},) (one value per joint in "
+                             f"[-1, 1]), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ValueError(f"action has NaN or infinite values at indices {bad}; the physics "
+                             "was not stepped")
+        a = np.clip(a, -1.0, 1.0)
+        cid, robot = self._client, self._robot
+        force = self._wind.step()
+        # Motor voltage part of the torque, constant over the control step (gustwind.actuator).
+        targets, forces = self._actuators.motor_settings(a)
+        p.setJointMotorControlArray(robot, self._joints, p.VELOCITY_CONTROL,
+                                    targetVelocities=targets, forces=forces, physicsClientId=cid)
+        if self._wind.force_n > 0.0:
+            # The drag acts at the torso's centre of mass (the base origin, so no spurious
+            # torque), in the torso frame of the step's start: the torso turns little in 25 ms.
+            rot = np.array(p.getMatrixFromQuaternion(self._orn)).reshape(3, 3)
+            force_link = (rot.T @ force).tolist()
+            origin = (0.0, 0.0, 0.0)
+            for _ in range(self.substeps):
+                # PyBullet clears external forces after every stepSimulation.
+                p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                     physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
+        else:
+            for _ in range(self.substeps):
+                p.stepSimulation(physicsClientId=cid)
+        self._step += 1
+        self._action = a
+        previous_qd = self._qd
+        self._read_state()
+        self._qdd = (self._qd - previous_qd) / self.control_period_s
+        self._update_gait()
+        reward_terms = {name: weight * getattr(self, f"_term_{name}")()
+                        for name, weight in self._terms}
+        reward = float(sum(reward_terms.values()))
+        self._terminated_reason = self._termination()
+        terminated = self._terminated_reason != K.TERMINATION_NONE
+        truncated = (not terminated) and self._step >= self.max_episode_steps
+        if truncated:
+            self._terminated_reason = K.TERMINATION_TIME_LIMIT
+        info = self._info(reward_terms)
+        return self._observation(), reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ state --
+    def _read_state(self) -> None:
+        cid, robot = self._client, self._robot
+        pos, self._orn = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
+        self._pos = np.array(pos)
+        self._rpy = np.array(p.getEulerFromQuaternion(self._orn))
+        lin, ang = p.getBaseVelocity(robot, physicsClientId=cid)
+        self._vel, self._ang_vel = np.array(lin), np.array(ang)
+        states = p.getJointStates(robot, self._joints, physicsClientId=cid)
+        self._q = np.array([s[0] for s in states])
+        self._qd = np.array([s[1] for s in states])
+
+    def _foot_contacts(self) -> tuple[bool, bool]:
+        points = p.getContactPoints(self._robot, self._ground, physicsClientId=self._client)
+        links = {pt[3] for pt in points}
+        return self._feet[0] in links, self._feet[1] in links
+
+    def _update_gait(self) -> None:
+        before = self._contacts
+        self._contacts = now = self._foot_contacts()
+        if not (now[0] or now[1]):
+            self._flight_steps += 1
+        down = (now[0] and not before[0], now[1] and not before[1])
+        if down[0] and down[1]:
+            self._last_touchdown = None  # both feet landing together: a two-footed hop
+        elif down[0] or down[1]:
+            foot = 0 if down[0] else 1
+            if self._last_touchdown is not None and foot != self._last_touchdown:
+                self._alternating_steps += 1
+            self._last_touchdown = foot
+
+    def _termination(self) -> str:
+        e = self.config.episode
+        if self._pos[2] < e.min_com_height_m:
+            return K.TERMINATION_COM_LOW
+        if np.any(np.abs(self._q) > e.max_joint_angle_rad):
+            return K.TERMINATION_JOINT_ANGLE
+        if abs(self._pos[1]) > e.max_lateral_deviation_m:
+            return K.TERMINATION_OFF_PATH
+        return K.TERMINATION_NONE
+
+    def _observation(self) -> np.ndarray:
+        wind = self._wind.force_vec_n
+        noise = self.config.wind.wind_sensor_noise_n
+        if noise > 0:
+            wind = wind + noise * self.np_random.standard_normal(3)
+        obs = np.concatenate((self._pos[1:3], self._vel, self._rpy, self._ang_vel, self._q,
+                               self._qd, self._action, wind)).astype(np.float32)
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
+
+    def _info(self, reward_terms: dict) -> dict:
+        elapsed = self._step * self.control_period_s
+        distance = float(self._pos[0])
+        info = {
+            K.WIND_FORCE_N: float(self._wind.force_n),
+            K.WIND_FORCE_VEC_N: self._wind.force_vec_n.copy(),
+            K.WIND_SPEED_MPS: float(self._wind.speed_mps),
+            K.WIND_DIRECTION_RAD: float(self._wind.direction_rad),
+            K.WIND_LEVEL: self.wind_level,
+            K.DISTANCE_M: distance,
+            K.LATERAL_DEVIATION_M: float(self._pos[1]),
+            K.FORWARD_SPEED_MPS: float(self._vel[0]),
+            K.EPISODE_MEAN_FORWARD_SPEED_MPS: distance / elapsed if elapsed > 0 else 0.0,
+            K.COM_HEIGHT_M: float(self._pos[2]),
+            K.FELL: self._terminated_reason not in (K.TERMINATION_NONE,
+                                                    K.TERMINATION_TIME_LIMIT),
+            K.TERMINATION_REASON: self._terminated_reason,
+            K.STEP: self._step,
+            K.LEFT_FOOT_CONTACT: bool(self._contacts[0]),
+            K.RIGHT_FOOT_CONTACT: bool(self._contacts[1]),
+            K.EPISODE_FLIGHT_FRACTION: self._flight_steps / self._step if self._step else 0.0,
+            K.EPISODE_ALTERNATING_STEPS: self._alternating_steps,
+        }
+        for name, value in reward_terms.items():
+            info[self._term_keys[name]] = float(value)
+        return info
+
+    # ------------------------------------------------------------------ reward terms --
+    # Each returns the unweighted quantity; REWARD_TERMS + RewardConfig give the weights.
+    def _term_forward_velocity(self) -> float:
+        """Torso forward speed vx, m/s (paper 2.5.1; MathWorks)."""
+        return float(self._vel[0])
+
+    def _term_lateral_deviation(self) -> float:
+        """Squared lateral offset from the path y^2, m^2 (paper 2.5.3; MathWorks)."""
+        return float(self._pos[1] ** 2)
+
+    def _term_vertical_velocity(self) -> float:
+        """Squared torso vertical speed zdot^2, (m/s)^2 (MathWorks)."""
+        return float(self._vel[2] ** 2)
+
+    def _term_vertical_displacement(self) -> float:
+        """dz^2 in m^2 when |dz| exceeds the dead band, else 0; dz = torso height minus its
+        height at reset (paper 2.5.4)."""
+        dz = self._pos[2] - self._reference_z
+        return float(dz ** 2) if abs(dz) > self.config.rewards.rs_vertical_deadband_m else 0.0
+
+    def _term_action(self) -> float:
+        """Sum of the squared (normalised) actions of the step just taken (paper 2.5.5)."""
+        return float(np.dot(self._action, self._action))
+
+    def _term_joint_acceleration(self) -> float:
+        """Sum of squared joint accelerations over the control step, in joint_accel_unit
+        (paper 2.5.6); acceleration = change of joint speed over the step / Ts."""
+        scaled = self._qdd / self.config.rewards.joint_accel_unit_rad_s2
+        return float(np.dot(scaled, scaled))
+
+    def _term_alive(self) -> float:
+        """Ts / Tf: the per-step share of the survival bonus (paper 2.5.2)."""
+        return self.control_period_s / self.config.episode.episode_duration_s
+
+    # ------------------------------------------------------------------ rendering --
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        e, cid = self.config.episode, self._client
+        width, height = e.render_width_px, e.render_height_px
+        target = self._pos.tolist() if self._wind is not None else [0, 0, 0.2]
+        view = p.computeViewMatrixFromYawPitchRoll(target, 0.7, 50, -20, 0, 2, physicsClientId=cid)
+        proj = p.computeProjectionMatrixFOV(60, width / height, 0.01, 10, physicsClientId=cid)
+        _, _, rgba, _, _ = p.getCameraImage(width, height, view, proj,
+                                            renderer=p.ER_TINY_RENDERER, physicsClientId=cid)
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+
+    def close(self):
+        if self._client >= 0:
+            try:
+                p.disconnect(physicsClientId=self._client)
+            except p.error:
+                pass
+            self._client = -1
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ for tests/tools --
+    @property
+    def physics_client(self) -> int:
+        """The PyBullet client id of this env (for tests that set joint states directly)."""
+        return self._client
+
+    @property
+    def robot_id(self) -> int:
+        """The PyBullet body id of the robot."""
+        return self._robot
+
+    @property
+    def ground_id(self) -> int:
+        """The PyBullet body id of the ground plane."""
+        return self._ground

@@ -1,0 +1,116 @@
+"""Wind: Beaufort level -> mean speed, OU gusts around it, drag force on the torso.
+
+Paper 2.2 (OU process) and 3.3 (drag F = 1/2 rho A Cd v^2, Table 2). The wind speed at the
+torso is v(t) = max(0, v_mean(level) + X(t)) with X an OU process (theta 0.15 1/s, sigma 0.3,
+stepped once per control step in real time), and the force points along the wind direction
+(default across the walking direction, +y).
+
+Calibration (docs/env.md): Table 2's forces do not follow v^2 (from level 3 to 6 the speed
+grows 2.84x but the force only 5.35x, about v^1.6), so no single area reproduces all four.
+With ``calibrate_to_table2`` the drag at levels 3-6 is scaled by a per-level factor so that
+the expected force, 1/2 rho A Cd (v_mean^2 + sigma^2 / (2 theta)) x factor, equals Table 2
+(factors 1.49, 1.22, 1.08, 1.00); other levels use the plain formula (factor 1).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gustwind.config import MAX_WIND_LEVEL, WindConfig
+from gustwind.ou import OrnsteinUhlenbeck
+
+#: Paper Table 2: Beaufort level -> (mean wind speed m/s, average force on the robot N).
+TABLE2 = {3: (4.31, 0.132), 4: (6.67, 0.257), 5: (9.31, 0.442), 6: (12.22, 0.706)}
+
+
+def beaufort_mean_speed_mps(level: int) -> float:
+    """Mean wind speed of a Beaufort level, m/s.
+
+    Levels 3-6 take the paper's Table 2; the others the empirical Beaufort relation
+    v = 0.836 B^1.5 m/s (which Table 2 follows to within 1 percent); level 0 is calm (0 m/s).
+    """
+    level = check_wind_level(level)
+    if level in TABLE2:
+        return TABLE2[level][0]
+    return 0.836 * level ** 1.5
+
+
+def check_wind_level(level) -> int:
+    """Return ``level`` as an int, or raise ValueError naming the valid range."""
+    if isinstance(level, bool) or not isinstance(level, (int, np.integer)):
+        raise ValueError(f"wind_level must be an integer Beaufort level 0..{MAX_WIND_LEVEL}, "
+                         f"got {level!r}")
+    if not 0 <= int(level) <= MAX_WIND_LEVEL:
+        raise ValueError(f"wind_level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
+    return int(level)
+
+
+class WindModel:
+    """The wind acting on the torso, stepped once per control step.
+
+    After ``reset()`` / ``step()``: ``speed_mps``, ``force_n`` (magnitude) and
+    ``force_vec_n`` (world frame, shape (3,)) describe the wind of the coming control step.
+    """
+
+    def __init__(self, config: WindConfig, level: int, rng: np.random.Generator):
+        self.config = config
+        self.level = check_wind_level(level)
+        self.rng = rng
+        self.mean_speed_mps = beaufort_mean_speed_mps(self.level)
+        c = config
+        self.gust = OrnsteinUhlenbeck(c.gust_theta_per_s, 0.0, c.gust_sigma, c.gust_dt_s, rng)
+        self.direction = OrnsteinUhlenbeck(c.wind_direction_theta_per_s, c.wind_direction_rad,
+                                           c.wind_direction_sigma_rad, c.gust_dt_s, rng)
+        self.drag_n_per_speed2 = 0.5 * c.air_density_kgpm3 * c.frontal_area_m2 * c.drag_coefficient
+        self.calibration_factor = self._calibration_factor()
+        self.speed_mps = 0.0
+        self.direction_rad = c.wind_direction_rad
+        self.force_n = 0.0
+        self.force_vec_n = np.zeros(3)
+
+    def _calibration_factor(self) -> float:
+        if not (self.config.calibrate_to_table2 and self.level in TABLE2):
+            return 1.0
+        mean_v2 = self.mean_speed_mps ** 2 + self.gust.stationary_std ** 2
+        return TABLE2[self.level][1] / (self.drag_n_per_speed2 * mean_v2)
+
+    @property
+    def calm(self) -> bool:
+        """Level 0: no wind at all (no gusts either)."""
+        return self.level == 0
+
+    def expected_force_n(self) -> float:
+        """Expected drag force magnitude under the stationary gust law, N (ignores the
+        clipping of negative speeds, negligible from level 3 up)."""
+        if self.calm:
+            return 0.0
+        mean_v2 = self.mean_speed_mps ** 2 + self.gust.stationary_std ** 2
+        return self.calibration_factor * self.drag_n_per_speed2 * mean_v2
+
+    def reset(self) -> np.ndarray:
+        """Start a new episode: gust drawn from its stationary law, direction at its mean."""
+        self.gust.reset(stationary=True)
+        self.direction.reset(x0=self.config.wind_direction_rad)
+        self._update()
+        return self.force_vec_n
+
+    def step(self) -> np.ndarray:
+        """Advance one control step and return the new force vector, N."""
+        self.gust.step()
+        if self.config.wind_direction_sigma_rad > 0:
+            self.direction.step()
+        self._update()
+        return self.force_vec_n
+
+    def _update(self) -> None:
+        if self.calm:
+            self.speed_mps, self.force_n = 0.0, 0.0
+            self.force_vec_n = np.zeros(3)
+            self.direction_rad = self.direction.x
+            return
+        self.speed_mps = max(0.0, self.mean_speed_mps + self.gust.x)
+        self.direction_rad = self.direction.x
+        self.force_n = self.calibration_factor * self.drag_n_per_speed2 * self.speed_mps ** 2
+        self.force_vec_n = np.array([self.force_n * math.cos(self.direction_rad),
+                                     self.force_n * math.sin(self.direction_rad), 0.0])
