@@ -13,17 +13,20 @@ speed, which is what makes a 40 Hz policy stable on links of 5e-5 kg m^2: the jo
 settles to (torque command) / b within ~2 ms, so the joint behaves like a speed-commanded one
 (MathWorks' model does the same with its 1 N m s/rad joint damping).
 
-How it runs cheaply in PyBullet: the speed-dependent part is the joint's viscous damping,
-which PyBullet applies implicitly inside every substep (changeDynamics jointDamping, no
-Python). The voltage part is a constant torque per control step, delivered by a PyBullet
-VELOCITY_CONTROL motor with an unreachable target speed and max force |torque|: it always
-pushes with exactly that force, and unlike TORQUE_CONTROL (cleared after every
-stepSimulation) it persists across substeps, so the env sets it once per control step.
+How it runs in PyBullet, stably and cheaply: each joint's motor is a PyBullet VELOCITY_CONTROL
+motor (a constraint, solved implicitly) whose target speed is the curve's free-running speed
+action x no_load_speed and whose force limit is the curve's torque at the joint's present
+speed, |max_torque x action - b x speed|. Below the target it pushes with the curve's torque;
+it can never overshoot the free-running speed. (Applying b x speed as explicit damping is
+unstable: with 5e-5 kg m^2 links at 800 Hz, b dt / I is ~1 and stance-leg joints chattered
+at PyBullet's 100 rad/s clamp; PyBullet's joint damping is explicit.) The force limit is
+re-evaluated every ``actuator_update_substeps`` substeps from the joint speeds then; the motor
+settings persist across substeps (unlike TORQUE_CONTROL, which PyBullet clears after every
+stepSimulation), so between updates Python does nothing but step.
 
-Coulomb friction f (RobotConfig.joint_friction_nm, default 0) uses the same motor: commands
-weaker than f become a motor that holds the joint still with at most f (static friction);
-stronger ones lose f. This is an approximation (friction only acts as a brake when the
-command is below it).
+Coulomb friction f (RobotConfig.joint_friction_nm, default 0) uses the same motor: where the
+curve's torque is weaker than f the motor holds the joint still with at most f (static
+friction); stronger torques lose f. This is an approximation.
 """
 from __future__ import annotations
 
@@ -31,24 +34,16 @@ import numpy as np
 
 from gustwind.config import ActuatorConfig
 
-#: Target speed of the constant-torque motor, rad/s: far beyond any reachable joint speed,
-#: so the velocity motor always saturates at its force limit.
-UNREACHABLE_SPEED_RAD_S = 1.0e4
-
 
 class Actuators:
-    """Maps normalised actions to PyBullet motor settings and joint damping."""
+    """Maps normalised actions and joint speeds to PyBullet velocity-motor settings."""
 
-    def __init__(self, config: ActuatorConfig, passive_damping_nms_per_rad: float = 0.0,
-                 friction_nm: float = 0.0):
+    def __init__(self, config: ActuatorConfig, friction_nm: float = 0.0):
         self.max_torque_nm = float(config.max_torque_nm)
         self.no_load_speed_rad_s = float(config.no_load_speed_rad_s)
         self.friction_nm = float(friction_nm)
         #: Back-EMF damping of the linear torque-speed curve, N m s/rad.
         self.back_emf_damping_nms_per_rad = self.max_torque_nm / self.no_load_speed_rad_s
-        #: Total viscous damping each joint gets in PyBullet, N m s/rad.
-        self.joint_damping_nms_per_rad = (self.back_emf_damping_nms_per_rad
-                                          + float(passive_damping_nms_per_rad))
 
     @property
     def peak_power_w(self) -> float:
@@ -56,15 +51,16 @@ class Actuators:
         return self.max_torque_nm * self.no_load_speed_rad_s / 4.0
 
     def delivered_torque_nm(self, action: np.ndarray, speed_rad_s: np.ndarray) -> np.ndarray:
-        """Torque the motor delivers for ``action`` at ``speed_rad_s`` (no friction), N m."""
+        """Torque of the torque-speed curve for ``action`` at ``speed_rad_s`` (no friction)."""
         return (self.max_torque_nm * np.asarray(action)
                 - self.back_emf_damping_nms_per_rad * np.asarray(speed_rad_s))
 
-    def motor_settings(self, action: np.ndarray):
+    def motor_settings(self, action: np.ndarray, speed_rad_s: np.ndarray):
         """(target velocities rad/s, max forces N m) for setJointMotorControlArray."""
-        command = self.max_torque_nm * action
-        magnitude = np.abs(command) - self.friction_nm
-        drive = magnitude > 0.0
-        targets = np.where(drive, np.sign(command) * UNREACHABLE_SPEED_RAD_S, 0.0)
-        forces = np.where(drive, magnitude, self.friction_nm)
-        return targets, forces
+        free_speed = action * self.no_load_speed_rad_s
+        torque = np.abs(self.back_emf_damping_nms_per_rad * (free_speed - speed_rad_s))
+        if self.friction_nm > 0.0:
+            drive = torque > self.friction_nm
+            return (np.where(drive, free_speed, 0.0),
+                    np.where(drive, torque - self.friction_nm, self.friction_nm))
+        return free_speed, torque

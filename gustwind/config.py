@@ -71,8 +71,8 @@ class RobotConfig:
     ankle_roll_limit_rad: float = math.radians(80.0)
     """Hard limit of the ankle roll joints, +-rad."""
     joint_damping_nms_per_rad: float = 0.002
-    """Passive viscous joint damping, N m s/rad, on top of the motor's back-EMF damping
-    (gustwind.actuator). MathWorks' 1 N m s/rad would be 10 N m at 10 rad/s, 20x this
+    """Passive viscous joint damping, N m s/rad (PyBullet applies it explicitly per substep;
+    the motor's back-EMF damping is separate, gustwind.actuator). MathWorks' 1 N m s/rad would be 10 N m at 10 rad/s, 20x this
     robot's torque limit, so it is scaled down."""
     joint_friction_nm: float = 0.0
     """Coulomb joint friction, N m (applied through the joint motor, see gustwind.actuator)."""
@@ -105,6 +105,9 @@ class ActuatorConfig:
     """Joint speed at which the motor's torque falls to zero, rad/s (linear torque-speed
     curve, gustwind.actuator). Walking a 0.2 m leg near the Froude walk limit (~0.7-1 m/s)
     needs ~4-8 rad/s at the hip; the curve then caps power at 0.45 x 10 / 4 = 1.1 W a joint."""
+    actuator_update_substeps: int = 5
+    """The torque-speed curve's force limit is re-evaluated every this many physics substeps
+    from the joint speeds then (4 times per 20-substep control step by default)."""
 
 
 @dataclass(frozen=True)
@@ -300,6 +303,9 @@ def validate_config(config: EnvConfig) -> None:
     a = config.actuator
     if not a.max_torque_nm > 0:
         raise ValueError(f"max_torque_nm must be > 0 N m, got {a.max_torque_nm!r}")
+    if a.actuator_update_substeps < 1:
+        raise ValueError("actuator_update_substeps must be >= 1, got "
+                         f"{a.actuator_update_substeps!r}")
     if not a.no_load_speed_rad_s > 0:
         raise ValueError(f"no_load_speed_rad_s must be > 0 rad/s, got {a.no_load_speed_rad_s!r}")
     p = config.physics

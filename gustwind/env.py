@@ -102,8 +102,8 @@ class GustyBipedEnv(gym.Env):
         self.control_period_s = cfg.physics.control_period_s
         self.substeps = cfg.physics.substeps
         self.max_episode_steps = cfg.max_episode_steps
-        self._actuators = Actuators(cfg.actuator, cfg.robot.joint_damping_nms_per_rad,
-                                    cfg.robot.joint_friction_nm)
+        self._actuators = Actuators(cfg.actuator, cfg.robot.joint_friction_nm)
+        self._update_every = min(cfg.actuator.actuator_update_substeps, self.substeps)
         self._max_torque = cfg.actuator.max_torque_nm
         self._terms = tuple((name, getattr(cfg.rewards, weight))
                             for name, weight in REWARD_TERMS[cfg.reward])
@@ -140,12 +140,6 @@ class GustyBipedEnv(gym.Env):
         self._feet = [LINK_NAMES.index(name) for name in FOOT_LINK_NAMES]
         for link in range(-1, N_JOINTS):
             p.changeDynamics(self._robot, link, lateralFriction=cfg.robot.ground_lateral_friction,
-                             physicsClientId=cid)
-        for j in range(N_JOINTS):
-            # Passive + back-EMF damping: the motor's torque-speed curve (gustwind.actuator),
-            # applied implicitly by PyBullet inside every substep.
-            p.changeDynamics(self._robot, j,
-                             jointDamping=self._actuators.joint_damping_nms_per_rad,
                              physicsClientId=cid)
         # Motors start off: no torque until the first action.
         p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
@@ -235,24 +229,31 @@ class GustyBipedEnv(gym.Env):
         a = np.clip(a, -1.0, 1.0)
         cid, robot = self._client, self._robot
         force = self._wind.step()
-        # Motor voltage part of the torque, constant over the control step (gustwind.actuator).
-        targets, forces = self._actuators.motor_settings(a)
-        p.setJointMotorControlArray(robot, self._joints, p.VELOCITY_CONTROL,
-                                    targetVelocities=targets, forces=forces, physicsClientId=cid)
-        if self._wind.force_n > 0.0:
+        wind_on = self._wind.force_n > 0.0
+        if wind_on:
             # The drag acts at the torso's centre of mass (the base origin, so no spurious
             # torque), in the torso frame of the step's start: the torso turns little in 25 ms.
             rot = np.array(p.getMatrixFromQuaternion(self._orn)).reshape(3, 3)
             force_link = (rot.T @ force).tolist()
             origin = (0.0, 0.0, 0.0)
-            for _ in range(self.substeps):
+        motor_settings = self._actuators.motor_settings
+        joints, update_every = self._joints, self._update_every
+        speeds = self._qd
+        for k in range(self.substeps):
+            if k % update_every == 0:
+                # The motor's torque-speed curve at the present joint speeds (gustwind.actuator).
+                if k:
+                    speeds = np.array([s[1] for s in p.getJointStates(robot, joints,
+                                                                      physicsClientId=cid)])
+                targets, forces = motor_settings(a, speeds)
+                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
+                                            targetVelocities=targets, forces=forces,
+                                            physicsClientId=cid)
+            if wind_on:
                 # PyBullet clears external forces after every stepSimulation.
                 p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
                                      physicsClientId=cid)
-                p.stepSimulation(physicsClientId=cid)
-        else:
-            for _ in range(self.substeps):
-                p.stepSimulation(physicsClientId=cid)
+            p.stepSimulation(physicsClientId=cid)
         self._step += 1
         self._action = a
         previous_qd = self._qd
