@@ -25,6 +25,7 @@ from gustwind import ENV_ID
 from gustwind import info_keys as K
 from gustwind.actuator import Actuators
 from gustwind.config import EnvConfig, make_config
+from gustwind.gait import GaitTracker
 from gustwind.urdf import FOOT_LINK_NAMES, JOINT_NAMES, LINK_NAMES, write_urdf
 from gustwind.wind import WindModel
 
@@ -139,8 +140,10 @@ class GustyBipedEnv(gym.Env):
         self._joints = list(range(N_JOINTS))
         self._feet = [LINK_NAMES.index(name) for name in FOOT_LINK_NAMES]
         for link in range(-1, N_JOINTS):
+            # PyBullet's default 0.04 linear / angular velocity damping is a fake air drag;
+            # the air here is the wind model, so it is switched off.
             p.changeDynamics(self._robot, link, lateralFriction=cfg.robot.ground_lateral_friction,
-                             physicsClientId=cid)
+                             linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
         # Motors start off: no torque until the first action.
         p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
@@ -204,13 +207,11 @@ class GustyBipedEnv(gym.Env):
         self._step = 0
         self._action = np.zeros(N_JOINTS)
         self._reference_z = z
-        self._flight_steps = 0
-        self._alternating_steps = 0
-        self._last_touchdown = None
         self._read_state()
         self._qdd = np.zeros(N_JOINTS)
         p.performCollisionDetection(physicsClientId=cid)
         self._contacts = self._foot_contacts()
+        self._gait = GaitTracker(*self._contacts)
         self._terminated_reason = K.TERMINATION_NONE
         info = self._info(reward_terms={name: 0.0 for name, _ in self._terms})
         return self._observation(), info
@@ -259,7 +260,8 @@ class GustyBipedEnv(gym.Env):
         previous_qd = self._qd
         self._read_state()
         self._qdd = (self._qd - previous_qd) / self.control_period_s
-        self._update_gait()
+        self._contacts = self._foot_contacts()
+        self._gait.update(*self._contacts)
         reward_terms = {name: weight * getattr(self, f"_term_{name}")()
                         for name, weight in self._terms}
         reward = float(sum(reward_terms.values()))
@@ -287,20 +289,6 @@ class GustyBipedEnv(gym.Env):
         points = p.getContactPoints(self._robot, self._ground, physicsClientId=self._client)
         links = {pt[3] for pt in points}
         return self._feet[0] in links, self._feet[1] in links
-
-    def _update_gait(self) -> None:
-        before = self._contacts
-        self._contacts = now = self._foot_contacts()
-        if not (now[0] or now[1]):
-            self._flight_steps += 1
-        down = (now[0] and not before[0], now[1] and not before[1])
-        if down[0] and down[1]:
-            self._last_touchdown = None  # both feet landing together: a two-footed hop
-        elif down[0] or down[1]:
-            foot = 0 if down[0] else 1
-            if self._last_touchdown is not None and foot != self._last_touchdown:
-                self._alternating_steps += 1
-            self._last_touchdown = foot
 
     def _termination(self) -> str:
         e = self.config.episode
@@ -341,8 +329,8 @@ class GustyBipedEnv(gym.Env):
             K.STEP: self._step,
             K.LEFT_FOOT_CONTACT: bool(self._contacts[0]),
             K.RIGHT_FOOT_CONTACT: bool(self._contacts[1]),
-            K.EPISODE_FLIGHT_FRACTION: self._flight_steps / self._step if self._step else 0.0,
-            K.EPISODE_ALTERNATING_STEPS: self._alternating_steps,
+            K.EPISODE_FLIGHT_FRACTION: self._gait.flight_fraction,
+            K.EPISODE_ALTERNATING_STEPS: self._gait.alternating_steps,
         }
         for name, value in reward_terms.items():
             info[self._term_keys[name]] = float(value)
@@ -419,6 +407,22 @@ class GustyBipedEnv(gym.Env):
     def robot_id(self) -> int:
         """The PyBullet body id of the robot."""
         return self._robot
+
+    @property
+    def nominal_joint_angles_rad(self) -> np.ndarray:
+        """The unperturbed initial joint angles (a slight crouch), rad, action order."""
+        return self._nominal_q.copy()
+
+    @property
+    def reference_height_m(self) -> float:
+        """Torso height at reset, m: the zero of the reshaped reward's vertical displacement."""
+        return float(self._reference_z)
+
+    def resync_state(self) -> None:
+        """Re-read the robot's state from PyBullet after a test or tool set it directly
+        (resetJointState, resetBasePositionAndOrientation, ...) between steps, so the next
+        step's joint accelerations and motor curve start from the set state."""
+        self._read_state()
 
     @property
     def ground_id(self) -> int:

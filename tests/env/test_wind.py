@@ -1,0 +1,104 @@
+"""Wind model: Table 2 calibration, calm level 0, direction (paper 3.3)."""
+import math
+
+import numpy as np
+import pytest
+
+from gustwind.config import WindConfig
+from gustwind.wind import TABLE2, WindModel, beaufort_mean_speed_mps
+
+EPISODE_STEPS = 400
+
+
+def episode_average_forces(level, n_episodes, seed=0, config=WindConfig()):
+    rng = np.random.default_rng(seed)
+    averages = []
+    for _ in range(n_episodes):
+        wind = WindModel(config, level, rng)
+        wind.reset()
+        averages.append(np.mean([np.linalg.norm(wind.step()) for _ in range(EPISODE_STEPS)]))
+    return np.array(averages)
+
+
+@pytest.mark.parametrize("level", sorted(TABLE2))
+def test_episode_average_force_matches_table2_within_10_percent(level):
+    forces = episode_average_forces(level, 200, seed=level)
+    target = TABLE2[level][1]
+    assert forces.mean() == pytest.approx(target, rel=0.10)
+    # and the analytic expectation is on target by construction
+    wind = WindModel(WindConfig(), level, np.random.default_rng(0))
+    assert wind.expected_force_n() == pytest.approx(target, rel=1e-9)
+
+
+def test_uncalibrated_drag_is_the_plain_formula():
+    config = WindConfig(calibrate_to_table2=False)
+    wind = WindModel(config, 6, np.random.default_rng(0))
+    v2 = 12.22 ** 2 + 0.3 ** 2 / (2 * 0.15)
+    assert wind.expected_force_n() == pytest.approx(0.5 * 1.225 * 0.0064 * 1.2 * v2)
+
+
+def test_forces_grow_with_level():
+    means = [episode_average_forces(level, 20).mean() for level in range(1, 13)]
+    assert all(b > a for a, b in zip(means, means[1:]))
+
+
+def test_level_zero_is_calm_no_force_no_gust():
+    rng = np.random.default_rng(0)
+    wind = WindModel(WindConfig(), 0, rng)
+    assert np.array_equal(wind.reset(), np.zeros(3))
+    for _ in range(100):
+        assert np.array_equal(wind.step(), np.zeros(3))
+    assert wind.speed_mps == 0.0 and wind.force_n == 0.0
+
+
+def test_beaufort_speeds_follow_table2_and_the_beaufort_relation():
+    for level, (speed, _) in TABLE2.items():
+        assert beaufort_mean_speed_mps(level) == speed
+    assert beaufort_mean_speed_mps(0) == 0.0
+    assert beaufort_mean_speed_mps(8) == pytest.approx(0.836 * 8 ** 1.5)
+
+
+def test_default_direction_is_across_the_walking_direction():
+    wind = WindModel(WindConfig(), 5, np.random.default_rng(0))
+    for _ in range(50):
+        fx, fy, fz = wind.step()
+        assert fy > 0 and abs(fx) < 1e-12 * fy and fz == 0.0
+
+
+def test_direction_is_configurable():
+    wind = WindModel(WindConfig(wind_direction_rad=0.0), 5, np.random.default_rng(0))
+    fx, fy, _ = wind.step()
+    assert fx > 0 and abs(fy) < 1e-12
+    wind = WindModel(WindConfig(wind_direction_rad=math.pi / 4), 5, np.random.default_rng(0))
+    fx, fy, _ = wind.step()
+    assert fx == pytest.approx(fy)
+
+
+def test_direction_can_vary_as_an_ou_process():
+    config = WindConfig(wind_direction_sigma_rad=0.3)
+    wind = WindModel(config, 5, np.random.default_rng(0))
+    wind.reset()
+    directions = []
+    for _ in range(400):
+        fx, fy, _ = wind.step()
+        directions.append(math.atan2(fy, fx))
+        assert math.atan2(fy, fx) == pytest.approx(math.remainder(wind.direction_rad, 2 * math.pi))
+    assert np.std(directions) > 0.05
+    # it reverts to the configured mean: the start of each episode is at the mean
+    assert wind.reset()[1] > 0 and wind.direction_rad == math.pi / 2
+
+
+def test_same_seed_same_wind():
+    def forces(seed):
+        wind = WindModel(WindConfig(), 4, np.random.default_rng(seed))
+        wind.reset()
+        return np.array([wind.step() for _ in range(50)])
+
+    assert np.array_equal(forces(3), forces(3))
+    assert not np.allclose(forces(3), forces(4))
+
+
+@pytest.mark.parametrize("level", [-1, 13, 2.5, "3", True, None])
+def test_bad_level_raises_naming_the_range(level):
+    with pytest.raises(ValueError, match=r"wind_level .*0\.\.12"):
+        WindModel(WindConfig(), level, np.random.default_rng(0))
