@@ -1,0 +1,406 @@
+"""DDPG on RLlib's new API stack, with wind-adaptive exploration and the paper's HER.
+
+Zhang et al. 2024, Algorithm 2. One algorithm, three switches: ``adaptive_exploration``
+(section 2.6), ``her`` (section 2.3, Algorithm 1); reward reshaping is the env's. Defaults
+are MathWorks' biped DDPG settings (docs: reference facts) where the paper gives none.
+
+Files, one role each (RLlib's SAC as the model):
+- ``ddpg.py`` (this): ``DDPGConfig`` (settings, ``validate()``) and ``DDPG`` (training_step).
+- ``ddpg_rl_module.py``: the networks.  ``ddpg_learner.py``: the losses and updates.
+- ``exploration.py``: the OU noise connector and the adaptive-exploration callback.
+- ``algos/replay/``: the flat transition buffer with the modified HER rule.
+
+One training_step:
+  1. sample ``rollout_fragment_length`` steps per sub-env from the env runners (RLlib's
+     EnvRunnerGroup; actions = actor + OU noise from the connector);
+  2. append the episode chunks to the flat replay buffer as arrays (HER relabels episodes
+     that ended in a fall, including transitions stored in earlier iterations);
+  3. once ``num_steps_sampled_before_learning_starts`` env steps exist, run
+     ``updates_per_step`` x (new env steps) DDPG updates: batches drawn for many updates
+     at once, handed to the Learner's ``update_from_arrays`` in one call;
+  4. push the new actor weights to the env runners.
+
+Callbacks compose: RLlib 2.60's ``config.callbacks(callbacks_class=[A, B])`` stores the
+list and every EnvRunner instantiates each class and calls them in list order
+(``callbacks.utils.make_callback``). A plain call would *replace* DDPG's callback, so
+``DDPGConfig.callbacks()`` (and ``validate()``, for direct assignment of
+``callbacks_class``) keeps ``DDPG_CALLBACKS`` at the front of whatever list is given:
+``config.callbacks(callbacks_class=[MyCallback])`` yields
+``[AdaptiveExplorationCallback, MyCallback]``. The callback is always present; whether it
+changes sigma is the ``adaptive_exploration`` switch.
+
+Checkpoints: the learner (networks, targets, optimizers) and env-runner state are saved
+by RLlib; the replay buffer only with ``store_buffer_in_checkpoints=True`` (1e6
+transitions of a 44-dim obs are ~0.4 GB). A restored run without it refills the buffer
+and keeps learning (learning-start is counted in lifetime env steps).
+
+Limits: 0 or 1 Learner (``num_learners``); env-to-module connectors that change
+observations are not seen by the buffer (it stores the env's raw observations).
+"""
+from __future__ import annotations
+
+from typing import Any, Dict, Optional
+
+import numpy as np
+
+from ray.rllib.algorithms.algorithm import Algorithm
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
+from ray.rllib.callbacks.callbacks import RLlibCallback
+from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.metrics import (
+    ALL_MODULES,
+    ENV_RUNNER_RESULTS,
+    ENV_RUNNER_SAMPLING_TIMER,
+    LEARNER_RESULTS,
+    LEARNER_UPDATE_TIMER,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_TRAINED_LIFETIME,
+    REPLAY_BUFFER_ADD_DATA_TIMER,
+    REPLAY_BUFFER_SAMPLE_TIMER,
+    SYNCH_WORKER_WEIGHTS_TIMER,
+    TIMERS,
+)
+
+from algos.ddpg.exploration import AdaptiveExplorationCallback, OUNoiseConnector
+from algos.metrics import HER_RELABELED_TRANSITIONS
+from algos.replay.transition_buffer import HERTransitionReplayBuffer
+
+try:  # importing gustwind's pure constants is allowed (no physics behind them)
+    from gustwind import info_keys as _info_keys
+
+    _DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
+    _DEFAULT_FALL_KEY = _info_keys.FELL
+except ImportError:  # pragma: no cover - algos used without gustwind installed
+    _DEFAULT_WIND_KEY, _DEFAULT_FALL_KEY = "wind_force_n", "fell"
+
+#: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
+DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
+
+#: Most updates whose batches are sampled and converted to torch at once (memory bound:
+#: 64 x 256 x 2 obs x 44 floats ~ 11 MB).
+_UPDATES_PER_CHUNK = 64
+
+
+def with_ddpg_callbacks(callbacks_class) -> list:
+    """``callbacks_class`` as a list with DDPG_CALLBACKS first (RLlib's no-op base dropped)."""
+    given = [] if callbacks_class is None else (
+        list(callbacks_class) if isinstance(callbacks_class, (list, tuple)) else [callbacks_class]
+    )
+    given = [c for c in given if c is not RLlibCallback and c not in DDPG_CALLBACKS]
+    return list(DDPG_CALLBACKS) + given
+
+
+class DDPGConfig(AlgorithmConfig):
+    """Settings of DDPG. Every one is set through ``.training(...)``; see its docstring."""
+
+    def __init__(self, algo_class=None):
+        super().__init__(algo_class=algo_class or DDPG)
+        # --- networks (paper 2.4, Figures 4-5) ---
+        self.actor_hiddens = [400, 300]
+        self.critic_hiddens = [400, 300]
+        # --- optimisation (MathWorks biped DDPG) ---
+        self.actor_lr = 1e-3
+        self.critic_lr = 1e-3
+        self.actor_weight_decay = 1e-5
+        self.critic_weight_decay = 2e-4
+        self.grad_clip = 1.0
+        self.grad_clip_by = "global_norm"
+        self.gamma = 0.99
+        self.tau = 5e-3
+        self.lr = None  # unused: actor_lr / critic_lr
+        self.train_batch_size_per_learner = 256
+        self.updates_per_step = 1.0
+        # --- replay ---
+        self.replay_buffer_capacity = 1_000_000
+        self.num_steps_sampled_before_learning_starts = 1000
+        self.store_buffer_in_checkpoints = False
+        # --- modified HER (paper 2.3, Algorithm 1) ---
+        self.her = False
+        self.her_window = 20
+        self.her_bonus = 10.0
+        self.fall_info_key = _DEFAULT_FALL_KEY
+        # --- OU exploration (MathWorks: mean attraction 1, sigma 0.1, sample time Ts) ---
+        self.ou_theta = 1.0
+        self.ou_sigma = 0.1
+        self.ou_dt = 0.025
+        # --- wind-adaptive exploration (paper 2.6) ---
+        self.adaptive_exploration = False
+        self.ae_alpha = 0.3
+        self.ae_force_threshold_n = 0.35
+        self.wind_force_info_key = _DEFAULT_WIND_KEY
+        # --- sampling / reporting ---
+        self.rollout_fragment_length = 64
+        self.min_sample_timesteps_per_iteration = 1000
+        self.min_time_s_per_iteration = 0
+        self.callbacks_class = with_ddpg_callbacks(None)
+
+    @override(AlgorithmConfig)
+    def training(
+        self,
+        *,
+        actor_hiddens: Optional[list] = NotProvided,
+        critic_hiddens: Optional[list] = NotProvided,
+        actor_lr: Optional[float] = NotProvided,
+        critic_lr: Optional[float] = NotProvided,
+        actor_weight_decay: Optional[float] = NotProvided,
+        critic_weight_decay: Optional[float] = NotProvided,
+        tau: Optional[float] = NotProvided,
+        updates_per_step: Optional[float] = NotProvided,
+        replay_buffer_capacity: Optional[int] = NotProvided,
+        num_steps_sampled_before_learning_starts: Optional[int] = NotProvided,
+        store_buffer_in_checkpoints: Optional[bool] = NotProvided,
+        her: Optional[bool] = NotProvided,
+        her_window: Optional[int] = NotProvided,
+        her_bonus: Optional[float] = NotProvided,
+        fall_info_key: Optional[str] = NotProvided,
+        ou_theta: Optional[float] = NotProvided,
+        ou_sigma: Optional[float] = NotProvided,
+        ou_dt: Optional[float] = NotProvided,
+        adaptive_exploration: Optional[bool] = NotProvided,
+        ae_alpha: Optional[float] = NotProvided,
+        ae_force_threshold_n: Optional[float] = NotProvided,
+        wind_force_info_key: Optional[str] = NotProvided,
+        **kwargs,
+    ) -> "DDPGConfig":
+        """DDPG settings (plus AlgorithmConfig.training's: gamma, grad_clip,
+        train_batch_size_per_learner, ...).
+
+        Args:
+            actor_hiddens: Actor hidden layer sizes (ReLU), tanh output. Paper: [400, 300].
+            critic_hiddens: Critic state-stream sizes; the action stream has the last size.
+            actor_lr: Adam learning rate of the actor.
+            critic_lr: Adam learning rate of the critic.
+            actor_weight_decay: L2 weight decay of the actor (Adam weight_decay).
+            critic_weight_decay: L2 weight decay of the critic.
+            tau: Soft target update rate, target <- tau online + (1 - tau) target.
+            updates_per_step: Gradient updates per sampled env step (training intensity).
+            replay_buffer_capacity: Transitions kept in the replay buffer.
+            num_steps_sampled_before_learning_starts: Env steps before the first update.
+            store_buffer_in_checkpoints: Save the replay buffer with checkpoints.
+            her: Modified HER on/off (paper 2.3).
+            her_window: Steps before a fall stored without the bonus (paper: 20).
+            her_bonus: Reward added to earlier steps of a fallen episode (paper: 10).
+            fall_info_key: Info key whose truthy value at termination marks a fall.
+            ou_theta: OU mean attraction, 1/s.
+            ou_sigma: OU noise scale sigma_base (normalised action units / sqrt(s)).
+            ou_dt: OU time step, s (the env's control step).
+            adaptive_exploration: Wind-adaptive noise scale on/off (paper 2.6).
+            ae_alpha: sigma increase per newton of wind force above the threshold, 1/N.
+            ae_force_threshold_n: Wind force above which sigma grows, N.
+            wind_force_info_key: Info key of the measured wind force (N, scalar or vector).
+        """
+        super().training(**kwargs)
+        for name, value in list(locals().items()):
+            if name in ("self", "kwargs", "__class__") or value is NotProvided:
+                continue
+            setattr(self, name, value)
+        return self
+
+    @override(AlgorithmConfig)
+    def callbacks(self, callbacks_class=NotProvided, **kwargs) -> "DDPGConfig":
+        super().callbacks(callbacks_class, **kwargs)
+        self.callbacks_class = with_ddpg_callbacks(self.callbacks_class)
+        return self
+
+    @override(AlgorithmConfig)
+    def validate(self) -> None:
+        self.callbacks_class = with_ddpg_callbacks(self.callbacks_class)
+        super().validate()
+        _check = _SettingChecker()
+        _check.positive_int("train_batch_size_per_learner (train_batch_size)", self.train_batch_size_per_learner)
+        _check.positive_int("replay_buffer_capacity", self.replay_buffer_capacity)
+        _check.nonneg("num_steps_sampled_before_learning_starts", self.num_steps_sampled_before_learning_starts)
+        _check.positive("actor_lr", self.actor_lr)
+        _check.positive("critic_lr", self.critic_lr)
+        _check.nonneg("actor_weight_decay", self.actor_weight_decay)
+        _check.nonneg("critic_weight_decay", self.critic_weight_decay)
+        _check.in_range("gamma", self.gamma, 0.0, 1.0)
+        _check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
+        _check.positive("updates_per_step", self.updates_per_step)
+        _check.positive("ou_theta", self.ou_theta)
+        _check.nonneg("ou_sigma", self.ou_sigma)
+        _check.positive("ou_dt", self.ou_dt)
+        _check.nonneg("ae_alpha", self.ae_alpha)
+        _check.nonneg("ae_force_threshold_n", self.ae_force_threshold_n)
+        _check.nonneg_int("her_window", self.her_window)
+        if self.grad_clip is not None and self.grad_clip <= 0:
+            _check.fail("grad_clip", self.grad_clip, "a positive float, or None for no clipping")
+        for name in ("actor_hiddens", "critic_hiddens"):
+            v = getattr(self, name)
+            if not (isinstance(v, (list, tuple)) and v and all(isinstance(h, int) and h > 0 for h in v)):
+                _check.fail(name, v, "a non-empty list of positive ints, e.g. [400, 300]")
+        for name in ("fall_info_key", "wind_force_info_key"):
+            if not isinstance(getattr(self, name), str):
+                _check.fail(name, getattr(self, name), "a string (an env info key)")
+        if self.lr is not None:
+            _check.fail("lr", self.lr, "None; DDPG uses actor_lr and critic_lr")
+        if (self.num_learners or 0) > 1:
+            _check.fail("num_learners", self.num_learners, "0 (local learner) or 1")
+        if self.is_multi_agent:
+            raise ValueError("multi_agent: DDPG here is single-agent; remove the multi_agent() settings")
+
+    @override(AlgorithmConfig)
+    def get_default_rl_module_spec(self) -> RLModuleSpec:
+        from algos.ddpg.ddpg_rl_module import DDPGTorchRLModule
+
+        return RLModuleSpec(module_class=DDPGTorchRLModule)
+
+    @override(AlgorithmConfig)
+    def get_default_learner_class(self):
+        from algos.ddpg.ddpg_learner import DDPGTorchLearner
+
+        return DDPGTorchLearner
+
+    @property
+    def _model_config_auto_includes(self) -> Dict[str, Any]:
+        return super()._model_config_auto_includes | {
+            "actor_hiddens": list(self.actor_hiddens),
+            "critic_hiddens": list(self.critic_hiddens),
+        }
+
+    @override(AlgorithmConfig)
+    def build_module_to_env_connector(self, env=None, spaces=None):
+        from ray.rllib.connectors.module_to_env import NormalizeAndClipActions
+
+        pipeline = super().build_module_to_env_connector(env=env, spaces=spaces)
+        noise = OUNoiseConnector(
+            theta=self.ou_theta, sigma=self.ou_sigma, dt=self.ou_dt, seed=self.seed
+        )
+        # Noise goes on the normalised action, before it is unsquashed to the env's bounds.
+        try:
+            pipeline.insert_before(NormalizeAndClipActions, noise)
+        except ValueError:
+            pipeline.append(noise)
+        return pipeline
+
+
+class _SettingChecker:
+    """validate() helpers: one-line errors that name the setting and the fix."""
+
+    @staticmethod
+    def fail(name, value, want):
+        raise ValueError(f"DDPG setting `{name}` = {value!r} is invalid: set it to {want}")
+
+    def positive(self, name, v):
+        if not (isinstance(v, (int, float)) and v > 0):
+            self.fail(name, v, "a number > 0")
+
+    def nonneg(self, name, v):
+        if not (isinstance(v, (int, float)) and v >= 0):
+            self.fail(name, v, "a number >= 0")
+
+    def positive_int(self, name, v):
+        if not (isinstance(v, int) and v > 0):
+            self.fail(name, v, "an integer > 0")
+
+    def nonneg_int(self, name, v):
+        if not (isinstance(v, int) and v >= 0):
+            self.fail(name, v, "an integer >= 0")
+
+    def in_range(self, name, v, lo, hi, low_open=False):
+        ok = isinstance(v, (int, float)) and (lo < v if low_open else lo <= v) and v <= hi
+        if not ok:
+            self.fail(name, v, f"a number in {'(' if low_open else '['}{lo}, {hi}]")
+
+
+class DDPG(Algorithm):
+    """Deep Deterministic Policy Gradient (Lillicrap et al. 2016; paper Algorithm 2)."""
+
+    @classmethod
+    @override(Algorithm)
+    def get_default_config(cls) -> DDPGConfig:
+        return DDPGConfig()
+
+    @override(Algorithm)
+    def setup(self, config: DDPGConfig) -> None:
+        super().setup(config)
+        seed = self.config.seed
+        buffer_rng = np.random.default_rng(
+            None if seed is None else np.random.SeedSequence(entropy=int(seed), spawn_key=(1_000_003,))
+        )
+        self.replay_buffer = HERTransitionReplayBuffer(
+            self.config.replay_buffer_capacity,
+            rng=buffer_rng,
+            her=self.config.her,
+            her_window=self.config.her_window,
+            her_bonus=self.config.her_bonus,
+            fall_info_key=self.config.fall_info_key,
+        )
+        # Fractional updates owed (updates_per_step x new steps need not be whole).
+        self._update_credit = 0.0
+
+    @override(Algorithm)
+    def training_step(self) -> None:
+        cfg = self.config
+        with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
+            episodes, env_runner_results = synchronous_parallel_sample(
+                worker_set=self.env_runner_group,
+                concat=True,
+                sample_timeout_s=cfg.sample_timeout_s,
+                _uses_new_env_runners=True,
+                _return_metrics=True,
+            )
+        self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
+
+        with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
+            num_new = self.replay_buffer.add_episodes(episodes)
+        self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled, window=1)
+
+        sampled = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
+        if sampled < cfg.num_steps_sampled_before_learning_starts or len(self.replay_buffer) == 0:
+            return
+        self._update_credit += num_new * cfg.updates_per_step
+        num_updates = int(self._update_credit)
+        self._update_credit -= num_updates
+        if num_updates == 0:
+            return
+
+        results = []
+        for start in range(0, num_updates, _UPDATES_PER_CHUNK):
+            n = min(_UPDATES_PER_CHUNK, num_updates - start)
+            with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
+                arrays = self.replay_buffer.sample(cfg.train_batch_size_per_learner, num_batches=n)
+            with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
+                out = self.learner_group.foreach_learner(
+                    lambda learner, a=arrays: learner.update_from_arrays(a)
+                )
+                results.append(next(iter(out)).get())
+        total = sum(r["num_updates"] for r in results)
+        means = {
+            k: sum(r[k] * r["num_updates"] for r in results) / total
+            for k in results[0] if k != "num_updates"
+        }
+        self.metrics.log_dict(means, key=(LEARNER_RESULTS, DEFAULT_MODULE_ID), window=1)
+        self.metrics.log_value(
+            (LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME),
+            total * cfg.train_batch_size_per_learner,
+            reduce="lifetime_sum",
+        )
+        self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, "num_updates_lifetime"), total, reduce="lifetime_sum")
+
+        with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
+            self.env_runner_group.sync_weights(
+                from_worker_or_learner_group=self.learner_group,
+                policies=[DEFAULT_MODULE_ID],
+                inference_only=True,
+            )
+
+    # --- checkpoints: optionally include the replay buffer ----------------------------
+    @override(Algorithm)
+    def get_state(self, *args, **kwargs) -> Dict[str, Any]:
+        state = super().get_state(*args, **kwargs)
+        if self.config.store_buffer_in_checkpoints:
+            state["ddpg_replay_buffer"] = self.replay_buffer.get_state()
+        state["ddpg_update_credit"] = self._update_credit
+        return state
+
+    @override(Algorithm)
+    def set_state(self, state: Dict[str, Any]) -> None:
+        buffer_state = state.pop("ddpg_replay_buffer", None)
+        self._update_credit = state.pop("ddpg_update_credit", 0.0)
+        if buffer_state is not None:
+            self.replay_buffer.set_state(buffer_state)
+        super().set_state(state)

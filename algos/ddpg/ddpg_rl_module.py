@@ -1,0 +1,123 @@
+"""DDPG networks (paper section 2.4, Figures 4 and 5): deterministic actor, two-stream critic.
+
+Actor (Figure 4)::
+
+    obs --FC 400--ReLU--FC 300--ReLU--FC act_dim--tanh--> action in [-1, 1]
+
+Critic (Figure 5, MathWorks' layout: the two streams are added, then ReLU)::
+
+    obs ----FC 400--ReLU--FC 300--+
+                                  +--(add)--ReLU--FC 1--> Q(s, a)
+    action --------------FC 300---+
+
+The last hidden size of the state stream is also the action stream's width; "merged
+300 -> Q" is the addition followed by the output layer. Target copies of both
+(``target_actor``, ``target_critic``) exist only on the learner side; env runners build
+the inference-only module (actor alone).
+
+Actions live in the normalised space [-1, 1]; RLlib's ``NormalizeAndClipActions`` connector
+(``normalize_actions=True``, the default) maps them to the env's bounds.
+"""
+from __future__ import annotations
+
+import copy
+from typing import Any, Dict, List
+
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
+from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.framework import try_import_torch
+
+torch, nn = try_import_torch()
+
+#: Column of the learner's forward pass: Q(s, a) for the batch's actions.
+QF_PREDS = "qf_preds"
+
+
+class DDPGActor(nn.Module):
+    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int]):
+        super().__init__()
+        layers, last = [], obs_dim
+        for h in hiddens:
+            layers += [nn.Linear(last, h), nn.ReLU()]
+            last = h
+        layers += [nn.Linear(last, act_dim), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, obs):
+        return self.net(obs)
+
+
+class DDPGCritic(nn.Module):
+    """Two streams: state through ``hiddens``, action through one layer of hiddens[-1]."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int]):
+        super().__init__()
+        if not hiddens:
+            raise ValueError("critic_hiddens: need at least one layer, e.g. [400, 300]")
+        layers, last = [], obs_dim
+        for i, h in enumerate(hiddens):
+            layers.append(nn.Linear(last, h))
+            if i < len(hiddens) - 1:
+                layers.append(nn.ReLU())
+            last = h
+        self.state_stream = nn.Sequential(*layers)
+        self.action_stream = nn.Linear(act_dim, hiddens[-1])
+        self.out = nn.Linear(hiddens[-1], 1)
+
+    def forward(self, obs, action):
+        merged = torch.relu(self.state_stream(obs) + self.action_stream(action))
+        return self.out(merged).squeeze(-1)
+
+
+class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
+    """model_config keys: ``actor_hiddens`` (default [400, 300]), ``critic_hiddens``."""
+
+    @override(TorchRLModule)
+    def setup(self):
+        obs_dim = int(self.observation_space.shape[0])
+        act_dim = int(self.action_space.shape[0])
+        cfg = self.model_config or {}
+        self.actor = DDPGActor(obs_dim, act_dim, list(cfg.get("actor_hiddens", [400, 300])))
+        if not self.inference_only:
+            self.critic = DDPGCritic(obs_dim, act_dim, list(cfg.get("critic_hiddens", [400, 300])))
+
+    # Inference and exploration both return the deterministic action; the OU noise is
+    # added by the module-to-env connector (algos.ddpg.exploration), which knows each
+    # sub-env's noise state and scale.
+    @override(TorchRLModule)
+    def _forward(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        return {Columns.ACTIONS: self.actor(batch[Columns.OBS])}
+
+    @override(TorchRLModule)
+    def _forward_train(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        return {
+            Columns.ACTIONS: self.actor(batch[Columns.OBS]),
+            QF_PREDS: self.critic(batch[Columns.OBS], batch[Columns.ACTIONS]),
+        }
+
+    # --- TargetNetworkAPI ---------------------------------------------------------------
+    @override(TargetNetworkAPI)
+    def make_target_networks(self) -> None:
+        self.target_actor = copy.deepcopy(self.actor)
+        self.target_critic = copy.deepcopy(self.critic)
+        for p in list(self.target_actor.parameters()) + list(self.target_critic.parameters()):
+            p.requires_grad_(False)
+
+    @override(TargetNetworkAPI)
+    def get_target_network_pairs(self):
+        return [(self.actor, self.target_actor), (self.critic, self.target_critic)]
+
+    @override(TargetNetworkAPI)
+    def forward_target(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        next_obs = batch[Columns.NEXT_OBS]
+        return {"q_target_next": self.target_critic(next_obs, self.target_actor(next_obs))}
+
+    # --- InferenceOnlyAPI ---------------------------------------------------------------
+    @override(InferenceOnlyAPI)
+    def get_non_inference_attributes(self) -> List[str]:
+        return ["critic", "target_actor", "target_critic"]
+
+    def get_initial_state(self):
+        return {}

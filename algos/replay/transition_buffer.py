@@ -1,0 +1,199 @@
+"""A flat numpy ring buffer of transitions with the paper's modified HER (section 2.3).
+
+Why not RLlib's episode replay buffers: sampling a batch of 256 from them costs tens of ms
+(episode bookkeeping and the learner connector per sample), several times one DDPG update.
+Here each sampled episode chunk is turned into arrays once, on ``add_episodes``; a sample is
+a few fancy-indexing copies, done for many updates at once.
+
+Chunks: an RLlib env runner returns an unfinished episode as a chunk and continues it in the
+next ``sample()`` call (same ``episode.id_``). Transitions are stored as they arrive, so they
+can be learned from at once; the buffer remembers where each open episode's transitions
+went (global insertion counters), and when the episode's last chunk arrives and it ended in
+a fall, the bonus is added in place to those of its earlier transitions that are still in
+the buffer (not yet overwritten by the ring).
+
+Stored per transition: obs, action, reward, next_obs, terminated. Truncation is not
+termination, so a time-limit end stores terminated = 0 and the TD target bootstraps.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from algos.replay.her import episode_fell, her_relabel_count
+
+
+@dataclass
+class _OpenEpisode:
+    """Where an unfinished episode's transitions went: (global start counter, length)."""
+
+    segments: list = field(default_factory=list)
+    length: int = 0
+
+
+class HERTransitionReplayBuffer:
+    """Uniform replay of (obs, action, reward, next_obs, terminated) with optional HER.
+
+    Args:
+        capacity: Maximum number of transitions kept (oldest overwritten first).
+        rng: Generator for sampling (seed it for reproducible runs).
+        her: Apply the modified HER rule to episodes that end in a fall.
+        her_window: Transitions before the fall kept without the bonus (paper: 20).
+        her_bonus: Reward added to the earlier transitions of a fallen episode (paper: 10).
+        fall_info_key: Info key whose truthy value on the last step marks a fall.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        *,
+        rng: np.random.Generator,
+        her: bool = False,
+        her_window: int = 20,
+        her_bonus: float = 10.0,
+        fall_info_key: str = "fell",
+    ):
+        if capacity < 1:
+            raise ValueError(f"replay_buffer_capacity must be >= 1, got {capacity}")
+        if her_window < 0:
+            raise ValueError(f"her_window must be >= 0, got {her_window}")
+        self.capacity = int(capacity)
+        self.rng = rng
+        self.her = bool(her)
+        self.her_window = int(her_window)
+        self.her_bonus = float(her_bonus)
+        self.fall_info_key = fall_info_key
+        self._arrays: dict[str, np.ndarray] | None = None
+        #: Transitions ever added (the next write goes to slot total_added % capacity).
+        self.total_added = 0
+        #: Transitions whose reward got the HER bonus, lifetime.
+        self.num_relabeled = 0
+        self._open: dict[str, _OpenEpisode] = {}
+
+    # ------------------------------------------------------------------------- storage
+    def __len__(self) -> int:
+        return min(self.total_added, self.capacity)
+
+    def _allocate(self, obs_shape, obs_dtype, act_shape) -> None:
+        c = self.capacity
+        self._arrays = {
+            "obs": np.zeros((c, *obs_shape), dtype=np.float32),
+            "next_obs": np.zeros((c, *obs_shape), dtype=np.float32),
+            "actions": np.zeros((c, *act_shape), dtype=np.float32),
+            "rewards": np.zeros(c, dtype=np.float32),
+            "terminateds": np.zeros(c, dtype=np.float32),
+        }
+
+    def add_transitions(self, obs, actions, rewards, next_obs, terminateds) -> int:
+        """Store a block of transitions; returns the global counter of the first one."""
+        obs = np.asarray(obs, dtype=np.float32)
+        n = len(obs)
+        if self._arrays is None:
+            self._allocate(obs.shape[1:], obs.dtype, np.shape(actions)[1:])
+        start = self.total_added
+        if n == 0:
+            return start
+        if n > self.capacity:  # only the newest `capacity` survive anyway
+            skip = n - self.capacity
+            self.total_added += skip
+            start += skip
+            obs, actions, rewards = obs[skip:], actions[skip:], rewards[skip:]
+            next_obs, terminateds = next_obs[skip:], terminateds[skip:]
+            n = self.capacity
+        slots = (start + np.arange(n)) % self.capacity
+        a = self._arrays
+        a["obs"][slots] = obs
+        a["next_obs"][slots] = next_obs
+        a["actions"][slots] = actions
+        a["rewards"][slots] = rewards
+        a["terminateds"][slots] = terminateds
+        self.total_added += n
+        return start
+
+    def add_episodes(self, episodes) -> int:
+        """Store the transitions of RLlib SingleAgentEpisode chunks; returns how many."""
+        added = 0
+        for ep in episodes:
+            n = len(ep)
+            if n == 0:
+                continue
+            obs = np.asarray(ep.get_observations(), dtype=np.float32)
+            actions = np.asarray(ep.get_actions(), dtype=np.float32)
+            rewards = np.asarray(ep.get_rewards(), dtype=np.float32)
+            terminateds = np.zeros(n, dtype=np.float32)
+            if ep.is_terminated:
+                terminateds[-1] = 1.0
+            start = self.add_transitions(obs[:-1], actions, rewards, obs[1:], terminateds)
+            added += n
+            if self.her:
+                self._track(ep.id_, start, n, ep.is_done, episode_fell(ep, self.fall_info_key))
+        return added
+
+    # ------------------------------------------------------------------------- HER
+    def _track(self, episode_id, start: int, n: int, done: bool, fell: bool) -> None:
+        rec = self._open.get(episode_id)
+        if rec is None:
+            rec = self._open[episode_id] = _OpenEpisode()
+        rec.segments.append((start, n))
+        rec.length += n
+        if not done:
+            return
+        del self._open[episode_id]
+        if fell:
+            self._relabel(rec.segments, her_relabel_count(rec.length, self.her_window))
+
+    def _relabel(self, segments, count: int) -> None:
+        """Add the bonus to the first ``count`` transitions of an episode, where stored."""
+        if count <= 0:
+            return
+        oldest_alive = self.total_added - self.capacity
+        counters = []
+        remaining = count
+        for start, n in segments:
+            take = min(n, remaining)
+            counters.append(np.arange(start, start + take))
+            remaining -= take
+            if remaining == 0:
+                break
+        counters = np.concatenate(counters)
+        counters = counters[counters >= oldest_alive]
+        self._arrays["rewards"][counters % self.capacity] += self.her_bonus
+        self.num_relabeled += len(counters)
+
+    @property
+    def num_open_episodes(self) -> int:
+        return len(self._open)
+
+    # ------------------------------------------------------------------------- sampling
+    def sample(self, batch_size: int, num_batches: int | None = None) -> dict:
+        """Uniform sample; shape (batch_size, ...) or (num_batches, batch_size, ...)."""
+        size = len(self)
+        if size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        shape = (batch_size,) if num_batches is None else (num_batches, batch_size)
+        idx = self.rng.integers(0, size, size=shape)
+        return {k: v[idx] for k, v in self._arrays.items()}
+
+    # ------------------------------------------------------------------------- state
+    def get_state(self) -> dict:
+        return {
+            "arrays": None if self._arrays is None else {k: v[: len(self)].copy() for k, v in self._arrays.items()},
+            "total_added": self.total_added,
+            "num_relabeled": self.num_relabeled,
+            "open": {k: (list(v.segments), v.length) for k, v in self._open.items()},
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def set_state(self, state: dict) -> None:
+        self.total_added = state["total_added"]
+        self.num_relabeled = state["num_relabeled"]
+        self._open = {k: _OpenEpisode(list(s), n) for k, (s, n) in state["open"].items()}
+        self.rng.bit_generator.state = state["rng"]
+        arrays = state["arrays"]
+        if arrays is None:
+            self._arrays = None
+            return
+        self._allocate(arrays["obs"].shape[1:], None, arrays["actions"].shape[1:])
+        for k, v in arrays.items():
+            self._arrays[k][: len(v)] = v
