@@ -1,0 +1,245 @@
+"""The SAC baseline (paper section 3.4, Figure 10, Table 3): RLlib's own SAC, new API stack.
+
+The comparison with DDPG is only fair when both get the same experiment settings, so
+``make_config`` takes the common setting names of ``docs`` / CONTRACTS (network sizes,
+learning rates, gamma, tau, batch, buffer, warm-up, gradient clip, HER switch) and maps
+them onto RLlib's ``SACConfig``. Environment, env runners, seeds and callbacks (the
+episode metrics) are added by the experiment runner, as for DDPG, so SAC logs the same
+metric names.
+
+What is RLlib's and what is ours:
+
+- ``GustSACConfig`` / ``GustSAC`` are RLlib's ``SACConfig`` / ``SAC`` with one change:
+  ``validate()`` also accepts a replay buffer given as a dotted-path string (the modified
+  HER buffer of ``algos.replay``). RLlib's ``SACConfig.validate`` only accepts its own
+  buffer names, and a class object as ``type`` crashes (reference facts, "Ray 2.60").
+  ``GustSAC.get_default_config`` returns ``GustSACConfig`` so that a config that went
+  through ``to_dict()`` (``tune.Tuner(config.algo_class, param_space=config)``) comes back
+  as the same class and keeps that relaxed check.
+- Networks, losses, target updates, the entropy temperature: RLlib's, untouched.
+
+Choices where the paper is silent (it gives no SAC hyper-parameters):
+
+- Uniform replay (``EpisodeReplayBuffer``), as DDPG uses, not RLlib's default prioritized
+  buffer; ``prioritized_replay=True`` switches RLlib's prioritized one back on.
+- RLlib's SAC builds the actor and the critic from one ``model_config``
+  (``fcnet_hiddens``), so ``actor_hiddens`` and ``critic_hiddens`` must be equal. With
+  ``[400, 300]`` the actor is obs -> 400 -> 300 -> (mean, log std); each of the twin
+  critics encodes obs -> 400 -> 300 and action -> 400 -> 300, concatenates them,
+  -> 300 -> Q (RLlib's two extra 256-wide fusion layers are switched off to stay close
+  to DDPG's two-stream critic).
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from dataclasses import dataclass, field
+from typing import Optional, Union
+
+from ray.rllib.algorithms.sac import SAC, SACConfig
+
+#: Where the modified HER buffer lives (written by the DDPG work, paper Algorithm 1).
+HER_BUFFER_MODULE = "algos.replay"
+#: Class name of that buffer inside HER_BUFFER_MODULE.
+HER_BUFFER_CLASS = "FallHindsightEpisodeReplayBuffer"
+
+_RLLIB_EPISODE_BUFFERS = (
+    "EpisodeReplayBuffer",
+    "PrioritizedEpisodeReplayBuffer",
+    "MultiAgentEpisodeReplayBuffer",
+    "MultiAgentPrioritizedEpisodeReplayBuffer",
+)
+
+
+@dataclass
+class SACSettings:
+    """Every SAC setting an experiment YAML may give (``algorithm.settings``)."""
+
+    # --- shared with DDPG (same names, same meaning; CONTRACTS "algos") ---------------------
+    actor_hiddens: list = field(default_factory=lambda: [400, 300])
+    """Hidden layer widths of the policy net (ReLU); must equal critic_hiddens for SAC."""
+    critic_hiddens: list = field(default_factory=lambda: [400, 300])
+    """Hidden layer widths of each Q net (ReLU); must equal actor_hiddens for SAC."""
+    actor_lr: float = 1e-3
+    """Adam learning rate of the policy (MathWorks DDPG value, so the two compare)."""
+    critic_lr: float = 1e-3
+    """Adam learning rate of the twin Q nets."""
+    gamma: float = 0.99
+    """Discount factor per control step."""
+    tau: float = 5e-3
+    """Soft target update rate: target <- tau * online + (1 - tau) * target."""
+    train_batch_size: int = 256
+    """Transitions per gradient step."""
+    replay_buffer_capacity: int = 1_000_000
+    """Replay buffer size, env steps."""
+    num_steps_sampled_before_learning_starts: int = 1500
+    """Env steps collected before the first update (RLlib's SAC default)."""
+    grad_clip: Optional[float] = 1.0
+    """Clip each optimizer's gradient global norm to this (MathWorks: 1); None = off."""
+    her: bool = False
+    """Use the modified HER buffer (paper Algorithm 1) instead of uniform replay."""
+    her_window: int = 20
+    """HER: the last this-many steps before a fall keep their reward."""
+    her_bonus: float = 10.0
+    """HER: reward added to the earlier transitions of an episode that ended in a fall."""
+    fall_info_key: str = "fell"
+    """HER: info key that is True when the episode ended in a fall."""
+
+    # --- SAC's own ---------------------------------------------------------------------------
+    alpha_lr: float = 3e-4
+    """Adam learning rate of the entropy temperature alpha (RLlib default)."""
+    initial_alpha: float = 1.0
+    """Starting entropy temperature (RLlib default)."""
+    target_entropy: Union[str, float] = "auto"
+    """Entropy target; "auto" = -(action dimensions), e.g. -10 for the biped."""
+    twin_q: bool = True
+    """Two Q nets, the minimum used in targets (clipped double-Q)."""
+    training_intensity: Optional[float] = None
+    """Replayed / sampled steps ratio; None = RLlib's natural ratio."""
+    prioritized_replay: bool = False
+    """RLlib's prioritized episode buffer instead of uniform replay (ignored with her)."""
+
+    def __post_init__(self):
+        if list(self.actor_hiddens) != list(self.critic_hiddens):
+            raise ValueError(
+                f"actor_hiddens {list(self.actor_hiddens)} != critic_hiddens "
+                f"{list(self.critic_hiddens)}: RLlib's SAC builds actor and critics from one "
+                "model_config; set both to the same list"
+            )
+        if not self.actor_hiddens or any(int(w) <= 0 for w in self.actor_hiddens):
+            raise ValueError("actor_hiddens: give a non-empty list of positive widths")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma={self.gamma}: must lie in (0, 1]")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"tau={self.tau}: must lie in (0, 1]")
+        if self.train_batch_size <= 0:
+            raise ValueError(f"train_batch_size={self.train_batch_size}: must be > 0")
+        if self.replay_buffer_capacity < self.train_batch_size:
+            raise ValueError(
+                f"replay_buffer_capacity={self.replay_buffer_capacity}: must be at least "
+                f"train_batch_size ({self.train_batch_size})"
+            )
+        if self.grad_clip is not None and self.grad_clip <= 0:
+            raise ValueError(f"grad_clip={self.grad_clip}: must be > 0 or null (off)")
+        if self.her_window < 0:
+            raise ValueError(f"her_window={self.her_window}: must be >= 0")
+
+
+class GustSACConfig(SACConfig):
+    """RLlib's SACConfig whose ``validate()`` also accepts a dotted-path buffer type."""
+
+    def __init__(self, algo_class=None):
+        super().__init__(algo_class=algo_class or GustSAC)
+
+    def validate(self) -> None:
+        buffer_type = self.replay_buffer_config.get("type")
+        if (
+            isinstance(buffer_type, str)
+            and "." in buffer_type
+            and buffer_type not in _RLLIB_EPISODE_BUFFERS
+        ):
+            # SACConfig.validate only knows RLlib's episode buffer names; validate the
+            # rest of the config as if uniform replay were chosen, then put the dotted
+            # path back (RLlib's buffer factory imports it by that path).
+            self.replay_buffer_config["type"] = "EpisodeReplayBuffer"
+            try:
+                super().validate()
+            finally:
+                self.replay_buffer_config["type"] = buffer_type
+        else:
+            super().validate()
+
+
+class GustSAC(SAC):
+    """RLlib's SAC, with ``GustSACConfig`` as its default config class."""
+
+    @classmethod
+    def get_default_config(cls) -> GustSACConfig:
+        return GustSACConfig()
+
+
+def her_buffer_type() -> str:
+    """Dotted path of the modified HER buffer; ValueError if it is not importable."""
+    try:
+        module = importlib.import_module(HER_BUFFER_MODULE)
+    except ImportError as err:
+        raise ValueError(
+            f"her=True: the modified HER buffer ({HER_BUFFER_MODULE}) is not available "
+            f"({err}); set her: false"
+        ) from None
+    if not hasattr(module, HER_BUFFER_CLASS):
+        raise ValueError(
+            f"her=True: {HER_BUFFER_MODULE} has no {HER_BUFFER_CLASS}; set her: false"
+        )
+    return f"{HER_BUFFER_MODULE}.{HER_BUFFER_CLASS}"
+
+
+def make_config(**settings) -> GustSACConfig:
+    """RLlib's SAC configured from the experiment's ``algorithm.settings``.
+
+    Unknown setting -> ValueError naming it. The runner adds env, env runners, seeds and
+    callbacks.
+    """
+    known = {f.name for f in dataclasses.fields(SACSettings)}
+    unknown = sorted(set(settings) - known)
+    if unknown:
+        raise ValueError(
+            f"algorithm.settings: unknown SAC setting(s) {unknown}; known: {sorted(known)}"
+        )
+    s = SACSettings(**settings)
+
+    if s.her:
+        replay_buffer_config = {
+            "type": her_buffer_type(),
+            "capacity": int(s.replay_buffer_capacity),
+            "her_window": int(s.her_window),
+            "her_bonus": float(s.her_bonus),
+            "fall_info_key": s.fall_info_key,
+        }
+    elif s.prioritized_replay:
+        replay_buffer_config = {
+            "type": "PrioritizedEpisodeReplayBuffer",
+            "capacity": int(s.replay_buffer_capacity),
+            "alpha": 0.6,
+            "beta": 0.4,
+        }
+    else:
+        replay_buffer_config = {
+            "type": "EpisodeReplayBuffer",
+            "capacity": int(s.replay_buffer_capacity),
+        }
+
+    hiddens = [int(w) for w in s.actor_hiddens]
+    config = GustSACConfig()
+    # A changed "type" makes SACConfig.training replace the whole buffer dict (no merging
+    # of the prioritized defaults alpha/beta into a uniform buffer's kwargs).
+    config.replay_buffer_config = replay_buffer_config
+    config.training(
+        actor_lr=s.actor_lr,
+        critic_lr=s.critic_lr,
+        alpha_lr=s.alpha_lr,
+        gamma=s.gamma,
+        tau=s.tau,
+        train_batch_size_per_learner=int(s.train_batch_size),
+        num_steps_sampled_before_learning_starts=int(
+            s.num_steps_sampled_before_learning_starts
+        ),
+        grad_clip=s.grad_clip,
+        initial_alpha=s.initial_alpha,
+        target_entropy=s.target_entropy,
+        twin_q=s.twin_q,
+        training_intensity=s.training_intensity,
+    )
+    # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
+    # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.
+    config.rl_module(
+        model_config={
+            "fcnet_hiddens": hiddens,
+            "fcnet_activation": "relu",
+            "head_fcnet_hiddens": [],
+            # RLlib's default fuses the critic's obs and action streams through two
+            # extra 256-wide dense layers; DDPG's critic has none, so neither has SAC's.
+            "fusionnet_hiddens": [],
+        }
+    )
+    return config
