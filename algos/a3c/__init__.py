@@ -7,6 +7,7 @@ Files, one role each: ``a3c.py`` config + algorithm (asynchronous sampling loop)
 from algos.a3c.a3c import (  # noqa: F401
     A3C,
     A3C_RESULTS,
+    BATCHES_BY_RUNNER,
     NUM_UPDATES,
     POLICY_LAG_MAX,
     POLICY_LAG_MEAN,

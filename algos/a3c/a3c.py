@@ -71,6 +71,8 @@ POLICY_LAG_MEAN = "policy_lag_updates_mean"
 POLICY_LAG_MAX = "policy_lag_updates_max"
 #: Learner updates (= batches learned from) this iteration.
 NUM_UPDATES = "num_learner_updates"
+#: Sub-dict: runner id (str) -> batches learned from that runner this iteration.
+BATCHES_BY_RUNNER = "num_batches_by_runner"
 #: Weights version (learner updates so far), lifetime.
 WEIGHTS_VERSION = "weights_version"
 
@@ -251,6 +253,9 @@ class A3C(Algorithm):
             self.metrics.log_value((A3C_RESULTS, POLICY_LAG_MEAN), lag, reduce="mean")
             self.metrics.log_value((A3C_RESULTS, POLICY_LAG_MAX), lag, reduce="max")
             self.metrics.log_value((A3C_RESULTS, NUM_UPDATES), 1, reduce="sum")
+            self.metrics.log_value(
+                (A3C_RESULTS, BATCHES_BY_RUNNER, str(runner_id)), 1, reduce="sum"
+            )
 
             with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
                 learner_results = self.learner_group.update(

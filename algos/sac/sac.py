@@ -11,7 +11,7 @@ What is RLlib's and what is ours:
 
 - ``GustSACConfig`` / ``GustSAC`` are RLlib's ``SACConfig`` / ``SAC`` with one change:
   ``validate()`` also accepts a replay buffer given as a dotted-path string (the modified
-  HER buffer of ``algos.replay``). RLlib's ``SACConfig.validate`` only accepts its own
+  HER buffer, ``algos.sac.her_buffer``). RLlib's ``SACConfig.validate`` only accepts its own
   buffer names, and a class object as ``type`` crashes (reference facts, "Ray 2.60").
   ``GustSAC.get_default_config`` returns ``GustSACConfig`` so that a config that went
   through ``to_dict()`` (``tune.Tuner(config.algo_class, param_space=config)``) comes back
@@ -38,10 +38,11 @@ from typing import Optional, Union
 
 from ray.rllib.algorithms.sac import SAC, SACConfig
 
-#: Where the modified HER buffer lives (written by the DDPG work, paper Algorithm 1).
-HER_BUFFER_MODULE = "algos.replay"
-#: Class name of that buffer inside HER_BUFFER_MODULE.
-HER_BUFFER_CLASS = "FallHindsightEpisodeReplayBuffer"
+from algos.metrics import HER_RELABELED_TRANSITIONS
+
+#: The modified HER buffer for SAC (RLlib episode buffer + the shared rule of
+#: algos.replay.her; DDPG's flat transition buffer does not fit SAC's sampling API).
+HER_BUFFER_TYPE = "algos.sac.her_buffer.HEREpisodeReplayBuffer"
 
 _RLLIB_EPISODE_BUFFERS = (
     "EpisodeReplayBuffer",
@@ -133,6 +134,12 @@ class GustSACConfig(SACConfig):
 
     def validate(self) -> None:
         buffer_type = self.replay_buffer_config.get("type")
+        if isinstance(buffer_type, type) and buffer_type.__name__ not in _RLLIB_EPISODE_BUFFERS:
+            # update_from_dict (the to_dict() round trip Tune makes) turns the dotted path
+            # into the class, which SACConfig.validate rejects and RLlib's buffer factory
+            # mishandles: store the dotted path again.
+            buffer_type = f"{buffer_type.__module__}.{buffer_type.__qualname__}"
+            self.replay_buffer_config["type"] = buffer_type
         if (
             isinstance(buffer_type, str)
             and "." in buffer_type
@@ -151,27 +158,38 @@ class GustSACConfig(SACConfig):
 
 
 class GustSAC(SAC):
-    """RLlib's SAC, with ``GustSACConfig`` as its default config class."""
+    """RLlib's SAC, with ``GustSACConfig`` as its default config class.
+
+    With the HER buffer it also reports HER_RELABELED_TRANSITIONS (lifetime) at the top
+    level of the result, as DDPG does (algos/metrics.py).
+    """
 
     @classmethod
     def get_default_config(cls) -> GustSACConfig:
         return GustSACConfig()
 
+    def training_step(self) -> None:
+        super().training_step()
+        num_relabeled = getattr(self.local_replay_buffer, "num_relabeled", None)
+        if num_relabeled is not None:
+            self.metrics.log_value(
+                HER_RELABELED_TRANSITIONS, int(num_relabeled), reduce="max"
+            )
+
 
 def her_buffer_type() -> str:
     """Dotted path of the modified HER buffer; ValueError if it is not importable."""
+    module_name, class_name = HER_BUFFER_TYPE.rsplit(".", 1)
     try:
-        module = importlib.import_module(HER_BUFFER_MODULE)
+        module = importlib.import_module(module_name)
     except ImportError as err:
         raise ValueError(
-            f"her=True: the modified HER buffer ({HER_BUFFER_MODULE}) is not available "
+            f"her=True: the modified HER buffer ({HER_BUFFER_TYPE}) cannot be imported "
             f"({err}); set her: false"
         ) from None
-    if not hasattr(module, HER_BUFFER_CLASS):
-        raise ValueError(
-            f"her=True: {HER_BUFFER_MODULE} has no {HER_BUFFER_CLASS}; set her: false"
-        )
-    return f"{HER_BUFFER_MODULE}.{HER_BUFFER_CLASS}"
+    if not hasattr(module, class_name):
+        raise ValueError(f"her=True: {module_name} has no {class_name}; set her: false")
+    return HER_BUFFER_TYPE
 
 
 def make_config(**settings) -> GustSACConfig:

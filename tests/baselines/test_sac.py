@@ -1,0 +1,165 @@
+"""SAC baseline: settings mapping, errors, the HER buffer, training and Tune runs."""
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from ray import cloudpickle
+
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+from algos.metrics import HER_RELABELED_TRANSITIONS
+from algos.registry import build_algorithm_config
+from algos.replay.her import her_relabel_rewards
+from algos.sac import GustSAC, GustSACConfig, make_config
+from algos.sac.her_buffer import HEREpisodeReplayBuffer
+from algos.sac.sac import HER_BUFFER_TYPE
+
+
+def test_settings_map_onto_rllib_sac():
+    config = make_config(
+        actor_hiddens=[32, 16], critic_hiddens=[32, 16], actor_lr=2e-4, critic_lr=3e-4,
+        gamma=0.95, tau=0.01, train_batch_size=64, replay_buffer_capacity=5000,
+        num_steps_sampled_before_learning_starts=77, grad_clip=0.5,
+    )
+    assert isinstance(config, GustSACConfig) and config.algo_class is GustSAC
+    assert (config.actor_lr, config.critic_lr, config.gamma, config.tau) == (2e-4, 3e-4, 0.95, 0.01)
+    assert config.train_batch_size_per_learner == 64
+    assert config.num_steps_sampled_before_learning_starts == 77
+    assert config.grad_clip == 0.5
+    assert config.replay_buffer_config == {"type": "EpisodeReplayBuffer", "capacity": 5000}
+    assert config.model_config["fcnet_hiddens"] == [32, 16]
+    assert config.model_config["fusionnet_hiddens"] == []
+
+
+def test_registry_and_errors_name_the_setting():
+    assert isinstance(build_algorithm_config("sac", {}), GustSACConfig)
+    with pytest.raises(ValueError, match="lerning_rate"):
+        make_config(lerning_rate=1e-3)
+    with pytest.raises(ValueError, match="critic_hiddens"):
+        make_config(actor_hiddens=[64], critic_hiddens=[32])
+    with pytest.raises(ValueError, match="gamma"):
+        make_config(gamma=1.5)
+    # The HER switch gives the dotted path, which RLlib's own validate would reject.
+    her_config = make_config(her=True, her_window=5, her_bonus=2.0)
+    assert her_config.replay_buffer_config["type"] == HER_BUFFER_TYPE
+    her_config.environment("Pendulum-v1")
+    her_config.validate()
+
+
+def _chunk(eid, rewards, t_started, terminated=False, truncated=False, fell=False):
+    n = len(rewards)
+    return SingleAgentEpisode(
+        id_=eid,
+        observations=[np.zeros(2, np.float32)] * (n + 1),
+        actions=[np.zeros(1, np.float32)] * n,
+        rewards=list(rewards),
+        infos=[{}] * n + [{"fell": fell}],
+        terminated=terminated,
+        truncated=truncated,
+        t_started=t_started,
+        len_lookback_buffer=0,
+    ).to_numpy()
+
+
+def test_her_episode_buffer_relabels_like_the_shared_rule():
+    buf = HEREpisodeReplayBuffer(capacity=1000, her_window=3, her_bonus=10.0)
+    rewards = np.arange(8, dtype=np.float32)
+    # One episode arriving in two chunks, ending in a fall after k = 8 steps.
+    buf.add([_chunk("fall", rewards[:5], 0)])
+    assert buf.num_relabeled == 0  # not done yet
+    buf.add([_chunk("fall", rewards[5:], 5, terminated=True, fell=True)])
+    # A time-limit truncation and a termination that is not a fall: unchanged.
+    buf.add([_chunk("timeout", np.ones(6, np.float32), 0, truncated=True)])
+    buf.add([_chunk("other", np.ones(6, np.float32), 0, terminated=True, fell=False)])
+
+    stored = {ep.id_: np.asarray(ep.get_rewards()) for ep in buf.episodes}
+    expected = her_relabel_rewards(rewards, fell=True, window=3, bonus=10.0)
+    np.testing.assert_allclose(stored["fall"], expected)
+    np.testing.assert_allclose(stored["fall"][:5], rewards[:5] + 10.0)
+    np.testing.assert_allclose(stored["fall"][5:], rewards[5:])
+    np.testing.assert_allclose(stored["timeout"], 1.0)
+    np.testing.assert_allclose(stored["other"], 1.0)
+    assert buf.num_relabeled == 5
+    # Samples see the bonus (1-step rewards of the fallen episode are r or r + 10).
+    sampled = buf.sample(num_items=200, n_step=1, gamma=0.99, sample_episodes=True)
+    got = np.concatenate([ep.get_rewards() for ep in sampled])
+    assert (got >= 10.0).any()
+
+
+class FallAfterSteps(gym.Env):
+    """Tiny env: the agent 'falls' (terminated, info fell=True) after 25 steps."""
+
+    def __init__(self, config=None):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return self.np_random.uniform(-1, 1, 3).astype(np.float32), {}
+
+    def step(self, action):
+        self._t += 1
+        fell = self._t >= 25
+        obs = self.np_random.uniform(-1, 1, 3).astype(np.float32)
+        return obs, float(-np.square(action).sum()), fell, False, {"fell": fell}
+
+
+# Ray workers cannot import this test file: ship its classes (the env) by value.
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+def _tiny(config):
+    return (
+        config.environment(FallAfterSteps)
+        .env_runners(num_env_runners=0, rollout_fragment_length=25)
+        .reporting(min_sample_timesteps_per_iteration=100, min_time_s_per_iteration=0)
+        .debugging(seed=3)
+    )
+
+
+@pytest.mark.slow
+def test_sac_with_her_trains_and_counts_relabels(ray_local):
+    config = _tiny(
+        make_config(
+            her=True, her_window=20, actor_hiddens=[16], critic_hiddens=[16],
+            train_batch_size=32, num_steps_sampled_before_learning_starts=50,
+            replay_buffer_capacity=2000, training_intensity=1.0 / 8,
+        )
+    )
+    algo = config.build_algo()
+    try:
+        for _ in range(2):
+            result = algo.train()
+        assert isinstance(algo.local_replay_buffer, HEREpisodeReplayBuffer)
+        # 25-step episodes that fall: 5 relabeled per episode.
+        assert result[HER_RELABELED_TRANSITIONS] == algo.local_replay_buffer.num_relabeled
+        assert result[HER_RELABELED_TRANSITIONS] >= 5 * 4
+        assert "qf_loss" in result["learners"]["default_policy"]
+    finally:
+        algo.stop()
+
+
+@pytest.mark.slow
+def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
+    from ray import tune
+
+    config = _tiny(
+        make_config(
+            her=True, actor_hiddens=[16], critic_hiddens=[16], train_batch_size=32,
+            num_steps_sampled_before_learning_starts=50, replay_buffer_capacity=2000,
+            training_intensity=1.0 / 8,
+        )
+    )
+    tuner = tune.Tuner(
+        config.algo_class,
+        param_space=config,
+        run_config=tune.RunConfig(
+            stop={"training_iteration": 1}, storage_path=str(tmp_path), verbose=0
+        ),
+    )
+    results = tuner.fit()
+    assert not results.errors, results.errors
+    assert results[0].metrics[HER_RELABELED_TRANSITIONS] > 0
