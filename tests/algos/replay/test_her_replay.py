@@ -1,0 +1,144 @@
+"""Modified HER (paper 2.3, Algorithm 1) on synthetic episodes, in both buffers."""
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+from algos.replay import HERTransitionReplayBuffer, her_relabel_count, her_relabel_rewards
+from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer, HERPrioritizedEpisodeReplayBuffer
+
+FALL = "fell"
+OBS = gym.spaces.Box(-10, 10, (2,), np.float32)
+ACT = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+
+def make_episode(length, *, fell, truncated=False, terminated=None, reward=1.0):
+    """Rewards are the step index + reward, so each transition is identifiable."""
+    ep = SingleAgentEpisode(observation_space=OBS, action_space=ACT)
+    ep.add_env_reset(observation=np.zeros(2, np.float32), infos={})
+    for t in range(length):
+        last = t == length - 1
+        ep.add_env_step(
+            observation=np.array([t + 1, 0], np.float32),
+            action=np.array([0.1], np.float32),
+            reward=reward + t,
+            infos={FALL: bool(last and fell)},
+            terminated=bool(last and (fell if terminated is None else terminated)),
+            truncated=bool(last and truncated),
+        )
+    return ep
+
+
+def chunks_of(length, split, **kw):
+    """The same episode as RLlib's env runner would return it: two chunks."""
+    full = make_episode(length, **kw)
+    first = full[:split]
+    second = full[split:]
+    return first, second
+
+
+def buffer(**kw):
+    return HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=True,
+                                     her_window=20, her_bonus=10.0, fall_info_key=FALL, **kw)
+
+
+def stored_rewards(buf):
+    return buf._arrays["rewards"][: len(buf)].copy()
+
+
+@pytest.mark.parametrize("k, expected", [(15, 0), (19, 0), (20, 0), (21, 1), (100, 80)])
+def test_relabel_count_follows_algorithm_1(k, expected):
+    assert her_relabel_count(k, 20) == expected
+
+
+@pytest.mark.parametrize("k", [15, 20, 100])
+def test_fall_at_step_k(k):
+    buf = buffer()
+    buf.add_episodes([make_episode(k, fell=True).to_numpy()])
+    base = 1.0 + np.arange(k, dtype=np.float32)
+    n = max(0, k - 20)
+    expected = base.copy()
+    expected[:n] += 10.0
+    np.testing.assert_allclose(stored_rewards(buf), expected)
+    assert buf.num_relabeled == n
+    # the last `window` transitions (those leading into the fall) keep their reward
+    np.testing.assert_allclose(stored_rewards(buf)[-min(k, 20):], base[-min(k, 20):])
+    assert buf._arrays["terminateds"][k - 1] == 1.0
+
+
+def test_no_fall_is_stored_unchanged():
+    buf = buffer()
+    buf.add_episodes([make_episode(100, fell=False, truncated=True).to_numpy()])
+    buf.add_episodes([make_episode(50, fell=False, terminated=True).to_numpy()])  # ended, not a fall
+    np.testing.assert_allclose(stored_rewards(buf)[:100], 1.0 + np.arange(100))
+    assert buf.num_relabeled == 0
+    # truncation is not termination: bootstrap through the time limit
+    assert buf._arrays["terminateds"][99] == 0.0 and buf._arrays["terminateds"][149] == 1.0
+
+
+def test_her_off_stores_falls_unchanged():
+    buf = HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=False)
+    buf.add_episodes([make_episode(100, fell=True).to_numpy()])
+    np.testing.assert_allclose(stored_rewards(buf), 1.0 + np.arange(100))
+    assert buf.num_relabeled == 0
+
+
+def test_episode_split_over_two_chunks_relabels_earlier_chunk():
+    first, second = chunks_of(100, 60, fell=True)
+    buf = buffer()
+    buf.add_episodes([first])  # iteration 1: not done yet, stored as is
+    np.testing.assert_allclose(stored_rewards(buf), 1.0 + np.arange(60))
+    assert buf.num_open_episodes == 1
+    other = make_episode(30, fell=False, truncated=True)  # another env's episode in between
+    buf.add_episodes([other, second])  # iteration 2
+    assert buf.num_open_episodes == 0
+    r = stored_rewards(buf)
+    ep_rewards = np.concatenate([r[:60], r[90:]])
+    np.testing.assert_allclose(ep_rewards, her_relabel_rewards(1.0 + np.arange(100), fell=True, window=20, bonus=10.0))
+    np.testing.assert_allclose(r[60:90], 1.0 + np.arange(30))  # the other episode untouched
+    assert buf.num_relabeled == 80
+
+
+def test_relabel_skips_transitions_already_overwritten():
+    first, second = chunks_of(100, 60, fell=True)
+    buf = HERTransitionReplayBuffer(70, rng=np.random.default_rng(0), her=True, fall_info_key=FALL)
+    buf.add_episodes([first, second])  # 100 transitions into 70 slots: steps 0-29 are gone
+    assert buf.num_relabeled == 50  # steps 30..79
+    assert len(buf) == 70
+
+
+def test_sample_shapes_and_seeded():
+    a, b = buffer(), buffer()
+    for buf in (a, b):
+        buf.add_episodes([make_episode(50, fell=False, truncated=True)])
+    sa, sb = a.sample(8, num_batches=3), b.sample(8, num_batches=3)
+    assert sa["obs"].shape == (3, 8, 2) and sa["actions"].shape == (3, 8, 1) and sa["rewards"].shape == (3, 8)
+    np.testing.assert_array_equal(sa["rewards"], sb["rewards"])
+    # next_obs really is the successor of obs (obs[0] counts steps)
+    np.testing.assert_allclose(sa["next_obs"][..., 0], sa["obs"][..., 0] + 1)
+
+
+def test_state_round_trip():
+    buf = buffer()
+    first, _ = chunks_of(100, 60, fell=True)
+    buf.add_episodes([first])
+    clone = buffer()
+    clone.set_state(buf.get_state())
+    np.testing.assert_allclose(stored_rewards(clone), stored_rewards(buf))
+    assert clone.num_open_episodes == 1
+
+
+# --- the same rule on RLlib's episode buffers (SAC) --------------------------------------
+@pytest.mark.parametrize("cls", [HEREpisodeReplayBuffer, HERPrioritizedEpisodeReplayBuffer])
+def test_episode_buffers_relabel_split_episode(cls):
+    buf = cls(capacity=10_000, her_window=20, her_bonus=10.0, fall_info_key=FALL)
+    first, second = chunks_of(100, 60, fell=True)
+    buf.add([first.to_numpy()])
+    buf.add([make_episode(30, fell=True).to_numpy(), second.to_numpy()])
+    stored = buf.episodes[buf.episode_id_to_index[first.id_] - buf._num_episodes_evicted]
+    np.testing.assert_allclose(
+        stored.get_rewards(),
+        her_relabel_rewards(1.0 + np.arange(100), fell=True, window=20, bonus=10.0),
+    )
+    assert buf.num_relabeled == 80 + 10  # the 30-step fall relabels its first 10
