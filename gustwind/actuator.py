@@ -55,6 +55,17 @@ class Actuators:
         return (self.max_torque_nm * np.asarray(action)
                 - self.back_emf_damping_nms_per_rad * np.asarray(speed_rad_s))
 
+    def free_speeds(self, action: np.ndarray) -> list:
+        """The curve's free-running speeds action x no_load_speed (the motors' targets), rad/s."""
+        return (np.asarray(action, dtype=float) * self.no_load_speed_rad_s).tolist()
+
+    def force_limits(self, free_speeds: list, speeds) -> list:
+        """The curve's torque magnitudes at ``speeds``, N m, as a list: the per-update hot
+        path of the env (plain Python on 10 floats is ~4x faster than numpy here). Same as
+        ``motor_settings`` without friction."""
+        b = self.back_emf_damping_nms_per_rad
+        return [b * abs(free - speed) for free, speed in zip(free_speeds, speeds)]
+
     def motor_settings(self, action: np.ndarray, speed_rad_s: np.ndarray):
         """(target velocities rad/s, max forces N m) for setJointMotorControlArray."""
         free_speed = action * self.no_load_speed_rad_s

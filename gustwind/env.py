@@ -237,16 +237,20 @@ class GustyBipedEnv(gym.Env):
             rot = np.array(p.getMatrixFromQuaternion(self._orn)).reshape(3, 3)
             force_link = (rot.T @ force).tolist()
             origin = (0.0, 0.0, 0.0)
-        motor_settings = self._actuators.motor_settings
+        actuators = self._actuators
         joints, update_every = self._joints, self._update_every
-        speeds = self._qd
+        fast = actuators.friction_nm == 0.0
+        free_speeds = actuators.free_speeds(a)
+        speeds = self._qd.tolist()
         for k in range(self.substeps):
             if k % update_every == 0:
                 # The motor's torque-speed curve at the present joint speeds (gustwind.actuator).
                 if k:
-                    speeds = np.array([s[1] for s in p.getJointStates(robot, joints,
-                                                                      physicsClientId=cid)])
-                targets, forces = motor_settings(a, speeds)
+                    speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
+                if fast:
+                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
+                else:
+                    targets, forces = actuators.motor_settings(a, np.array(speeds))
                 p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
                                             targetVelocities=targets, forces=forces,
                                             physicsClientId=cid)

@@ -1,0 +1,134 @@
+"""Env throughput against the physics floor, measured side by side in one run (not a test).
+
+    flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/env_throughput.py [--steps 4000]
+
+For each scenario it times (1) ``env.step`` and (2) the bare ``stepSimulation`` calls of the
+same URDF with the same physics settings and substeps (the env's own PyBullet client, driven
+by the same kind of actions, so the robot is in the same kind of state, with the same
+contacts), and prints control steps per second for both and their ratio. The goal (issue 2)
+is env / bare <= 1.25. The process is pinned to one core.
+
+Scenarios: ``gait``: the scripted stepping gait at wind level 3 (the robot stays up);
+``random``: Gaussian actions (sigma 0.3, like a learner's warm-up) at level 3, falling often;
+resets are not timed in either loop.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+import pybullet as p
+
+from gustwind.env import OBS_FIELDS, GustyBipedEnv
+from gustwind.sanity import ScriptedGait
+
+
+def _policy(kind, env, rng):
+    if kind == "gait":
+        gait = ScriptedGait(env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm)
+        return gait, gait.reset
+    return (lambda obs: np.clip(rng.normal(0.0, 0.3, 10), -1, 1).astype(np.float32)), (
+        lambda: None)
+
+
+def time_env(kind: str, steps: int, level: int, seed: int) -> tuple[float, int]:
+    env = GustyBipedEnv(wind_level=level)
+    rng = np.random.default_rng(seed)
+    policy, reset_policy = _policy(kind, env, rng)
+    obs, _ = env.reset(seed=seed)
+    reset_policy()
+    elapsed, episodes = 0.0, 1
+    for _ in range(steps):
+        action = policy(obs)
+        t0 = time.perf_counter()
+        obs, _, terminated, truncated, _ = env.step(action)
+        elapsed += time.perf_counter() - t0
+        if terminated or truncated:
+            obs, _ = env.reset()
+            reset_policy()
+            episodes += 1
+    env.close()
+    return elapsed, episodes
+
+
+def _state_obs(env) -> np.ndarray:
+    """The observation fields the policies read, straight from PyBullet (untimed)."""
+    cid, robot = env.physics_client, env.robot_id
+    obs = np.zeros(44, np.float32)
+    states = p.getJointStates(robot, range(10), physicsClientId=cid)
+    obs[OBS_FIELDS["joint_angles_rad"]] = [s[0] for s in states]
+    obs[OBS_FIELDS["joint_velocities_rad_s"]] = [s[1] for s in states]
+    obs[OBS_FIELDS["torso_velocity_mps"]] = p.getBaseVelocity(robot, physicsClientId=cid)[0]
+    orn = p.getBasePositionAndOrientation(robot, physicsClientId=cid)[1]
+    obs[OBS_FIELDS["torso_roll_pitch_yaw_rad"]] = p.getEulerFromQuaternion(orn)
+    return obs
+
+
+def time_bare(kind: str, steps: int, level: int, seed: int) -> float:
+    env = GustyBipedEnv(wind_level=level)
+    rng = np.random.default_rng(seed)
+    policy, reset_policy = _policy(kind, env, rng)
+    cid, robot, substeps = env.physics_client, env.robot_id, env.substeps
+    actuators, joints = env._actuators, list(range(10))
+    termination_limit = env.config.episode.max_joint_angle_rad
+    env.reset(seed=seed)
+    reset_policy()
+    elapsed, step_in_episode = 0.0, 0
+    for _ in range(steps):
+        obs = _state_obs(env)
+        targets, forces = actuators.motor_settings(policy(obs), obs[OBS_FIELDS[
+            "joint_velocities_rad_s"]])
+        p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL, targetVelocities=targets,
+                                    forces=forces, physicsClientId=cid)
+        t0 = time.perf_counter()
+        for _ in range(substeps):
+            p.stepSimulation(physicsClientId=cid)
+        elapsed += time.perf_counter() - t0
+        step_in_episode += 1
+        z = p.getBasePositionAndOrientation(robot, physicsClientId=cid)[0][2]
+        q = obs[OBS_FIELDS["joint_angles_rad"]]
+        if z < 0.1 or np.abs(q).max() > termination_limit or step_in_episode >= 400:
+            env.reset()
+            reset_policy()
+            step_in_episode = 0
+    env.close()
+    return elapsed
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=4000, help="control steps per loop")
+    parser.add_argument("--level", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scenarios", nargs="+", default=["gait", "random"])
+    parser.add_argument("--repeats", type=int, default=2, help="alternating env/bare rounds")
+    args = parser.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    probe = GustyBipedEnv(wind_level=args.level)
+    print(f"gustwind env throughput | {platform.processor() or platform.machine()} | one core | "
+          f"physics {1 / probe.config.physics.physics_timestep_s:.0f} Hz, {probe.substeps} "
+          f"substeps per {probe.control_period_s * 1000:.0f} ms control step, "
+          f"{probe.config.physics.solver_iterations} solver iterations, wind level {args.level}")
+    substeps = probe.substeps
+    probe.close()
+    print(f"{'scenario':8s}  {'env steps/s':>11s}  {'bare steps/s':>12s}  "
+          f"{'bare substeps/s':>15s}  {'env/bare':>8s}  episodes")
+    for kind in args.scenarios:
+        env_time = bare_time = 0.0
+        episodes = 0
+        for _ in range(args.repeats):  # alternate, so load drifts hit both alike
+            t, e = time_env(kind, args.steps, args.level, args.seed)
+            env_time, episodes = env_time + t, episodes + e
+            bare_time += time_bare(kind, args.steps, args.level, args.seed)
+        n = args.steps * args.repeats
+        print(f"{kind:8s}  {n / env_time:11.0f}  {n / bare_time:12.0f}  "
+              f"{n * substeps / bare_time:15.0f}  "
+              f"{env_time / bare_time:8.3f}  {episodes}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
