@@ -282,6 +282,10 @@ class A3C(Algorithm):
         self.metrics.log_value(
             (A3C_RESULTS, WEIGHTS_VERSION), self._weights_version, reduce="max"
         )
+        # Keep the driver's own (non-sampling) env runner current, so get_module(),
+        # checkpoints' env-runner state and evaluation see the newest policy.
+        if ready and self.env_runner is not None:
+            self.env_runner.set_state({COMPONENT_RL_MODULE: self._current_weights_ref()})
 
 
 # --- the registry's entry point ---------------------------------------------------------------
