@@ -11,7 +11,7 @@ What is RLlib's and what is ours:
 
 - ``GustSACConfig`` / ``GustSAC`` are RLlib's ``SACConfig`` / ``SAC`` with one change:
   ``validate()`` also accepts a replay buffer given as a dotted-path string (the modified
-  HER buffer, ``algos.sac.her_buffer``). RLlib's ``SACConfig.validate`` only accepts its own
+  HER buffer, ``algos.replay.her_episode_buffer``). RLlib's ``SACConfig.validate`` only accepts its own
   buffer names, and a class object as ``type`` crashes (reference facts, "Ray 2.60").
   ``GustSAC.get_default_config`` returns ``GustSACConfig`` so that a config that went
   through ``to_dict()`` (``tune.Tuner(config.algo_class, param_space=config)``) comes back
@@ -40,9 +40,10 @@ from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
 
-#: The modified HER buffer for SAC (RLlib episode buffer + the shared rule of
-#: algos.replay.her; DDPG's flat transition buffer does not fit SAC's sampling API).
-HER_BUFFER_TYPE = "algos.sac.her_buffer.HEREpisodeReplayBuffer"
+#: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
+#: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
+HER_BUFFER_TYPE = "algos.replay.her_episode_buffer.HEREpisodeReplayBuffer"
+HER_PRIORITIZED_BUFFER_TYPE = "algos.replay.her_episode_buffer.HERPrioritizedEpisodeReplayBuffer"
 
 _RLLIB_EPISODE_BUFFERS = (
     "EpisodeReplayBuffer",
@@ -98,7 +99,7 @@ class SACSettings:
     training_intensity: Optional[float] = None
     """Replayed / sampled steps ratio; None = RLlib's natural ratio."""
     prioritized_replay: bool = False
-    """RLlib's prioritized episode buffer instead of uniform replay (ignored with her)."""
+    """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin)."""
 
     def __post_init__(self):
         if list(self.actor_hiddens) != list(self.critic_hiddens):
@@ -177,19 +178,20 @@ class GustSAC(SAC):
             )
 
 
-def her_buffer_type() -> str:
+def her_buffer_type(prioritized: bool = False) -> str:
     """Dotted path of the modified HER buffer; ValueError if it is not importable."""
-    module_name, class_name = HER_BUFFER_TYPE.rsplit(".", 1)
+    dotted = HER_PRIORITIZED_BUFFER_TYPE if prioritized else HER_BUFFER_TYPE
+    module_name, class_name = dotted.rsplit(".", 1)
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:
         raise ValueError(
-            f"her=True: the modified HER buffer ({HER_BUFFER_TYPE}) cannot be imported "
+            f"her=True: the modified HER buffer ({dotted}) cannot be imported "
             f"({err}); set her: false"
         ) from None
     if not hasattr(module, class_name):
         raise ValueError(f"her=True: {module_name} has no {class_name}; set her: false")
-    return HER_BUFFER_TYPE
+    return dotted
 
 
 def make_config(**settings) -> GustSACConfig:
@@ -206,18 +208,11 @@ def make_config(**settings) -> GustSACConfig:
         )
     s = SACSettings(**settings)
 
-    if s.her:
-        replay_buffer_config = {
-            "type": her_buffer_type(),
-            "capacity": int(s.replay_buffer_capacity),
-            "her_window": int(s.her_window),
-            "her_bonus": float(s.her_bonus),
-            "fall_info_key": s.fall_info_key,
-        }
-    elif s.prioritized_replay:
+    if s.prioritized_replay:
         replay_buffer_config = {
             "type": "PrioritizedEpisodeReplayBuffer",
             "capacity": int(s.replay_buffer_capacity),
+            # RLlib's SAC defaults for prioritised replay.
             "alpha": 0.6,
             "beta": 0.4,
         }
@@ -226,6 +221,13 @@ def make_config(**settings) -> GustSACConfig:
             "type": "EpisodeReplayBuffer",
             "capacity": int(s.replay_buffer_capacity),
         }
+    if s.her:
+        replay_buffer_config.update(
+            type=her_buffer_type(prioritized=s.prioritized_replay),
+            her_window=int(s.her_window),
+            her_bonus=float(s.her_bonus),
+            fall_info_key=s.fall_info_key,
+        )
 
     hiddens = [int(w) for w in s.actor_hiddens]
     config = GustSACConfig()

@@ -12,8 +12,8 @@ from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.registry import build_algorithm_config
 from algos.replay.her import her_relabel_rewards
 from algos.sac import GustSAC, GustSACConfig, make_config
-from algos.sac.her_buffer import HEREpisodeReplayBuffer
-from algos.sac.sac import HER_BUFFER_TYPE
+from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer
+from algos.sac.sac import HER_BUFFER_TYPE, HER_PRIORITIZED_BUFFER_TYPE
 
 
 def test_settings_map_onto_rllib_sac():
@@ -45,6 +45,9 @@ def test_registry_and_errors_name_the_setting():
     assert her_config.replay_buffer_config["type"] == HER_BUFFER_TYPE
     her_config.environment("Pendulum-v1")
     her_config.validate()
+    assert her_config.replay_buffer_config["type"] == HER_BUFFER_TYPE  # put back
+    prio = make_config(her=True, prioritized_replay=True).replay_buffer_config
+    assert prio["type"] == HER_PRIORITIZED_BUFFER_TYPE and prio["alpha"] == 0.6
 
 
 def _chunk(eid, rewards, t_started, terminated=False, truncated=False, fell=False):
