@@ -96,8 +96,11 @@ class SACSettings:
     """Entropy target; "auto" = -(action dimensions), e.g. -10 for the biped."""
     twin_q: bool = True
     """Two Q nets, the minimum used in targets (clipped double-Q)."""
-    training_intensity: Optional[float] = None
-    """Replayed / sampled steps ratio; None = RLlib's natural ratio."""
+    updates_per_step: float = 1.0
+    """Gradient updates per sampled env step (DDPG's name and default); sets RLlib's
+    training_intensity for the actual env-runner layout (see GustSACConfig.validate)."""
+    rollout_fragment_length: int = 64
+    """Env steps per sub-env an env runner samples per call (DDPG's default)."""
     prioritized_replay: bool = False
     """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin)."""
 
@@ -125,15 +128,38 @@ class SACSettings:
             raise ValueError(f"grad_clip={self.grad_clip}: must be > 0 or null (off)")
         if self.her_window < 0:
             raise ValueError(f"her_window={self.her_window}: must be >= 0")
+        if self.updates_per_step <= 0:
+            raise ValueError(f"updates_per_step={self.updates_per_step}: must be > 0")
+        if self.rollout_fragment_length < 1:
+            raise ValueError(
+                f"rollout_fragment_length={self.rollout_fragment_length}: must be >= 1"
+            )
 
 
 class GustSACConfig(SACConfig):
-    """RLlib's SACConfig whose ``validate()`` also accepts a dotted-path buffer type."""
+    """RLlib's SACConfig whose ``validate()`` also accepts a dotted-path buffer type.
+
+    It also knows ``updates_per_step`` (gradient updates per sampled env step, DDPG's
+    setting). RLlib's ``training_intensity`` is a replayed/sampled ratio against a
+    "native" ratio that counts num_env_runners + 1 samplers while only the remote ones
+    sample; validate() sets training_intensity so that the updates per sampled step come
+    out as asked for the config's env-runner layout.
+    """
 
     def __init__(self, algo_class=None):
         super().__init__(algo_class=algo_class or GustSAC)
+        #: Gradient updates per sampled env step; None leaves training_intensity alone.
+        self.updates_per_step = None
 
     def validate(self) -> None:
+        if self.updates_per_step is not None and not self.in_evaluation:
+            samplers = max(self.num_env_runners, 1)
+            self.training_intensity = (
+                float(self.updates_per_step)
+                * self.total_train_batch_size
+                * samplers
+                / max(self.num_env_runners + 1, 1)
+            )
         buffer_type = self.replay_buffer_config.get("type")
         if isinstance(buffer_type, type) and buffer_type.__name__ not in _RLLIB_EPISODE_BUFFERS:
             # update_from_dict (the to_dict() round trip Tune makes) turns the dotted path
@@ -248,8 +274,9 @@ def make_config(**settings) -> GustSACConfig:
         initial_alpha=s.initial_alpha,
         target_entropy=s.target_entropy,
         twin_q=s.twin_q,
-        training_intensity=s.training_intensity,
     )
+    config.updates_per_step = float(s.updates_per_step)
+    config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
     # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
     # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.
     config.rl_module(

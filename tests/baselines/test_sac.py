@@ -27,6 +27,7 @@ def test_settings_map_onto_rllib_sac():
     assert config.train_batch_size_per_learner == 64
     assert config.num_steps_sampled_before_learning_starts == 77
     assert config.grad_clip == 0.5
+    assert config.rollout_fragment_length == 64 and config.updates_per_step == 1.0
     assert config.replay_buffer_config == {"type": "EpisodeReplayBuffer", "capacity": 5000}
     assert config.model_config["fcnet_hiddens"] == [32, 16]
     assert config.model_config["fusionnet_hiddens"] == []
@@ -117,7 +118,7 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])
 def _tiny(config):
     return (
         config.environment(FallAfterSteps)
-        .env_runners(num_env_runners=0, rollout_fragment_length=25)
+        .env_runners(num_env_runners=0)
         .reporting(min_sample_timesteps_per_iteration=100, min_time_s_per_iteration=0)
         .debugging(seed=3)
     )
@@ -129,7 +130,7 @@ def test_sac_with_her_trains_and_counts_relabels(ray_local):
         make_config(
             her=True, her_window=20, actor_hiddens=[16], critic_hiddens=[16],
             train_batch_size=32, num_steps_sampled_before_learning_starts=50,
-            replay_buffer_capacity=2000, training_intensity=1.0 / 8,
+            replay_buffer_capacity=2000, updates_per_step=1.0 / 8, rollout_fragment_length=25,
         )
     )
     algo = config.build_algo()
@@ -141,6 +142,11 @@ def test_sac_with_her_trains_and_counts_relabels(ray_local):
         assert result[HER_RELABELED_TRANSITIONS] == algo.local_replay_buffer.num_relabeled
         assert result[HER_RELABELED_TRANSITIONS] >= 5 * 4
         assert "qf_loss" in result["learners"]["default_policy"]
+        # updates_per_step = 1/8: 3 updates per 25-step fragment once learning started.
+        updates = result["learners"]["__all_modules__"]["num_env_steps_trained_lifetime"] / 32
+        sampled = result["env_runners"]["num_env_steps_sampled_lifetime"]
+        print(f"SAC updates {updates:.0f} for {sampled:.0f} env steps")
+        assert 0.08 * (sampled - 75) <= updates <= 0.17 * sampled
     finally:
         algo.stop()
 
@@ -153,7 +159,7 @@ def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
         make_config(
             her=True, actor_hiddens=[16], critic_hiddens=[16], train_batch_size=32,
             num_steps_sampled_before_learning_starts=50, replay_buffer_capacity=2000,
-            training_intensity=1.0 / 8,
+            updates_per_step=1.0 / 8, rollout_fragment_length=25,
         )
     )
     tuner = tune.Tuner(
