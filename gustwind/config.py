@@ -105,9 +105,10 @@ class ActuatorConfig:
     """Joint speed at which the motor's torque falls to zero, rad/s (linear torque-speed
     curve, gustwind.actuator). Walking a 0.2 m leg near the Froude walk limit (~0.7-1 m/s)
     needs ~4-8 rad/s at the hip; the curve then caps power at 0.45 x 10 / 4 = 1.1 W a joint."""
-    actuator_update_substeps: int = 5
+    actuator_update_substeps: int = 1
     """The torque-speed curve's force limit is re-evaluated every this many physics substeps
-    from the joint speeds then (4 times per 20-substep control step by default)."""
+    from the joint speeds then. 1 (every substep, 800 Hz) is faithful; 5 costs ~10 percent
+    less but a swinging leg then lags the curve (the force is stale for 6 ms)."""
 
 
 @dataclass(frozen=True)

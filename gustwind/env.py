@@ -242,23 +242,40 @@ class GustyBipedEnv(gym.Env):
         fast = actuators.friction_nm == 0.0
         free_speeds = actuators.free_speeds(a)
         speeds = self._qd.tolist()
-        for k in range(self.substeps):
-            if k % update_every == 0:
-                # The motor's torque-speed curve at the present joint speeds (gustwind.actuator).
+        if fast and update_every == 1:
+            # The default hot loop: the motor's torque-speed curve at every substep's joint
+            # speeds (gustwind.actuator), one wind push, one physics step.
+            b = actuators.back_emf_damping_nms_per_rad
+            for k in range(self.substeps):
                 if k:
                     speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
-                if fast:
-                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
-                else:
-                    targets, forces = actuators.motor_settings(a, np.array(speeds))
-                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
-                                            targetVelocities=targets, forces=forces,
-                                            physicsClientId=cid)
-            if wind_on:
-                # PyBullet clears external forces after every stepSimulation.
-                p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
-                                     physicsClientId=cid)
-            p.stepSimulation(physicsClientId=cid)
+                p.setJointMotorControlArray(
+                    robot, joints, p.VELOCITY_CONTROL, targetVelocities=free_speeds,
+                    forces=[b * abs(f - v) for f, v in zip(free_speeds, speeds)],
+                    physicsClientId=cid)
+                if wind_on:
+                    # PyBullet clears external forces after every stepSimulation.
+                    p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                         physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
+        else:
+            for k in range(self.substeps):
+                if k % update_every == 0:
+                    if k:
+                        speeds = [s[1] for s in p.getJointStates(robot, joints,
+                                                                 physicsClientId=cid)]
+                    if fast:
+                        targets, forces = free_speeds, actuators.force_limits(free_speeds,
+                                                                              speeds)
+                    else:
+                        targets, forces = actuators.motor_settings(a, np.array(speeds))
+                    p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
+                                                targetVelocities=targets, forces=forces,
+                                                physicsClientId=cid)
+                if wind_on:
+                    p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                         physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
         self._step += 1
         self._action = a
         previous_qd = self._qd
