@@ -14,7 +14,7 @@ win a larger share of the cores, so read the ratios together with it.
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/sampling_scaling.py --env Pendulum-v1 --algo ppo
 
 On a cluster, run it on the head (e.g. `ray submit cluster/aws.yaml
-benchmarks/sampling_scaling.py -- --address auto --max-runners 32`).
+benchmarks/sampling_scaling.py -- --address auto --runners 1,8,32`).
 """
 
 from __future__ import annotations
