@@ -1,0 +1,111 @@
+"""Per-episode env facts as RLlib metrics, for every algorithm (paper Figures 6-12).
+
+:class:`EpisodeMetricsCallback` reads the env's ``info`` dicts (keys from
+``gustwind.info_keys``, pure constants) when an episode ends and logs, in
+``result["env_runners"]``:
+
+- the ``algos.metrics.EPISODE_*`` names, each a mean over the episodes of the iteration's
+  window (distance, fell, flight fraction, alternating steps, mean forward speed, mean wind
+  force, and per-term reward sums under ``EPISODE_REWARD_TERM_PREFIX``);
+- three per-episode series (``reduce="item_series"``: every completed episode's value, in
+  order, cleared after each iteration and concatenated across env runners):
+  :data:`EPISODE_RETURNS`, :data:`EPISODE_LENGTHS`, :data:`EPISODE_DISTANCES_M`,
+  :data:`EPISODE_FELLS`, so the
+  tracker can log raw per-episode curves at step = episode.
+
+RLlib hands ``on_episode_end`` the last chunk of an episode; the earlier chunks (an episode
+spans several ``sample()`` calls when it is longer than a rollout fragment) come as
+``prev_episode_chunks``. Returns, lengths and per-step sums are taken over all chunks.
+Each chunk's info list starts with the info it was started from (the reset info, or the
+previous chunk's last one), so per-step infos are ``infos[1:]`` of every chunk.
+
+It composes with other callbacks: add it to ``config.callbacks(callbacks_class=[...])``
+(DDPG keeps its adaptive-exploration callback first, algos/ddpg/ddpg.py).
+"""
+from __future__ import annotations
+
+from typing import Iterable
+
+import numpy as np
+from ray.rllib.callbacks.callbacks import RLlibCallback
+
+from algos import metrics as M
+
+try:  # pure constants: allowed in algos (tests/test_layering.py)
+    from gustwind import info_keys as K
+except ImportError:  # pragma: no cover - algos used without gustwind installed
+    K = None
+
+#: Per-episode series in result["env_runners"]: lists, one value per completed episode.
+EPISODE_RETURNS = "episode_returns"
+EPISODE_LENGTHS = "episode_lengths"
+EPISODE_DISTANCES_M = "episode_distances_m"
+#: 1.0 where the episode ended in a fall, else 0.0.
+EPISODE_FELLS = "episode_fells"
+
+_DISTANCE_KEY = K.DISTANCE_M if K else "distance_m"
+_FELL_KEY = K.FELL if K else "fell"
+_FLIGHT_KEY = K.EPISODE_FLIGHT_FRACTION if K else "episode_flight_fraction"
+_ALTERNATING_KEY = K.EPISODE_ALTERNATING_STEPS if K else "episode_alternating_steps"
+_SPEED_KEY = K.EPISODE_MEAN_FORWARD_SPEED_MPS if K else "episode_mean_forward_speed_mps"
+_WIND_KEY = K.WIND_FORCE_N if K else "wind_force_n"
+_TERM_PREFIX = K.REWARD_TERM_PREFIX if K else "reward/"
+
+#: Last-info facts: the env's running EPISODE_* values at the last step are the episode's.
+_LAST_INFO_FACTS = (
+    (_DISTANCE_KEY, M.EPISODE_DISTANCE_M),
+    (_FLIGHT_KEY, M.EPISODE_FLIGHT_FRACTION),
+    (_ALTERNATING_KEY, M.EPISODE_ALTERNATING_STEPS),
+    (_SPEED_KEY, M.EPISODE_MEAN_FORWARD_SPEED_MPS),
+)
+
+
+def _chunks(episode, prev_episode_chunks) -> list:
+    return list(prev_episode_chunks or []) + [episode]
+
+
+def _step_infos(chunks: Iterable) -> list[dict]:
+    infos: list[dict] = []
+    for chunk in chunks:
+        chunk_infos = chunk.get_infos()
+        infos.extend(i for i in list(chunk_infos)[1:] if isinstance(i, dict))
+    return infos
+
+
+class EpisodeMetricsCallback(RLlibCallback):
+    """Logs the env's per-episode facts (see the module doc) when an episode ends."""
+
+    def on_episode_end(self, *, episode, prev_episode_chunks=None, metrics_logger=None, **kwargs):
+        if metrics_logger is None:
+            return
+        chunks = _chunks(episode, prev_episode_chunks)
+        ret = float(sum(c.get_return() for c in chunks))
+        length = int(sum(len(c) for c in chunks))
+        infos = _step_infos(chunks)
+        last = infos[-1] if infos else {}
+
+        metrics_logger.log_value(EPISODE_RETURNS, ret, reduce="item_series")
+        metrics_logger.log_value(EPISODE_LENGTHS, length, reduce="item_series")
+        distance = float(last.get(_DISTANCE_KEY, np.nan))
+        metrics_logger.log_value(EPISODE_DISTANCES_M, distance, reduce="item_series")
+
+        for info_key, metric in _LAST_INFO_FACTS:
+            if info_key in last:
+                metrics_logger.log_value(metric, float(last[info_key]), reduce="mean", window=100)
+        fell = float(bool(last.get(_FELL_KEY, False)))
+        metrics_logger.log_value(EPISODE_FELLS, fell, reduce="item_series")
+        if _FELL_KEY in last:
+            metrics_logger.log_value(M.EPISODE_FELL, fell, reduce="mean", window=100)
+        winds = [float(i[_WIND_KEY]) for i in infos if _WIND_KEY in i]
+        if winds:
+            metrics_logger.log_value(M.EPISODE_WIND_FORCE_N, float(np.mean(winds)),
+                                     reduce="mean", window=100)
+        terms: dict[str, float] = {}
+        for info in infos:
+            for key, value in info.items():
+                if isinstance(key, str) and key.startswith(_TERM_PREFIX):
+                    name = key[len(_TERM_PREFIX):]
+                    terms[name] = terms.get(name, 0.0) + float(value)
+        for name, total in terms.items():
+            metrics_logger.log_value(M.EPISODE_REWARD_TERM_PREFIX + name, total,
+                                     reduce="mean", window=100)

@@ -1,0 +1,124 @@
+"""The ``gustwind`` command line: train, evaluate, report (and check a file without running).
+
+    gustwind train FILE [--local] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
+    gustwind evaluate CHECKPOINT --wind-level L [--episodes N] [--video out.mp4] [--seed S]
+    gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
+    gustwind check FILE [--local]
+
+Errors in the user's input (a malformed file, a missing checkpoint, an unreachable tracking
+store, a trial too big for the cluster) end the command with one line on stderr and exit
+status 2, before anything expensive starts.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="gustwind", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train the trials of an experiment file with Ray Tune")
+    t.add_argument("file", help="experiment YAML, e.g. experiments/smoke.yaml")
+    t.add_argument("--local", action="store_true",
+                   help="fresh single-node Ray on this machine, with the file's `local:` overrides")
+    t.add_argument("--tracking-uri", help="MLflow tracking URI (default: $MLFLOW_TRACKING_URI, "
+                                          "else sqlite:///mlflow.db in the working directory)")
+    t.add_argument("--resume", action="store_true",
+                   help="continue the latest interrupted run of this experiment")
+    t.add_argument("--storage", help="where Tune keeps trial state and checkpoints (default ./runs; "
+                                     "shared storage on a multi-node cluster)")
+    t.add_argument("--address", help="Ray cluster address (default: $RAY_ADDRESS; none: a local Ray)")
+
+    e = sub.add_parser("evaluate", help="test a checkpoint: distance in 10 s, survival rate")
+    e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
+    e.add_argument("--wind-level", type=int, required=True, help="Beaufort level 0..12")
+    e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
+    e.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
+    e.add_argument("--video", help="write one episode as mp4 to this path")
+    e.add_argument("--reward", choices=["standard", "reshaped"],
+                   help="env reward (default: the trial's own)")
+
+    r = sub.add_parser("report", help="the paper's figures and Table 3 from the tracked runs")
+    r.add_argument("experiment", help="MLflow experiment name, or the experiment YAML")
+    r.add_argument("--tracking-uri", help="as for train")
+    r.add_argument("--out", help="output directory (default reports/<experiment>)")
+    r.add_argument("--threshold", type=float, default=None,
+                   help="Table 3 reward threshold (default 135, paper 3.4)")
+    r.add_argument("--window", type=int, default=None,
+                   help="episodes in the smoothed return the threshold applies to (default 100)")
+    r.add_argument("--no-mlflow", action="store_true", help="do not log the report to MLflow")
+
+    c = sub.add_parser("check", help="validate an experiment file and list its trials")
+    c.add_argument("file")
+    c.add_argument("--local", action="store_true", help="apply the file's `local:` overrides")
+    return p
+
+
+def _fail(message: str) -> int:
+    print(f"gustwind: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from gustrun.schema import ExperimentError
+
+    try:
+        if args.command == "check":
+            from gustrun.schema import load_experiment
+
+            exp = load_experiment(args.file, local=args.local)
+            for trial in exp.trials():
+                print(trial.name)
+            print(f"{args.file}: ok, {len(exp.trials())} trials")
+            return 0
+        if args.command == "train":
+            from gustrun.runner import RunError, run_experiment
+            from gustrun.schema import load_experiment
+            from gustrun.tracking import TrackingError
+
+            try:
+                exp = load_experiment(args.file, local=args.local)
+                return run_experiment(exp, local=args.local, tracking_uri=args.tracking_uri,
+                                      resume=args.resume, storage=args.storage, address=args.address)
+            except (RunError, TrackingError) as e:
+                return _fail(str(e))
+        if args.command == "evaluate":
+            from gustrun.evaluate import CheckpointError, evaluate_checkpoint
+
+            try:
+                summary = evaluate_checkpoint(args.checkpoint, wind_level=args.wind_level,
+                                              episodes=args.episodes, seed=args.seed,
+                                              video=args.video, reward=args.reward)
+            except CheckpointError as e:
+                return _fail(str(e))
+            print("\n".join(summary.lines()))
+            if args.video:
+                print(f"video: {args.video}")
+            return 0
+        if args.command == "report":
+            from gustrun.report import ReportError, make_report
+            from gustrun.tracking import TrackingError
+
+            try:
+                out = make_report(args.experiment, tracking_uri=args.tracking_uri, out_dir=args.out,
+                                  threshold=args.threshold, window=args.window,
+                                  log_to_mlflow=not args.no_mlflow)
+            except (ReportError, TrackingError) as e:
+                return _fail(str(e))
+            for path in out:
+                print(path)
+            return 0
+    except ExperimentError as e:
+        return _fail(str(e))
+    except KeyboardInterrupt:
+        print("gustwind: interrupted; continue with --resume", file=sys.stderr)
+        return 130
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""The paper's test of a trained policy (section 3.2, Figure 12): distance walked in 10 s with
+the deterministic policy, and how many of N seeded episodes it survives (no fall).
+
+``gustwind evaluate CHECKPOINT --wind-level L [--episodes N] [--video out.mp4]`` and the
+runner (after training, on each trial's best checkpoint) both call
+:func:`evaluate_checkpoint`. The policy is the checkpoint's RLModule alone (no env runners,
+no Ray): its deterministic action is the actor's output (DDPG) or the mode of its action
+distribution (SAC, A3C), clipped to the action space. The env gets the trial's own reward and
+env settings from the checkpoint's ``gustrun_trial.json``; only the wind level is chosen here.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+#: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
+MODULE_SUBDIR = os.path.join("learner_group", "learner", "rl_module", "default_policy")
+STATE_FILE = "gustrun_trial.json"
+
+
+class CheckpointError(ValueError):
+    """The path is not a usable checkpoint; the message says what was expected."""
+
+
+@dataclass
+class EvaluationSummary:
+    """Outcome of N deterministic evaluation episodes."""
+
+    wind_level: int
+    distances_m: list[float] = field(default_factory=list)
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    fell: list[bool] = field(default_factory=list)
+
+    @property
+    def episodes(self) -> int:
+        return len(self.distances_m)
+
+    @property
+    def distance_mean_m(self) -> float:
+        return float(np.mean(self.distances_m)) if self.distances_m else float("nan")
+
+    @property
+    def distance_std_m(self) -> float:
+        return float(np.std(self.distances_m)) if self.distances_m else float("nan")
+
+    @property
+    def survival_rate(self) -> float:
+        return 1.0 - float(np.mean(self.fell)) if self.fell else float("nan")
+
+    def metrics(self) -> dict[str, float]:
+        """The MLflow metrics of this evaluation (``eval/`` prefix)."""
+        return {
+            "eval/distance_m_mean": self.distance_mean_m,
+            "eval/distance_m_std": self.distance_std_m,
+            "eval/survival_rate": self.survival_rate,
+            "eval/return_mean": float(np.mean(self.returns)) if self.returns else float("nan"),
+            "eval/length_mean": float(np.mean(self.lengths)) if self.lengths else float("nan"),
+            "eval/episodes": float(self.episodes),
+        }
+
+    def lines(self) -> list[str]:
+        out = [f"{'episode':>7}  {'distance (m)':>12}  {'steps':>5}  {'return':>8}  fell"]
+        for i, (d, n, r, f) in enumerate(zip(self.distances_m, self.lengths, self.returns, self.fell)):
+            out.append(f"{i:>7}  {d:>12.3f}  {n:>5}  {r:>8.2f}  {'yes' if f else 'no'}")
+        out.append(f"wind level {self.wind_level}: distance in 10 s {self.distance_mean_m:.3f} "
+                   f"+- {self.distance_std_m:.3f} m, survival {self.survival_rate:.0%} "
+                   f"of {self.episodes} episodes")
+        return out
+
+
+def find_checkpoint(path: str) -> str:
+    """``path`` itself if it is a checkpoint, else its best checkpoint_* (trial directory)."""
+    if not os.path.exists(path):
+        raise CheckpointError(f"checkpoint {path}: no such file or directory")
+    if os.path.isdir(os.path.join(path, MODULE_SUBDIR)):
+        return path
+    candidates = []
+    if os.path.isdir(path):
+        for name in sorted(os.listdir(path)):
+            sub = os.path.join(path, name)
+            if name.startswith("checkpoint_") and os.path.isdir(os.path.join(sub, MODULE_SUBDIR)):
+                score = _read_state(sub).get("score")
+                candidates.append((score if score is not None else float("-inf"), name, sub))
+    if not candidates:
+        raise CheckpointError(f"checkpoint {path}: not an RLlib checkpoint (no {MODULE_SUBDIR}) "
+                              f"and no checkpoint_* inside; give a trial's checkpoint directory")
+    return max(candidates)[2]
+
+
+def _read_state(checkpoint: str) -> dict:
+    try:
+        with open(os.path.join(checkpoint, STATE_FILE)) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+
+def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
+    """A deterministic obs -> action callable from the checkpoint, and the trial spec (or {})."""
+    import torch
+    from ray.rllib.core.columns import Columns
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    # Importing the algorithms registers their classes for unpickling the module spec.
+    import algos.registry  # noqa: F401
+
+    module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
+    module.eval()
+    dist_cls = None
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        nonlocal dist_cls
+        with torch.no_grad():
+            out = module.forward_inference({Columns.OBS: torch.as_tensor(obs[None], dtype=torch.float32)})
+            if Columns.ACTIONS in out:
+                action = out[Columns.ACTIONS]
+            else:
+                if dist_cls is None:
+                    dist_cls = module.get_inference_action_dist_cls()
+                dist = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic()
+                action = dist.sample()
+        return np.clip(action[0].cpu().numpy().astype(np.float32), -1.0, 1.0)
+
+    return policy, _read_state(checkpoint).get("spec", {})
+
+
+def evaluate_checkpoint(
+    path: str,
+    *,
+    wind_level: int,
+    episodes: int = 10,
+    seed: int = 10_000,
+    video: Optional[str] = None,
+    reward: Optional[str] = None,
+) -> EvaluationSummary:
+    """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
+    from gustwind import info_keys as K
+    from gustwind.config import MAX_WIND_LEVEL
+    from gustwind.env import GustyBipedEnv
+
+    if not 0 <= int(wind_level) <= MAX_WIND_LEVEL:
+        raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
+    if episodes < 1:
+        raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
+    checkpoint = find_checkpoint(path)
+    policy, spec = load_policy(checkpoint)
+    env_kwargs = dict(spec.get("env", {}).get("settings", {}))
+    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+    env = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
+    summary = EvaluationSummary(wind_level=int(wind_level))
+    try:
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            total, steps, done = 0.0, 0, False
+            while not done:
+                obs, r, terminated, truncated, info = env.step(policy(obs))
+                total += float(r)
+                steps += 1
+                done = terminated or truncated
+            summary.distances_m.append(float(info.get(K.DISTANCE_M, 0.0)))
+            summary.returns.append(total)
+            summary.lengths.append(steps)
+            summary.fell.append(bool(info.get(K.FELL, False)))
+    finally:
+        env.close()
+    if video:
+        from gustwind.video import record_episode
+
+        venv = GustyBipedEnv(wind_level=int(wind_level), render_mode="rgb_array", **env_kwargs)
+        try:
+            record_episode(venv, policy, video, seed=seed)
+        finally:
+            venv.close()
+    return summary

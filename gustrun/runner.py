@@ -1,0 +1,275 @@
+"""Run an experiment's grid with Ray Tune: connect to Ray, track to MLflow, checkpoint,
+resume, and test each trial's best checkpoint afterwards.
+
+Order of events in :func:`run_experiment`, so that bad input fails before anything costly:
+validate the file (gustrun.schema) -> resolve and probe the tracking URI -> connect to Ray ->
+check that one trial's placement group fits the cluster (gustrun.resources) -> Tune ->
+evaluate every trial's best checkpoint in the driver -> close the MLflow runs.
+
+Where it runs: ``--local`` (or no RAY_ADDRESS) starts a fresh, isolated single-node Ray
+(``address="local"``); with RAY_ADDRESS set (inside ``ray job submit``, or exported) or
+``--address`` it attaches to that cluster. Trials are Tune trials of
+:class:`gustrun.trainable.GustTrial`; their directories live under
+``<storage>/<experiment name>/<timestamp>/`` (storage default ``./runs``; on a multi-node
+cluster give shared storage, e.g. ``--storage s3://bucket/gustwind`` or an NFS path).
+"""
+from __future__ import annotations
+
+import datetime
+import math
+import os
+import tempfile
+import time
+from typing import Callable, Optional
+
+from ray import tune
+
+from gustrun.schema import Experiment
+
+#: Default directory for Tune's experiment state and checkpoints (relative to the cwd).
+DEFAULT_STORAGE = "runs"
+
+
+class RunError(RuntimeError):
+    """A run cannot start or continue; the message says why and what to do."""
+
+
+def _trial_name(trial) -> str:
+    return trial.config["trial"]["trial"]
+
+
+def _trial_dirname(trial) -> str:
+    return f"{trial.config['trial']['trial']}_{trial.trial_id}"
+
+
+def latest_grid_dir(experiment_root: str) -> Optional[str]:
+    """The newest Tune experiment directory under ``<storage>/<name>``, or None."""
+    if not os.path.isdir(experiment_root):
+        return None
+    candidates = sorted(
+        (d for d in os.listdir(experiment_root)
+         if os.path.isdir(os.path.join(experiment_root, d))),
+        reverse=True,
+    )
+    from ray import tune
+
+    for d in candidates:
+        path = os.path.join(experiment_root, d)
+        if tune.Tuner.can_restore(path):
+            return path
+    return None
+
+
+def connect_ray(exp: Experiment, *, local: bool, address: Optional[str], echo: Callable) -> str:
+    """Start or attach to Ray; returns a line saying which."""
+    import ray
+
+    address = address or (None if local else os.environ.get("RAY_ADDRESS"))
+    if address:
+        ray.init(address=address, log_to_driver=True)
+        return f"attached to the Ray cluster at {address}"
+    num_cpus = exp.resources.local_num_cpus or os.cpu_count() or 1
+    # An isolated cluster, never whatever else runs on this machine (address="local").
+    ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
+    return f"started a local Ray with {num_cpus} CPUs"
+
+
+def check_resources(exp: Experiment) -> None:
+    """Each method's trial must fit the cluster, or Tune would wait forever (gustrun.resources)."""
+    import ray
+
+    from gustrun.resources import TrialResources, alive_node_resources, check_trial_fits
+    from gustrun.trainable import build_rllib_config
+
+    seen = set()
+    for trial in exp.trials():
+        if trial.method.label in seen:
+            continue
+        seen.add(trial.method.label)
+        needs = TrialResources.from_algorithm_config(build_rllib_config(trial.spec()))
+        try:
+            check_trial_fits(needs, ray.cluster_resources(), nodes=alive_node_resources())
+        except ValueError as e:
+            where = trial.method.where
+            raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}") from None
+
+
+class ProgressCallback(tune.Callback):
+    """One line per trial result: what a person watches while it trains."""
+
+    def on_trial_result(self, iteration, trials, trial, result, **info):
+        spec = trial.config["trial"]
+        b = spec["budget"]
+        goal = (f"{result.get('episodes_total', 0)}/{b['episodes']} episodes" if b.get("episodes")
+                else f"{result.get('env_steps_total', 0)}/{b['env_steps']} env steps")
+        print(f"[{spec['trial']}] iter {result.get('training_iteration', 0):>4}  {goal}  "
+              f"return(100) {_fmt(result.get('episode_return_mean_100')):>8}  "
+              f"env steps {result.get('env_steps_total', 0)}  "
+              f"({result.get('time_this_iter_s', 0.0):.1f} s)", flush=True)
+
+    def on_trial_start(self, iteration, trials, trial, **info):
+        print(f"[{trial.config['trial']['trial']}] started", flush=True)
+
+    def on_trial_complete(self, iteration, trials, trial, **info):
+        done = sum(t.status == "TERMINATED" for t in trials) + 1
+        print(f"[{trial.config['trial']['trial']}] finished ({min(done, len(trials))}/{len(trials)} "
+              f"trials)", flush=True)
+
+    def on_trial_error(self, iteration, trials, trial, **info):
+        print(f"[{trial.config['trial']['trial']}] FAILED: see {trial.path}/error.txt", flush=True)
+
+
+def run_experiment(
+    exp: Experiment,
+    *,
+    local: bool = False,
+    tracking_uri: Optional[str] = None,
+    resume: bool = False,
+    storage: Optional[str] = None,
+    address: Optional[str] = None,
+    echo: Callable[[str], None] = print,
+) -> int:
+    """Train every trial of ``exp``; returns the process exit code (0: all trials finished)."""
+    from gustrun import tracking
+
+    uri = tracking.resolve_tracking_uri(tracking_uri)
+    tracking.check_reachable(uri)  # before Ray: an unreachable store is a one-line error
+
+    storage_root = storage or DEFAULT_STORAGE
+    if "://" not in storage_root:
+        storage_root = os.path.abspath(storage_root)
+    experiment_root = os.path.join(storage_root, exp.name)
+    if resume:
+        grid_dir = latest_grid_dir(experiment_root)
+        if grid_dir is None:
+            raise RunError(f"--resume: no experiment to resume under {experiment_root}; "
+                           f"run without --resume to start one")
+    else:
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        grid_dir = os.path.join(experiment_root, stamp)
+
+    trials = exp.trials()
+    echo(f"gustwind: {exp.name}: {len(trials)} trials "
+         f"({len(exp.methods())} methods x {len(exp.env.wind_levels)} wind levels x "
+         f"{len(exp.seeds)} seeds); tracking to {uri}")
+    echo(f"gustwind: trial state and checkpoints in {grid_dir}" + (" (resuming)" if resume else ""))
+
+    import logging
+
+    logging.getLogger("ray.rllib").setLevel(logging.ERROR)  # "new API stack" notices per config
+    import ray
+
+    from gustrun.trainable import SCORE, GustTrial
+
+    echo("gustwind: " + connect_ray(exp, local=local, address=address, echo=echo))
+    try:
+        check_resources(exp)
+        tracker = tracking.Tracker(uri, exp, grid_dir, resume=resume)
+        tracking.set_active_tracker(tracker)
+        param_space = {"trial": tune.grid_search([t.spec() for t in trials])}
+        if resume:
+            tuner = tune.Tuner.restore(grid_dir, GustTrial, resume_unfinished=True,
+                                       resume_errored=True, param_space=param_space)
+        else:
+            ck = exp.checkpoint
+            tuner = tune.Tuner(
+                GustTrial,
+                param_space=param_space,
+                tune_config=tune.TuneConfig(
+                    max_concurrent_trials=exp.resources.max_concurrent_trials,
+                    trial_name_creator=_trial_name,
+                    trial_dirname_creator=_trial_dirname,
+                    reuse_actors=False,
+                ),
+                run_config=tune.RunConfig(
+                    name=os.path.basename(grid_dir),
+                    storage_path=experiment_root,
+                    callbacks=[tracking.TrackingCallback(), ProgressCallback()],
+                    checkpoint_config=tune.CheckpointConfig(
+                        # The best by SCORE is kept; Tune always keeps the latest too.
+                        num_to_keep=1,
+                        checkpoint_score_attribute=SCORE,
+                        checkpoint_score_order="max",
+                        checkpoint_frequency=ck.every_iterations,
+                        checkpoint_at_end=True,
+                    ),
+                    failure_config=tune.FailureConfig(max_failures=0),
+                    verbose=0,  # ProgressCallback prints one line per result instead
+                ),
+            )
+        started = time.time()
+        results = tuner.fit()
+        echo(f"gustwind: training took {time.time() - started:.1f} s")
+        failed = _after_training(exp, results, tracker, echo)
+        tracker.finish("FAILED" if failed else "FINISHED")
+        experiment_id = tracker.experiment_id
+    finally:
+        tracking.set_active_tracker(None)
+        ray.shutdown()
+    if uri.startswith("sqlite:///"):
+        echo(f"gustwind: see the runs with: mlflow ui --backend-store-uri {uri}  "
+             f"(experiment {exp.experiment_name}, #/experiments/{experiment_id}/runs)")
+    return 1 if failed else 0
+
+
+def _after_training(exp: Experiment, results, tracker, echo) -> int:
+    """Evaluate each trial's best checkpoint and log it; returns the number of failed trials."""
+    from gustrun.evaluate import evaluate_checkpoint
+    from gustrun.trainable import SCORE
+
+    failed = 0
+    rows = []
+    for result in results:
+        trial_id = result.metrics.get("trial_id") if result.metrics else None
+        if result.error is not None or trial_id is None or not result.config:
+            failed += 1
+            name = "_".join(os.path.basename(str(result.path)).split("_")[:-2])
+            rows.append((name, "FAILED", "", "", f"{result.path}/error.txt"))
+            continue
+        spec = result.config["trial"]
+        best = None
+        try:
+            best = result.get_best_checkpoint(SCORE, "max")
+        except Exception:  # noqa: BLE001 - no scored checkpoint: fall back to the last one
+            best = None
+        best = best or result.checkpoint
+        ev = exp.evaluation
+        summary = None
+        if best is not None and ev.episodes > 0 and not tracker.has_metric(trial_id, spec, "eval/distance_m_mean"):
+            with tempfile.TemporaryDirectory() as tmp:
+                video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
+                summary = evaluate_checkpoint(best.path, wind_level=spec["wind_level"],
+                                              episodes=ev.episodes, seed=ev.seed, video=video)
+                step = int(result.metrics.get("episodes_total", 0))
+                tracker.log_metrics(trial_id, spec, summary.metrics(), step)
+                if video and os.path.exists(video):
+                    tracker.log_artifacts(trial_id, spec, video, "evaluation")
+            tracker.log_artifacts(trial_id, spec, best.path, "checkpoints/best")
+            _log_curve(tracker, trial_id, spec)
+        rows.append((spec["trial"], "ok", str(result.metrics.get("episodes_total", "")),
+                     _fmt(result.metrics.get(SCORE)),
+                     f"{summary.distance_mean_m:.2f} m, {summary.survival_rate:.0%} survived" if summary else "-"))
+    width = max(len(r[0]) for r in rows) if rows else 10
+    echo(f"{'trial':<{width}}  status  episodes  return(100)  evaluation")
+    for name, status, eps, ret, ev in rows:
+        echo(f"{name:<{width}}  {status:<6}  {eps:>8}  {ret:>11}  {ev}")
+    return failed
+
+
+def _fmt(v) -> str:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return "-"
+    return "-" if math.isnan(f) else f"{f:.2f}"
+
+
+def _log_curve(tracker, trial_id: str, spec: dict) -> None:
+    """The trial's learning curve (from its own tracked metrics) as a PNG artifact."""
+    from gustrun.report import plot_run_curve
+
+    tr = tracker.trial_run(trial_id, spec)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "learning_curve.png")
+        if plot_run_curve(tracker.client, tr.run_id, path, title=spec["trial"]):
+            tracker.log_artifacts(trial_id, spec, path, "plots")

@@ -1,0 +1,237 @@
+"""One trial of an experiment as a Tune Trainable: an RLlib Algorithm plus the bookkeeping
+the experiment needs (episode counts, the budget, the best-reward checkpoint, the filtered
+metric set the tracker logs).
+
+Why a wrapper and not the Algorithm class itself: one Tune run then holds every method of
+the grid (DDPG, SAC, A3C are different Algorithm classes), and the trial reports a small
+result of named metrics (:data:`TRACKED`) instead of RLlib's ~500 keys. The resources Tune
+reserves are still RLlib's own placement group (``default_resource_request``).
+
+Episode numbering is the trial's own: episodes are counted from the per-episode series of
+:mod:`algos.episode_metrics` and saved in every checkpoint, so after ``--resume`` the
+metric steps (= episodes, the paper's x-axis) continue where the checkpoint left off.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections import deque
+from typing import Any
+
+from ray import tune
+
+from algos import metrics as M
+from algos.episode_metrics import (
+    EPISODE_DISTANCES_M,
+    EPISODE_FELLS,
+    EPISODE_LENGTHS,
+    EPISODE_RETURNS,
+    EpisodeMetricsCallback,
+)
+
+#: Name under which gustwind's env is registered with Tune (env creator below).
+ENV_NAME = "gustwind-biped"
+#: The score Tune keeps the best checkpoint by (paper 3.2: the best attempt is tested).
+SCORE = "episode_return_mean_100"
+#: Window of the smoothed return, episodes (paper Figures 6-11: the dark line).
+RETURN_WINDOW = 100
+#: File in every checkpoint with the trial's counters and spec (read by `gustwind evaluate`).
+STATE_FILE = "gustrun_trial.json"
+
+# Keys of result["tracked"]: the filtered metric set (step = episodes). Per-episode series:
+PER_EPISODE = {
+    "episode/return": EPISODE_RETURNS,
+    "episode/length": EPISODE_LENGTHS,
+    "episode/distance_m": EPISODE_DISTANCES_M,
+}
+#: env-runner means (algos.metrics names) -> tracked name.
+ENV_FACTS = {
+    M.EPISODE_DISTANCE_M: "env/distance_m",
+    M.EPISODE_FELL: "env/fall_rate",
+    M.EPISODE_FLIGHT_FRACTION: "env/flight_fraction",
+    M.EPISODE_ALTERNATING_STEPS: "env/alternating_steps",
+    M.EPISODE_MEAN_FORWARD_SPEED_MPS: "env/forward_speed_mps",
+    M.EPISODE_WIND_FORCE_N: "env/wind_force_n",
+    M.EXPLORATION_SIGMA: "explore/sigma",
+}
+
+
+def make_env(env_config: dict):
+    """Tune env creator: the biped with the trial's env settings (wind level, reward, ...)."""
+    from gustwind.env import GustyBipedEnv
+
+    return GustyBipedEnv(**dict(env_config))
+
+
+def build_rllib_config(spec: dict):
+    """The trial's full AlgorithmConfig from its resolved spec (gustrun.schema.Trial.spec)."""
+    from ray.tune.registry import register_env
+
+    from algos.registry import build_algorithm_config
+
+    register_env(ENV_NAME, make_env)
+    config = build_algorithm_config(spec["algorithm"], spec["algorithm_settings"])
+    env_config = {"wind_level": spec["wind_level"], "reward": spec["env"]["reward"],
+                  **spec["env"]["settings"]}
+    config.environment(ENV_NAME, env_config=env_config)
+    r = spec["env_runners"]
+    config.env_runners(
+        num_env_runners=int(r["num_env_runners"]),
+        num_envs_per_env_runner=int(r["num_envs_per_env_runner"]),
+        num_cpus_per_env_runner=r["num_cpus_per_env_runner"],
+    )
+    config.resources(num_cpus_for_main_process=spec["resources"]["num_cpus_for_main_process"])
+    config.debugging(seed=int(spec["seed"]))
+    reporting: dict[str, Any] = {"metrics_num_episodes_for_smoothing": RETURN_WINDOW}
+    if spec["budget"].get("iteration_env_steps"):
+        reporting["min_sample_timesteps_per_iteration"] = int(spec["budget"]["iteration_env_steps"])
+    config.reporting(**reporting)
+    existing = config.callbacks_class
+    existing = list(existing) if isinstance(existing, (list, tuple)) else [existing]
+    from ray.rllib.callbacks.callbacks import RLlibCallback
+
+    existing = [c for c in existing if c is not None and c is not RLlibCallback]
+    if EpisodeMetricsCallback not in existing:
+        existing.append(EpisodeMetricsCallback)
+    config.callbacks(callbacks_class=existing)
+    return config
+
+
+def _series(value) -> list:
+    """An item_series result as a list (RLlib gives nan for none; a bare item for one)."""
+    if value is None:
+        return []
+    if isinstance(value, (list, tuple)):
+        return [float(v) for v in value]
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return []
+    return [] if math.isnan(v) else [v]
+
+
+def _finite(value) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+class GustTrial(tune.Trainable):
+    """A Tune trial: ``config = {"trial": <spec>}`` (see gustrun.schema.Trial.spec)."""
+
+    @classmethod
+    def default_resource_request(cls, config):
+        from ray.tune import PlacementGroupFactory
+
+        algo_config = build_rllib_config(config["trial"])
+        request = algo_config.algo_class.default_resource_request(algo_config)
+        # Ray rejects all-zero bundles; an env runner given 0 CPUs (to share the trial's
+        # core on a small machine) needs none and runs in the group without one.
+        bundles = [b for b in request.bundles if any(float(v) > 0 for v in b.values())]
+        if len(bundles) == len(request.bundles):
+            return request
+        return PlacementGroupFactory(bundles, strategy=request.strategy)
+
+    def setup(self, config):
+        self.spec = config["trial"]
+        self.algo = build_rllib_config(self.spec).build_algo()
+        self.episodes = 0
+        self.falls = 0
+        self.env_steps = 0
+        self.returns: deque[float] = deque(maxlen=RETURN_WINDOW)
+        self.best = -math.inf
+        self.started = time.time()
+
+    # ------------------------------------------------------------------ training --
+    def step(self):
+        result = self.algo.train()
+        runners = result.get("env_runners", {}) or {}
+        series = {name: _series(runners.get(key)) for name, key in PER_EPISODE.items()}
+        fells = _series(runners.get(EPISODE_FELLS))
+        first = self.episodes + 1
+        self.episodes += len(series["episode/return"])
+        self.falls += int(sum(fells))
+        self.returns.extend(series["episode/return"])
+        # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
+        self.env_steps += int(_finite(runners.get("num_env_steps_sampled")) or 0)
+        mean_100 = sum(self.returns) / len(self.returns) if self.returns else float("nan")
+
+        tracked: dict[str, Any] = {
+            "train/episode_return_mean_100": mean_100,
+            "train/episodes": self.episodes,
+            "train/env_steps": self.env_steps,
+            "train/falls": self.falls,
+        }
+        if series["episode/return"]:
+            rets = series["episode/return"]
+            tracked["train/episode_return_iter_mean"] = sum(rets) / len(rets)
+            lens = series["episode/length"]
+            tracked["train/episode_length_mean"] = sum(lens) / max(1, len(lens))
+        for key, name in ENV_FACTS.items():
+            v = _finite(runners.get(key))
+            if v is not None:
+                tracked[name] = v
+        for key, value in runners.items():
+            if isinstance(key, str) and key.startswith(M.EPISODE_REWARD_TERM_PREFIX):
+                v = _finite(value)
+                if v is not None:
+                    tracked["reward_term/" + key[len(M.EPISODE_REWARD_TERM_PREFIX):]] = v
+        her = _finite(result.get(M.HER_RELABELED_TRANSITIONS))
+        if her is not None:
+            tracked["her/relabeled_transitions"] = her
+        for key, value in (result.get("learners", {}).get("default_policy", {}) or {}).items():
+            if isinstance(key, str) and "loss" in key:
+                v = _finite(value)
+                if v is not None:
+                    tracked["loss/" + key] = v
+        tracked["time/iteration_s"] = float(result.get("time_this_iter_s", 0.0) or 0.0)
+
+        budget = self.spec["budget"]
+        done = bool(
+            (budget.get("episodes") and self.episodes >= budget["episodes"])
+            or (budget.get("env_steps") and self.env_steps >= budget["env_steps"])
+        )
+        improved = self.spec["checkpoint"].get("best", True) and self.returns and mean_100 > self.best
+        if improved:
+            self.best = mean_100
+        return {
+            SCORE: mean_100,
+            "episodes_total": self.episodes,
+            "env_steps_total": self.env_steps,
+            "first_episode": first,
+            "tracked": tracked,
+            "per_episode": series,
+            "done": done,
+            "should_checkpoint": bool(improved),
+        }
+
+    # -------------------------------------------------------------- checkpoints --
+    def save_checkpoint(self, checkpoint_dir: str):
+        self.algo.save_to_path(checkpoint_dir)
+        state = {
+            "episodes": self.episodes, "falls": self.falls, "env_steps": self.env_steps,
+            "returns": list(self.returns), "best": self.best if math.isfinite(self.best) else None,
+            "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
+        }
+        with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
+            json.dump(state, f, indent=1)
+        return None
+
+    def load_checkpoint(self, checkpoint_dir: str):
+        self.algo.restore_from_path(checkpoint_dir)
+        with open(os.path.join(checkpoint_dir, STATE_FILE)) as f:
+            state = json.load(f)
+        self.episodes = int(state["episodes"])
+        self.falls = int(state["falls"])
+        self.env_steps = int(state["env_steps"])
+        self.returns = deque(state["returns"], maxlen=RETURN_WINDOW)
+        self.best = state["best"] if state["best"] is not None else -math.inf
+
+    def cleanup(self):
+        algo = getattr(self, "algo", None)
+        if algo is not None:
+            algo.stop()
