@@ -14,7 +14,8 @@ demand and what to change, e.g.::
 Usage in the runner, after building the AlgorithmConfig and connecting to Ray::
 
     needs = TrialResources.from_algorithm_config(config)
-    check_trial_fits(needs, ray.cluster_resources(), nodes=alive_node_resources())
+    totals, nodes = cluster_capacity()   # counts what the autoscaler can still add
+    check_trial_fits(needs, totals, nodes=nodes)
 """
 
 from __future__ import annotations
@@ -153,3 +154,53 @@ def alive_node_resources() -> list[dict[str, float]]:
     import ray
 
     return [dict(n["Resources"]) for n in ray.nodes() if n.get("Alive")]
+
+
+def capacity_with_autoscaling(
+    cluster_resources: Mapping[str, float],
+    nodes: Sequence[Mapping[str, float]],
+    cluster_config: Any,
+) -> tuple[dict[str, float], list[dict[str, float]]]:
+    """Totals and node shapes an autoscaling cluster can reach, from the autoscaler's config.
+
+    ``cluster_config`` is the ``autoscaler_pb2.ClusterConfig`` the autoscaler (``ray up``'s or
+    KubeRay's) publishes in the GCS: one node group per node type with its per-node
+    resources and ``max_count`` (-1 = unbounded), and optional cluster-wide
+    ``max_resources``. Without one (a fixed cluster, a laptop) the current figures stand.
+    """
+    totals = {k: float(v) for k, v in cluster_resources.items()}
+    shapes = [dict(n) for n in nodes]
+    if cluster_config is None or not cluster_config.node_group_configs:
+        return totals, shapes
+    reachable: dict[str, float] = defaultdict(float)
+    for group in cluster_config.node_group_configs:
+        if group.max_count == 0 or not group.resources:
+            continue
+        shape = {k: float(v) for k, v in group.resources.items()}
+        shapes.append(shape)
+        for name, amount in shape.items():
+            reachable[name] += float("inf") if group.max_count < 0 else group.max_count * amount
+    for name, amount in reachable.items():
+        cap = cluster_config.max_resources.get(name, float("inf"))
+        totals[name] = max(totals.get(name, 0.0), min(amount, float(cap)))
+    return totals, shapes
+
+
+def cluster_capacity() -> tuple[dict[str, float], list[dict[str, float]]]:
+    """(totals, node shapes) of the connected cluster, including what its autoscaler can add.
+
+    Use as ``check_trial_fits(needs, *cluster_capacity())``: on an autoscaling cluster
+    (``ray up`` with min_workers below max_workers, KubeRay with enableInTreeAutoscaling) a
+    trial that fits the node types' maxima is fine even if the nodes running now are too few
+    (the autoscaler starts more when Tune asks); on a fixed cluster it is the nodes alone.
+    """
+    import ray
+
+    config = None
+    try:  # the autoscaler's published config; Ray keeps this accessor private
+        from ray._private.state import state
+
+        config = state.get_cluster_config()
+    except Exception:  # noqa: BLE001 - no autoscaler or an older Ray: judge by the nodes alone
+        config = None
+    return capacity_with_autoscaling(ray.cluster_resources(), alive_node_resources(), config)

@@ -85,8 +85,54 @@ def test_against_a_real_ray_cluster():
     try:
         nodes = alive_node_resources()
         assert len(nodes) == 1 and nodes[0]["CPU"] == 2.0
+        from gustrun.resources import cluster_capacity
+
+        assert cluster_capacity() == (ray.cluster_resources(), nodes)  # no autoscaler here
         check_trial_fits(TrialResources.from_algorithm_config(_ppo(num_env_runners=1)), ray.cluster_resources(), nodes=nodes)
         with pytest.raises(ClusterResourceError, match="trial needs 5 CPUs.*the cluster has 2 CPUs"):
             check_trial_fits(TrialResources.from_algorithm_config(_ppo(num_env_runners=4)), ray.cluster_resources(), nodes=nodes)
     finally:
         ray.shutdown()
+
+
+def _autoscaler_config(groups, max_resources=None):
+    from ray.core.generated import autoscaler_pb2
+
+    config = autoscaler_pb2.ClusterConfig()
+    for name, resources, min_count, max_count in groups:
+        g = config.node_group_configs.add()
+        g.name, g.min_count, g.max_count = name, min_count, max_count
+        for k, v in resources.items():
+            g.resources[k] = v
+    for k, v in (max_resources or {}).items():
+        config.max_resources[k] = v
+    return config
+
+
+def test_autoscaling_capacity_counts_node_types_not_yet_started():
+    from gustrun.resources import capacity_with_autoscaling
+
+    # cluster/aws.yaml's shape: head 0 CPUs, one cpu_worker up (16), gpu_worker 0 of 2.
+    now_totals, now_nodes = {"CPU": 16.0}, [{"CPU": 0.0}, {"CPU": 16.0}]
+    config = _autoscaler_config([
+        ("head", {"CPU": 0}, 1, 1), ("cpu_worker", {"CPU": 16}, 1, 8), ("gpu_worker", {"CPU": 4, "GPU": 1}, 0, 2),
+    ])
+    totals, nodes = capacity_with_autoscaling(now_totals, now_nodes, config)
+    assert totals == {"CPU": 8 * 16 + 2 * 4.0, "GPU": 2.0}
+    gpu_learner = TrialResources.from_bundles([("main process", {"CPU": 1}), ("learner", {"GPU": 1})])
+    with pytest.raises(ClusterResourceError, match="GPU"):
+        check_trial_fits(gpu_learner, now_totals, nodes=now_nodes)  # the nodes running now ...
+    check_trial_fits(gpu_learner, totals, nodes=nodes)  # ... but the autoscaler can add one
+    too_big = TrialResources.from_bundles([("learner", {"GPU": 2})])
+    with pytest.raises(ClusterResourceError, match="on a single node"):
+        check_trial_fits(too_big, totals, nodes=nodes)  # no node type has 2 GPUs
+
+
+def test_autoscaling_capacity_respects_cluster_max_and_unbounded_groups():
+    from gustrun.resources import capacity_with_autoscaling
+
+    config = _autoscaler_config([("cpu", {"CPU": 4}, 0, -1)], max_resources={"CPU": 10})
+    totals, _ = capacity_with_autoscaling({"CPU": 0.0}, [], config)
+    assert totals["CPU"] == 10.0
+    totals, _ = capacity_with_autoscaling({"CPU": 2.0}, [{"CPU": 2.0}], None)
+    assert totals == {"CPU": 2.0}
