@@ -61,8 +61,10 @@ def test_ddpg_callback_survives_runner_callbacks():
     c.environment("Pendulum-v1").validate()
     assert c.callbacks_class == [AdaptiveExplorationCallback, RunnerCallback]
     # and through the dict round trip the runner / Tune use
+    c.training(her=True, ou_sigma=0.25)
     d = DDPGConfig().update_from_dict(c.to_dict())
     assert AdaptiveExplorationCallback in d.callbacks_class
+    assert d.her is True and d.ou_sigma == 0.25
 
 
 def test_registered_for_tune():
