@@ -132,6 +132,13 @@ def test_runners_do_not_wait_for_each_other(ray_local):
         assert a3c[NUM_UPDATES] == fast + slow
         # A slow runner's batch waits for the fast runner's updates in between.
         assert a3c[POLICY_LAG_MAX] >= 2
+        # The driver's module (get_module, checkpoints) is the learner's newest one.
+        learner_state = algo.learner_group.get_state(
+            components="learner/rl_module/default_policy", inference_only=True
+        )["learner"]["rl_module"]["default_policy"]
+        driver_state = algo.get_module().get_state(inference_only=True)
+        for key, value in driver_state.items():
+            np.testing.assert_allclose(np.asarray(value), np.asarray(learner_state[key]))
     finally:
         algo.stop()
 
@@ -150,7 +157,10 @@ def test_a3c_gaussian_runs_under_tune(ray_local, tmp_path):
         config.algo_class,
         param_space=config,
         run_config=tune.RunConfig(
-            stop={"training_iteration": 2}, storage_path=str(tmp_path), verbose=0
+            stop={"training_iteration": 2},
+            storage_path=str(tmp_path),
+            verbose=0,
+            checkpoint_config=tune.CheckpointConfig(checkpoint_at_end=True),
         ),
     )
     results = tuner.fit()
@@ -159,3 +169,15 @@ def test_a3c_gaussian_runs_under_tune(ray_local, tmp_path):
     assert metrics[A3C_RESULTS][NUM_UPDATES] > 0
     learner = metrics["learners"]["default_policy"]
     assert np.isfinite(learner["policy_loss"]) and learner["action_std_mean"] > 0
+
+    # The checkpoint restores into a working A3C that goes on learning.
+    restored = A3C.from_checkpoint(results[0].checkpoint.path)
+    try:
+        # The learned log-std (logged before the iteration's last update) came back.
+        std = restored.get_module()._log_std.exp().mean().item()
+        assert std == pytest.approx(learner["action_std_mean"], abs=0.01)
+        assert std != 0.5  # not the fresh initial value
+        result = restored.train()
+        assert result[A3C_RESULTS][NUM_UPDATES] > 0
+    finally:
+        restored.stop()
