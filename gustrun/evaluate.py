@@ -141,13 +141,14 @@ def evaluate_checkpoint(
     """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
     from gustwind import info_keys as K
     from gustwind.config import MAX_WIND_LEVEL
-    from gustwind.env import GustyBipedEnv
 
+    # Input checks first: a bad path is one line, before PyBullet prints its banner.
     if not 0 <= int(wind_level) <= MAX_WIND_LEVEL:
         raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
     if episodes < 1:
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
     checkpoint = find_checkpoint(path)
+    from gustwind.env import GustyBipedEnv
     policy, spec = load_policy(checkpoint)
     env_kwargs = dict(spec.get("env", {}).get("settings", {}))
     env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")

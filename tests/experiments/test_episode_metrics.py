@@ -1,0 +1,66 @@
+"""The episode-facts callback counts whole episodes across RLlib's episode chunks."""
+import gymnasium as gym
+import numpy as np
+
+from algos import metrics as M
+from algos.episode_metrics import (
+    EPISODE_DISTANCES_M, EPISODE_FELLS, EPISODE_LENGTHS, EPISODE_RETURNS, EpisodeMetricsCallback,
+)
+from gustrun.trainable import _series
+
+EPISODE_STEPS = 7
+
+
+class CountingEnv(gym.Env):
+    """Reward t at step t, episode of 7 steps ending in a 'fall'; infos like gustwind's."""
+
+    def __init__(self, config=None):
+        self.observation_space = gym.spaces.Box(-1, 1, (2,), np.float32)
+        self.action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        self.t = 0
+        return np.zeros(2, np.float32), {"reward/step": 0.0, "distance_m": 0.0, "wind_force_n": 0.0}
+
+    def step(self, action):
+        self.t += 1
+        info = {"reward/step": float(self.t), "reward/alive": 0.5, "distance_m": 0.1 * self.t,
+                "fell": self.t == EPISODE_STEPS, "wind_force_n": 0.2}
+        return np.zeros(2, np.float32), float(self.t) + 0.5, self.t >= EPISODE_STEPS, False, info
+
+
+def test_episodes_longer_than_a_fragment_are_counted_whole():
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
+    config = (PPOConfig().environment(CountingEnv)
+              .env_runners(num_env_runners=0, rollout_fragment_length=3)
+              .callbacks(callbacks_class=[EpisodeMetricsCallback]))
+    runner = SingleAgentEnvRunner(config=config)
+    returns, lengths, distances, fells, terms = [], [], [], [], []
+    for _ in range(10):  # 30 steps: 4 whole episodes, each cut into 3-step chunks
+        runner.sample(num_timesteps=3, random_actions=True)
+        m = runner.get_metrics()
+        returns += _series(m.get(EPISODE_RETURNS).peek() if m.get(EPISODE_RETURNS) else None)
+        lengths += _series(m.get(EPISODE_LENGTHS).peek() if m.get(EPISODE_LENGTHS) else None)
+        distances += _series(m.get(EPISODE_DISTANCES_M).peek() if m.get(EPISODE_DISTANCES_M) else None)
+        fells += _series(m.get(EPISODE_FELLS).peek() if m.get(EPISODE_FELLS) else None)
+        key = M.EPISODE_REWARD_TERM_PREFIX + "step"
+        if key in m and np.isfinite(m[key].peek()):
+            terms.append(m[key].peek())
+    runner.stop()
+    expected_return = sum(range(1, EPISODE_STEPS + 1)) + 0.5 * EPISODE_STEPS
+    assert len(returns) == 4
+    assert returns == [expected_return] * 4
+    assert lengths == [EPISODE_STEPS] * 4
+    assert np.allclose(distances, 0.1 * EPISODE_STEPS)
+    assert fells == [1.0] * 4
+    # per-term sums cover every step exactly once (no chunk's first info counted twice)
+    assert np.allclose(terms, sum(range(1, EPISODE_STEPS + 1)))
+
+
+def test_series_reads_rllib_item_series_results():
+    assert _series([1.0, 2.0]) == [1.0, 2.0]
+    assert _series(float("nan")) == []
+    assert _series(None) == []
+    assert _series(3.0) == [3.0]

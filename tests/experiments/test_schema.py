@@ -1,0 +1,128 @@
+"""Experiment files: malformed ones are rejected naming file and field; grids expand right."""
+import pathlib
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from gustrun.schema import DDPG_VARIANTS, ExperimentError, load_experiment
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+GOOD = """
+name: t
+env: {wind_levels: [3, 4], reward: reshaped}
+algorithms:
+  - {name: ddpg, variants: [A, D], settings: {actor_hiddens: [8, 8]}}
+  - {name: sac, reward: standard}
+seeds: [0, 1, 2]
+budget: {episodes: 5}
+"""
+
+
+def write(tmp_path, text, name="exp.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return str(path)
+
+
+def test_good_file_expands_methods_x_levels_x_seeds(tmp_path):
+    exp = load_experiment(write(tmp_path, GOOD))
+    trials = exp.trials()
+    assert len(trials) == 3 * 2 * 3
+    names = {t.name for t in trials}
+    assert "ddpg-A_wind3_seed0" in names and "sac_wind4_seed2" in names
+    assert len(names) == len(trials)
+
+
+def test_variants_are_reward_plus_ddpg_switches(tmp_path):
+    exp = load_experiment(write(tmp_path, GOOD))
+    by_label = {m.label: m for m in exp.methods()}
+    for v in ("A", "D"):
+        m = by_label[f"ddpg-{v}"]
+        assert m.reward == DDPG_VARIANTS[v]["reward"]
+        assert m.settings["her"] is DDPG_VARIANTS[v]["her"]
+        assert m.settings["adaptive_exploration"] is DDPG_VARIANTS[v]["adaptive_exploration"]
+        assert m.settings["actor_hiddens"] == [8, 8]
+    assert by_label["sac"].reward == "standard"
+    spec = next(t for t in exp.trials() if t.name == "ddpg-D_wind4_seed1").spec()
+    assert spec["wind_level"] == 4 and spec["seed"] == 1 and spec["variant"] == "D"
+    assert spec["env"]["reward"] == "reshaped"
+
+
+def test_paper_grid_is_the_papers():
+    exp = load_experiment(str(ROOT / "experiments" / "paper.yaml"))
+    labels = [m.label for m in exp.methods()]
+    assert labels == ["ddpg-A", "ddpg-B", "ddpg-C", "ddpg-D", "sac", "a3c"]
+    assert exp.env.wind_levels == [3, 4, 5, 6]
+    assert exp.budget.episodes == 5000
+    assert len(exp.seeds) >= 3
+    assert len(exp.trials()) == 6 * 4 * len(exp.seeds)
+
+
+def test_local_overrides_shrink_the_grid():
+    exp = load_experiment(str(ROOT / "experiments" / "paper.yaml"), local=True)
+    assert exp.budget.episodes < 50
+    assert len(exp.trials()) == 6
+
+
+def test_smoke_covers_every_algorithm():
+    exp = load_experiment(str(ROOT / "experiments" / "smoke.yaml"))
+    assert sorted({m.algorithm for m in exp.methods()}) == ["a3c", "ddpg", "sac"]
+
+
+BAD = [
+    # (what, yaml, field named in the error, words the error must contain)
+    ("unknown top-level key", GOOD + "learning_rate: 3\n", "learning_rate", "unknown field"),
+    ("unknown nested key", GOOD.replace("budget: {episodes: 5}", "budget: {episodes: 5, epochs: 2}"),
+     "budget.epochs", "unknown field"),
+    ("wrong type", GOOD.replace("episodes: 5", "episodes: five"), "budget.episodes", "integer"),
+    ("wrong list item type", GOOD.replace("seeds: [0, 1, 2]", "seeds: [0, x]"), "seeds[1]", "integer"),
+    ("unknown algorithm", GOOD.replace("name: sac", "name: td3"), "algorithms[1].name", "'sac'"),
+    ("unknown wind level", GOOD.replace("[3, 4]", "[3, 13]"), "env.wind_levels[1]", "0..12"),
+    ("unknown reward", GOOD.replace("reward: reshaped", "reward: shaped"), "env.reward", "'standard'"),
+    ("empty seeds", GOOD.replace("seeds: [0, 1, 2]", "seeds: []"), "seeds", "empty grid"),
+    ("empty wind levels", GOOD.replace("[3, 4]", "[]"), "env.wind_levels", "empty grid"),
+    ("empty algorithms", GOOD.split("algorithms:")[0] + "algorithms: []\nseeds: [0]\nbudget: {episodes: 5}\n",
+     "algorithms", "empty grid"),
+    ("empty variants", GOOD.replace("variants: [A, D]", "variants: []"), "algorithms[0].variants", "empty grid"),
+    ("unknown variant", GOOD.replace("[A, D]", "[A, E]"), "algorithms[0].variants[1]", "'A'"),
+    ("variant on sac", GOOD.replace("{name: sac, reward: standard}", "{name: sac, variants: [A]}"),
+     "algorithms[1].variants", "only"),
+    ("no budget", GOOD.replace("budget: {episodes: 5}", "budget: {}"), "budget", "exactly one"),
+    ("two budgets", GOOD.replace("{episodes: 5}", "{episodes: 5, env_steps: 9}"), "budget", "exactly one"),
+    ("unknown algorithm setting", GOOD.replace("actor_hiddens: [8, 8]", "actor_hiden: [8]"),
+     "algorithms[0].settings", "actor_hiden"),
+    ("unknown env setting", GOOD.replace("reward: reshaped}", "reward: reshaped, settings: {max_torque: 1}}"),
+     "env.settings", "max_torque"),
+    ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
+    ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
+]
+
+
+@pytest.mark.parametrize("what,text,field,words", BAD, ids=[b[0] for b in BAD])
+def test_malformed_file_is_rejected_naming_file_and_field(tmp_path, what, text, field, words):
+    path = write(tmp_path, text, name="bad.yaml")
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(path)
+    message = str(info.value)
+    assert "bad.yaml" in message
+    assert f": {field}" in message or field in message.split(":")[1]
+    assert words in message
+    assert "\n" not in message
+
+
+def test_cli_check_reports_one_line_and_exit_2(tmp_path):
+    path = write(tmp_path, GOOD.replace("[3, 4]", "[3, 99]"), name="bad.yaml")
+    out = subprocess.run([sys.executable, "-m", "gustrun.cli", "check", path],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 2
+    lines = [ln for ln in out.stderr.splitlines() if ln.startswith("gustwind: error:")]
+    assert len(lines) == 1 and "env.wind_levels[1]" in lines[0]
+
+
+def test_cli_check_lists_trials(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "gustrun.cli", "check", write(tmp_path, GOOD)],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "ok, 18 trials" in out.stdout

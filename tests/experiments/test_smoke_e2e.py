@@ -1,0 +1,143 @@
+"""The README's main command end to end: `gustwind train experiments/smoke.yaml --local` with
+the embedded default store (sqlite:///mlflow.db in the working directory), every algorithm
+(DDPG variant D, SAC, A3C) as one trial each; then `evaluate` and `report` on what it left."""
+import os
+
+import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gw_exp_helpers import SMOKE, gustwind
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    cwd = tmp_path_factory.mktemp("smoke")
+    out = gustwind("train", SMOKE, "--local", cwd=cwd)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{cwd}/mlflow.db")
+    exp = client.get_experiment_by_name("smoke")
+    runs = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    return cwd, out, client, exp, {r.data.tags["algorithm"]: r for r in runs}
+
+
+def test_one_run_per_trial_named_and_tagged(smoke_run):
+    cwd, out, client, exp, runs = smoke_run
+    assert (cwd / "mlflow.db").exists()  # the default store, in the working directory
+    assert sorted(runs) == ["a3c", "ddpg", "sac"]
+    assert runs["ddpg"].info.run_name == "ddpg-D / wind 3 / seed 0"
+    parent = client.search_runs([exp.experiment_id], filter_string="tags.role = 'grid'")
+    assert len(parent) == 1
+    for algo, run in runs.items():
+        tags = run.data.tags
+        assert run.info.status == "FINISHED"
+        assert tags["mlflow.parentRunId"] == parent[0].info.run_id
+        assert tags["wind_level"] == "3" and tags["seed"] == "0"
+        assert len(tags["code_version"]) >= 7
+    assert runs["ddpg"].data.tags["variant"] == "D"
+    assert "[ddpg-D_wind3_seed0] iter" in out.stdout  # the progress display
+
+
+def test_params_are_the_resolved_config(smoke_run):
+    _, _, _, _, runs = smoke_run
+    p = runs["ddpg"].data.params
+    assert p["spec.algorithm_settings.actor_hiddens"] == "[32, 32]"
+    assert p["spec.algorithm_settings.her"] == "true"  # variant D
+    assert p["spec.env.reward"] == "reshaped"
+    assert p["spec.budget.episodes"] == "8"
+    assert any(k.startswith("rllib.") for k in p)
+    assert runs["sac"].data.params["spec.env.reward"] == "standard"
+
+
+def test_metrics_are_a_filtered_set_stepped_by_episode(smoke_run):
+    _, _, client, _, runs = smoke_run
+    for algo, run in runs.items():
+        keys = set(run.data.metrics)
+        assert len(keys) < 80, sorted(keys)  # not RLlib's ~500
+        for k in ("episode/return", "episode/length", "episode/distance_m",
+                  "train/episode_return_mean_100", "train/env_steps", "train/falls",
+                  "env/distance_m", "env/fall_rate", "eval/distance_m_mean", "eval/survival_rate"):
+            assert k in keys, (algo, k)
+        assert any(k.startswith("reward_term/") for k in keys)
+        history = client.get_metric_history(run.info.run_id, "episode/return")
+        steps = sorted(m.step for m in history)
+        assert steps == list(range(1, len(steps) + 1))  # every episode once, no gaps
+        assert len(steps) >= 8  # the budget
+        returns = np.array([m.value for m in sorted(history, key=lambda m: m.step)])
+        mean = {m.step: m.value for m in client.get_metric_history(run.info.run_id,
+                                                                    "train/episode_return_mean_100")}
+        last = max(mean)
+        assert mean[last] == pytest.approx(returns[max(0, last - 100):last].mean())
+        lengths = [m.value for m in client.get_metric_history(run.info.run_id, "episode/length")]
+        assert all(1 <= n <= 400 for n in lengths)
+    assert "explore/sigma" in runs["ddpg"].data.metrics
+    assert "her/relabeled_transitions" in runs["ddpg"].data.metrics
+
+
+def test_artifacts_best_checkpoint_curve_and_video(smoke_run):
+    _, _, client, _, runs = smoke_run
+    for run in runs.values():
+        top = {a.path for a in client.list_artifacts(run.info.run_id)}
+        assert {"checkpoints", "plots", "evaluation"} <= top
+        best = {a.path for a in client.list_artifacts(run.info.run_id, "checkpoints/best")}
+        assert "checkpoints/best/gustrun_trial.json" in best
+        assert "checkpoints/best/learner_group" in best
+        assert [a.path for a in client.list_artifacts(run.info.run_id, "plots")] == ["plots/learning_curve.png"]
+        videos = client.list_artifacts(run.info.run_id, "evaluation")
+        assert len(videos) == 1 and videos[0].path.endswith(".mp4") and videos[0].file_size > 1000
+
+
+def test_evaluate_a_checkpoint_through_the_cli(smoke_run, tmp_path):
+    cwd = smoke_run[0]
+    trial_dirs = [d for d in (cwd / "runs" / "smoke").glob("*/ddpg-D_wind3_seed0_*")]
+    assert len(trial_dirs) == 1
+    checkpoints = sorted(trial_dirs[0].glob("checkpoint_*"))
+    assert 1 <= len(checkpoints) <= 2  # the best and the latest
+    video = tmp_path / "walk.mp4"
+    out = gustwind("evaluate", str(checkpoints[-1]), "--wind-level", "5", "--episodes", "2",
+                   "--video", str(video), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "wind level 5: distance in 10 s" in out.stdout and "survival" in out.stdout
+    assert video.stat().st_size > 1000
+    # a trial directory means its best checkpoint
+    out = gustwind("evaluate", str(trial_dirs[0]), "--wind-level", "3", "--episodes", "1", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+
+
+def test_evaluate_missing_checkpoint_is_one_line(tmp_path):
+    out = gustwind("evaluate", str(tmp_path / "nope"), "--wind-level", "3", cwd=tmp_path)
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0
+    assert "no such file or directory" in out.stderr and "nope" in out.stderr
+
+
+def test_report_from_the_tracked_runs(smoke_run):
+    cwd, _, client, exp, _ = smoke_run
+    out = gustwind("report", "smoke", cwd=cwd)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = cwd / "reports" / "smoke"
+    for name in ("reward_curves_ddpg-D.png", "reward_curves_sac.png", "reward_curves_a3c.png",
+                 "distance.png", "table3.md"):
+        assert (report / name).stat().st_size > 0, name
+    table = (report / "table3.md").read_text()
+    rows = [ln for ln in table.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+    assert [r.split("|")[1].strip() for r in rows] == ["proposed method (D)", "SAC", "A3C"]
+    assert all("0/1" in r and "not reached" in r for r in rows)  # 8 episodes cannot reach 135
+    assert "| 2269 |" in rows[0] and "| 2890 |" in rows[1]  # the paper's column
+    parent = client.search_runs([exp.experiment_id], filter_string="tags.role = 'grid'")[0]
+    logged = {a.path for a in client.list_artifacts(parent.info.run_id, "report")}
+    assert "report/table3.md" in logged and "report/distance.png" in logged
+
+
+def test_unreachable_tracking_server_fails_before_training(tmp_path):
+    from gw_exp_helpers import free_port
+
+    port = free_port()  # nothing listens there
+    out = gustwind("train", SMOKE, "--local", "--tracking-uri", f"http://127.0.0.1:{port}",
+                   cwd=tmp_path, timeout=120)
+    assert out.returncode == 2
+    errors = [ln for ln in out.stderr.splitlines() if ln.startswith("gustwind: error:")]
+    assert len(errors) == 1 and f"127.0.0.1:{port}" in errors[0] and "cannot reach" in errors[0]
+    assert "Ray" not in out.stdout and not (tmp_path / "runs").exists()
