@@ -40,7 +40,7 @@ NUM_ENV_RUNNERS = 3
 FAULT_ENV_STEPS = 600
 
 
-def _experiment(tmp_path: Path, name: str, budget: dict) -> Path:
+def _experiment(tmp_path: Path, name: str, budget: dict, num_env_runners: int = NUM_ENV_RUNNERS) -> Path:
     """experiments/smoke.yaml with its DDPG (variant D) only, on remote env runners.
 
     The smoke file samples in the trial's own process (num_env_runners 0) so that it runs
@@ -51,7 +51,7 @@ def _experiment(tmp_path: Path, name: str, budget: dict) -> Path:
     exp.pop("local", None)
     exp["name"] = name
     exp["algorithms"] = [a for a in exp["algorithms"] if a["name"] == "ddpg"]
-    exp["env_runners"] = {"num_env_runners": NUM_ENV_RUNNERS, "num_cpus_per_env_runner": 1}
+    exp["env_runners"] = {"num_env_runners": num_env_runners, "num_cpus_per_env_runner": 1}
     exp["budget"] = budget
     exp.setdefault("resources", {})["max_concurrent_trials"] = 1
     exp["evaluation"] = {"episodes": 1, "video": False}
@@ -206,3 +206,16 @@ def test_killed_env_runner_does_not_stop_training(cluster, tmp_path):
     after = {a["actor_id"]: a for a in _env_runner_actors(cluster, job_id)}
     restarted = after[victim["actor_id"]]
     assert int(restarted.get("num_restarts", 0)) >= 1 or restarted["pid"] != victim["pid"], restarted
+
+
+def test_trial_too_big_for_the_cluster_fails_naming_the_short_resource(cluster, tmp_path):
+    """8 env runners + the main process need 9 CPUs; the two nodes have 4: a clear error, no hang."""
+    tracking_uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    experiment = _experiment(tmp_path, "cluster-too-big", {"episodes": 8}, num_env_runners=8)
+    job_id = _submit(cluster, _entrypoint(experiment, tmp_path / "runs"), tracking_uri)
+    status = _wait_for_job(cluster, job_id, timeout_s=180)
+    logs = _logs(cluster, job_id)
+    assert status == "FAILED", logs[-4000:]
+    assert re.search(r"trial needs 9 CPUs: main process 1 CPU \+ 8 env runners x 1 CPU; the cluster has 4 CPUs", logs), logs[-4000:]
+    assert "num_env_runners" in logs
+    assert not _env_runner_actors(cluster, job_id), "no env runner may start for a trial that cannot fit"
