@@ -232,19 +232,26 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
             best = result.get_best_checkpoint(SCORE, "max")
         except Exception:  # noqa: BLE001 - no scored checkpoint: fall back to the last one
             best = None
-        best = best or result.checkpoint
+        candidates = [c for c in (best, result.checkpoint) if c is not None]
         ev = exp.evaluation
         summary = None
-        if best is not None and ev.episodes > 0 and not tracker.has_metric(trial_id, spec, "eval/distance_m_mean"):
-            with tempfile.TemporaryDirectory() as tmp:
-                video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
-                summary = evaluate_checkpoint(best.path, wind_level=spec["wind_level"],
-                                              episodes=ev.episodes, seed=ev.seed, video=video)
-                step = int(result.metrics.get("episodes_total", 0))
-                tracker.log_metrics(trial_id, spec, summary.metrics(), step)
-                if video and os.path.exists(video):
-                    tracker.log_artifacts(trial_id, spec, video, "evaluation")
-            tracker.log_artifacts(trial_id, spec, best.path, "checkpoints/best")
+        done = tracker.has_metric(trial_id, spec, "eval/distance_m_mean")
+        for checkpoint in candidates if (ev.episodes > 0 and not done) else []:
+            try:
+                with tempfile.TemporaryDirectory() as tmp:
+                    video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
+                    summary = evaluate_checkpoint(checkpoint.path, wind_level=spec["wind_level"],
+                                                  episodes=ev.episodes, seed=ev.seed, video=video)
+                    step = int(result.metrics.get("episodes_total", 0))
+                    tracker.log_metrics(trial_id, spec, summary.metrics(), step)
+                    if video and os.path.exists(video):
+                        tracker.log_artifacts(trial_id, spec, video, "evaluation")
+                tracker.log_artifacts(trial_id, spec, checkpoint.path,
+                                      "checkpoints/best" if checkpoint is best else "checkpoints/last")
+                break
+            except Exception as e:  # noqa: BLE001 - a broken checkpoint must not lose the others
+                echo(f"gustwind: {spec['trial']}: cannot evaluate {checkpoint.path}: {e}")
+        if not done:
             _log_curve(tracker, trial_id, spec)
         rows.append((spec["trial"], "ok", str(result.metrics.get("episodes_total", "")),
                      _fmt(result.metrics.get(SCORE)),

@@ -120,6 +120,16 @@ def _finite(value) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _restore_candidates(checkpoint_dir: str) -> list[str]:
+    parent = os.path.dirname(os.path.abspath(checkpoint_dir))
+    siblings = sorted(
+        (os.path.join(parent, d) for d in os.listdir(parent) if d.startswith("checkpoint_")),
+        reverse=True,
+    ) if os.path.isdir(parent) else []
+    first = os.path.abspath(checkpoint_dir)
+    return [first] + [c for c in siblings if c != first]
+
+
 class GustTrial(tune.Trainable):
     """A Tune trial: ``config = {"trial": <spec>}`` (see gustrun.schema.Trial.spec)."""
 
@@ -222,9 +232,22 @@ class GustTrial(tune.Trainable):
         return None
 
     def load_checkpoint(self, checkpoint_dir: str):
-        self.algo.restore_from_path(checkpoint_dir)
-        with open(os.path.join(checkpoint_dir, STATE_FILE)) as f:
-            state = json.load(f)
+        # A driver killed while Tune deleted a superseded checkpoint can leave the one its
+        # last experiment-state snapshot names half gone: fall back to the trial's other
+        # checkpoints, newest first (the metric steps follow the counters restored here).
+        error: Exception | None = None
+        for candidate in _restore_candidates(checkpoint_dir):
+            try:
+                with open(os.path.join(candidate, STATE_FILE)) as f:
+                    state = json.load(f)
+                self.algo.restore_from_path(candidate)
+                break
+            except (OSError, ValueError, EOFError) as e:
+                print(f"gustwind: checkpoint {candidate} is incomplete ({e}); trying another",
+                      flush=True)
+                error = e
+        else:
+            raise RuntimeError(f"no complete checkpoint to restore near {checkpoint_dir}") from error
         self.episodes = int(state["episodes"])
         self.falls = int(state["falls"])
         self.env_steps = int(state["env_steps"])

@@ -1,0 +1,125 @@
+"""`gustwind train --resume` after the CLI is SIGKILLed mid-experiment: the trial continues
+from its checkpoint and the tracked metrics go on with no gap and no duplicated step."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gw_exp_helpers import GUSTWIND, clean_env, gustwind
+
+pytestmark = pytest.mark.slow
+
+BUDGET = 40
+EXPERIMENT = f"""
+name: resume
+env: {{wind_levels: [3]}}
+algorithms:
+  - name: ddpg
+    variants: [A]
+    settings: {{actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}}
+seeds: [0]
+budget: {{episodes: {BUDGET}, iteration_env_steps: 50}}
+checkpoint: {{every_iterations: 1}}
+evaluation: {{episodes: 1, video: false}}
+resources: {{local_num_cpus: 1}}
+"""
+
+
+def _results_written(cwd) -> int:
+    files = list((cwd / "runs" / "resume").glob("*/ddpg-A_*/result.json"))
+    return sum(1 for _ in open(files[0])) if files else 0
+
+
+def _checkpoints(cwd) -> list:
+    return list((cwd / "runs" / "resume").glob("*/ddpg-A_*/checkpoint_*"))
+
+
+def _descendants(pid: int) -> list[int]:
+    """PIDs of every process below ``pid`` (from /proc; Linux)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.append(child)
+            todo.append(child)
+    return out
+
+
+def _kill_tree(proc: subprocess.Popen) -> None:
+    """SIGKILL the CLI, then every process it had started (its local Ray), by PID."""
+    family = _descendants(proc.pid)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    for pid in family:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def _episode_steps(client, exp_name):
+    exp = client.get_experiment_by_name(exp_name)
+    runs = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    assert len(runs) == 1, [r.info.run_name for r in runs]  # resumed into the same run
+    run = runs[0]
+    return run, {key: sorted(m.step for m in client.get_metric_history(run.info.run_id, key))
+                 for key in run.data.metrics}
+
+
+def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
+    (tmp_path / "resume.yaml").write_text(EXPERIMENT)
+    log = open(tmp_path / "first.log", "w")
+    proc = subprocess.Popen([GUSTWIND, "train", "resume.yaml", "--local"], cwd=tmp_path,
+                            stdout=log, stderr=subprocess.STDOUT, env=clean_env())
+    deadline = time.time() + 400
+    try:
+        while time.time() < deadline and proc.poll() is None:
+            if _results_written(tmp_path) >= 3 and _checkpoints(tmp_path):
+                break
+            time.sleep(0.5)
+        assert proc.poll() is None, "finished before it could be killed: raise BUDGET"
+        assert _checkpoints(tmp_path), "no checkpoint before the deadline"
+    finally:
+        if proc.poll() is None:
+            _kill_tree(proc)
+        log.close()
+
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    _, before = _episode_steps(client, "resume")
+    logged_before = len(before["episode/return"])
+    assert 0 < logged_before < BUDGET
+
+    out = gustwind("train", "resume.yaml", "--local", "--resume", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "(resuming)" in out.stdout
+    # Tune restored the trial from a checkpoint: its first iteration after resume is not 1
+    first = next(ln for ln in out.stdout.splitlines() if ln.startswith("[ddpg-A_wind3_seed0] iter"))
+    assert int(first.split("iter")[1].split()[0]) >= 2, first
+    run, after = _episode_steps(client, "resume")
+    assert run.info.status == "FINISHED"
+    episodes = after["episode/return"]
+    assert episodes == list(range(1, len(episodes) + 1))  # no gap, no duplicate
+    assert len(episodes) >= BUDGET
+    assert episodes[:logged_before] == before["episode/return"]
+    for key in ("episode/length", "episode/distance_m"):
+        assert after[key] == episodes, key
+    for key, steps in after.items():  # iteration metrics: strictly increasing steps
+        assert len(steps) == len(set(steps)), key
+    assert "eval/distance_m_mean" in run.data.metrics
+    # the trial's checkpointed counters continued (Tune restored it, not a fresh start)
+    state = json.loads(sorted(_checkpoints(tmp_path))[-1].joinpath("gustrun_trial.json").read_text())
+    assert state["episodes"] >= BUDGET
