@@ -1,4 +1,5 @@
 """A3C: settings, learning CartPole, asynchrony (no barrier), Tune, Gaussian actions."""
+import os
 import sys
 import time
 
@@ -62,6 +63,8 @@ def greedy_return(module, episodes: int, seed: int) -> float:
 #: Learning test budget (env steps) and pass mark (greedy return, CartPole-v1 max 500).
 CARTPOLE_BUDGET_STEPS = 25_000
 CARTPOLE_PASS_RETURN = 150.0
+#: Seed of the learning test; other seeds: GUSTWIND_A3C_TEST_SEED=1 pytest -s -k cartpole.
+CARTPOLE_SEED = int(os.environ.get("GUSTWIND_A3C_TEST_SEED", "0"))
 
 
 @pytest.mark.slow
@@ -73,7 +76,7 @@ def test_a3c_learns_cartpole(ray_local):
         )
         .environment("CartPole-v1")
         .env_runners(num_env_runners=2, num_envs_per_env_runner=4, num_cpus_per_env_runner=0.5)
-        .debugging(seed=0)
+        .debugging(seed=CARTPOLE_SEED)
     )
     algo = config.build_algo()
     try:
@@ -85,7 +88,7 @@ def test_a3c_learns_cartpole(ray_local):
             lags.append(result[A3C_RESULTS][POLICY_LAG_MEAN])
         after = greedy_return(algo.get_module(), episodes=5, seed=100)
         print(
-            f"A3C CartPole seed 0: greedy return {before:.1f} -> {after:.1f} after "
+            f"A3C CartPole seed {CARTPOLE_SEED}: greedy return {before:.1f} -> {after:.1f} after "
             f"{steps:.0f} env steps in {time.time() - t0:.0f} s; mean policy lag "
             f"{np.mean(lags):.2f} updates"
         )
