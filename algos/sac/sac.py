@@ -39,6 +39,7 @@ from typing import Optional, Union
 from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
+from gustwind.info_keys import FELL
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
@@ -84,8 +85,8 @@ class SACSettings:
     """HER: the last this-many steps before a fall keep their reward."""
     her_bonus: float = 10.0
     """HER: reward added to the earlier transitions of an episode that ended in a fall."""
-    fall_info_key: str = "fell"
-    """HER: info key that is True when the episode ended in a fall."""
+    fall_info_key: str = FELL
+    """HER: info key that is True when the episode ended in a fall (gustwind.info_keys)."""
 
     # --- SAC's own ---------------------------------------------------------------------------
     alpha_lr: float = 3e-4
