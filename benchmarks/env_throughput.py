@@ -2,11 +2,13 @@
 
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/env_throughput.py [--steps 4000]
 
-For each scenario it times (1) ``env.step`` and (2) the bare ``stepSimulation`` calls of the
-same URDF with the same physics settings and substeps (the env's own PyBullet client, driven
-by the same kind of actions, so the robot is in the same kind of state, with the same
-contacts), and prints control steps per second for both and their ratio. The goal (issue 2)
-is env / bare <= 1.25. The process is pinned to one core.
+For each scenario it times (1) ``env.step``; (2) inside those same env steps, the time spent
+in PyBullet's ``stepSimulation`` alone ("in-env physics": the floor for exactly the states
+the env visited); and (3) a bare loop of ``stepSimulation`` calls on the same URDF with the
+same physics settings and substeps (the env's own PyBullet client, motors set once per
+control step from the same kind of actions, untimed). It prints control steps per second
+for each and the ratios env / in-env physics and env / bare loop. The goal (issue 2) is
+env <= 1.25 x bare physics. The process is pinned to one core.
 
 Scenarios: ``gait``: the scripted stepping gait at wind level 3 (the robot stays up);
 ``random``: Gaussian actions (sigma 0.3, like a learner's warm-up) at level 3, falling often;
@@ -34,24 +36,45 @@ def _policy(kind, env, rng):
         lambda: None)
 
 
-def time_env(kind: str, steps: int, level: int, seed: int) -> tuple[float, int]:
-    env = GustyBipedEnv(wind_level=level)
+class _TimedStep:
+    """Wraps pybullet.stepSimulation to add up the time spent inside it."""
+
+    def __init__(self):
+        self.real, self.total = p.stepSimulation, 0.0
+
+    def __call__(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        result = self.real(*args, **kwargs)
+        self.total += time.perf_counter() - t0
+        return result
+
+
+def time_env(kind: str, steps: int, level: int, seed: int, **overrides):
+    """(env.step seconds, seconds inside stepSimulation during them, episodes)."""
+    env = GustyBipedEnv(wind_level=level, **overrides)
     rng = np.random.default_rng(seed)
     policy, reset_policy = _policy(kind, env, rng)
     obs, _ = env.reset(seed=seed)
     reset_policy()
     elapsed, episodes = 0.0, 1
-    for _ in range(steps):
-        action = policy(obs)
-        t0 = time.perf_counter()
-        obs, _, terminated, truncated, _ = env.step(action)
-        elapsed += time.perf_counter() - t0
-        if terminated or truncated:
-            obs, _ = env.reset()
-            reset_policy()
-            episodes += 1
+    timed = _TimedStep()
+    p.stepSimulation = timed
+    try:
+        for _ in range(steps):
+            action = policy(obs)
+            t0 = time.perf_counter()
+            obs, _, terminated, truncated, _ = env.step(action)
+            elapsed += time.perf_counter() - t0
+            if terminated or truncated:
+                inside = timed.total
+                obs, _ = env.reset()
+                timed.total = inside  # resets are not timed
+                reset_policy()
+                episodes += 1
+    finally:
+        p.stepSimulation = timed.real
     env.close()
-    return elapsed, episodes
+    return elapsed, timed.total, episodes
 
 
 def _state_obs(env) -> np.ndarray:
@@ -67,8 +90,8 @@ def _state_obs(env) -> np.ndarray:
     return obs
 
 
-def time_bare(kind: str, steps: int, level: int, seed: int) -> float:
-    env = GustyBipedEnv(wind_level=level)
+def time_bare(kind: str, steps: int, level: int, seed: int, **overrides) -> float:
+    env = GustyBipedEnv(wind_level=level, **overrides)
     rng = np.random.default_rng(seed)
     policy, reset_policy = _policy(kind, env, rng)
     cid, robot, substeps = env.physics_client, env.robot_id, env.substeps
@@ -105,6 +128,8 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenarios", nargs="+", default=["gait", "random"])
     parser.add_argument("--repeats", type=int, default=2, help="alternating env/bare rounds")
+    parser.add_argument("--actuator-update-substeps", type=int, nargs="+", default=[1, 5],
+                        help="env setting actuator_update_substeps values to compare")
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -115,19 +140,23 @@ def main(argv=None):
           f"{probe.config.physics.solver_iterations} solver iterations, wind level {args.level}")
     substeps = probe.substeps
     probe.close()
-    print(f"{'scenario':8s}  {'env steps/s':>11s}  {'bare steps/s':>12s}  "
-          f"{'bare substeps/s':>15s}  {'env/bare':>8s}  episodes")
+    print(f"{'scenario':8s}  {'upd':>3s}  {'env steps/s':>11s}  {'in-env physics':>14s}  "
+          f"{'bare loop':>9s}  {'bare substeps/s':>15s}  {'env/in-env':>10s}  "
+          f"{'env/bare':>8s}  episodes")
     for kind in args.scenarios:
-        env_time = bare_time = 0.0
-        episodes = 0
-        for _ in range(args.repeats):  # alternate, so load drifts hit both alike
-            t, e = time_env(kind, args.steps, args.level, args.seed)
-            env_time, episodes = env_time + t, episodes + e
-            bare_time += time_bare(kind, args.steps, args.level, args.seed)
-        n = args.steps * args.repeats
-        print(f"{kind:8s}  {n / env_time:11.0f}  {n / bare_time:12.0f}  "
-              f"{n * substeps / bare_time:15.0f}  "
-              f"{env_time / bare_time:8.3f}  {episodes}", flush=True)
+        for update in args.actuator_update_substeps:
+            overrides = dict(actuator_update_substeps=update)
+            env_time = inside_time = bare_time = 0.0
+            episodes = 0
+            for _ in range(args.repeats):  # alternate, so load drifts hit both alike
+                t, inside, e = time_env(kind, args.steps, args.level, args.seed, **overrides)
+                env_time, inside_time, episodes = env_time + t, inside_time + inside, episodes + e
+                bare_time += time_bare(kind, args.steps, args.level, args.seed, **overrides)
+            n = args.steps * args.repeats
+            print(f"{kind:8s}  {update:3d}  {n / env_time:11.0f}  {n / inside_time:14.0f}  "
+                  f"{n / bare_time:9.0f}  {n * substeps / bare_time:15.0f}  "
+                  f"{env_time / inside_time:10.3f}  {env_time / bare_time:8.3f}  {episodes}",
+                  flush=True)
 
 
 if __name__ == "__main__":

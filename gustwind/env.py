@@ -259,23 +259,26 @@ class GustyBipedEnv(gym.Env):
                                          physicsClientId=cid)
                 p.stepSimulation(physicsClientId=cid)
         else:
-            for k in range(self.substeps):
-                if k % update_every == 0:
-                    if k:
-                        speeds = [s[1] for s in p.getJointStates(robot, joints,
-                                                                 physicsClientId=cid)]
-                    if fast:
-                        targets, forces = free_speeds, actuators.force_limits(free_speeds,
-                                                                              speeds)
-                    else:
-                        targets, forces = actuators.motor_settings(a, np.array(speeds))
-                    p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
-                                                targetVelocities=targets, forces=forces,
-                                                physicsClientId=cid)
+            step = p.stepSimulation
+            for first in range(0, self.substeps, update_every):
+                if first:
+                    speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
+                if fast:
+                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
+                else:
+                    targets, forces = actuators.motor_settings(a, np.array(speeds))
+                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
+                                            targetVelocities=targets, forces=forces,
+                                            physicsClientId=cid)
+                n = min(update_every, self.substeps - first)
                 if wind_on:
-                    p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
-                                         physicsClientId=cid)
-                p.stepSimulation(physicsClientId=cid)
+                    for _ in range(n):
+                        p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                             physicsClientId=cid)
+                        step(physicsClientId=cid)
+                else:
+                    for _ in range(n):
+                        step(physicsClientId=cid)
         self._step += 1
         self._action = a
         previous_qd = self._qd

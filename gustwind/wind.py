@@ -114,3 +114,36 @@ class WindModel:
         self.force_n = self.calibration_factor * self.drag_n_per_speed2 * self.speed_mps ** 2
         self.force_vec_n = np.array([self.force_n * math.cos(self.direction_rad),
                                      self.force_n * math.sin(self.direction_rad), 0.0])
+
+
+def calibration_table(episodes: int = 500, steps: int = 400, seed: int = 0,
+                      config: WindConfig = WindConfig()) -> list[dict]:
+    """Measured episode-average force per Beaufort level (``python -m gustwind.wind``)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for level in range(MAX_WIND_LEVEL + 1):
+        averages = []
+        for _ in range(episodes):
+            wind = WindModel(config, level, rng)
+            wind.reset()
+            averages.append(sum(float(np.linalg.norm(wind.step())) for _ in range(steps)) / steps)
+        model = WindModel(config, level, rng)
+        rows.append({
+            "level": level, "mean_speed_mps": model.mean_speed_mps,
+            "calibration_factor": model.calibration_factor,
+            "expected_force_n": model.expected_force_n(),
+            "measured_force_n": float(np.mean(averages)),
+            "episode_force_std_n": float(np.std(averages)),
+            "table2_force_n": TABLE2.get(level, (None, None))[1],
+        })
+    return rows
+
+
+if __name__ == "__main__":
+    print("level  v_mean m/s  factor  expected N  measured N (episode avg, sd)  Table 2 N  error")
+    for row in calibration_table():
+        target = row["table2_force_n"]
+        error = f"{100 * (row['measured_force_n'] / target - 1):+.1f}%" if target else ""
+        print(f"{row['level']:5d}  {row['mean_speed_mps']:10.2f}  {row['calibration_factor']:6.3f}"
+              f"  {row['expected_force_n']:10.4f}  {row['measured_force_n']:10.4f} "
+              f"({row['episode_force_std_n']:.4f})        {target or '':>9}  {error}")
