@@ -9,7 +9,7 @@ import time
 import pytest
 from mlflow.tracking import MlflowClient
 
-from gw_exp_helpers import GUSTWIND, clean_env, gustwind
+from gw_exp_helpers import GUSTWIND, clean_env, gustwind, kill_tree
 
 pytestmark = pytest.mark.slow
 
@@ -40,37 +40,6 @@ def _checkpoints(cwd) -> list:
     return list((cwd / "runs" / "resume").glob("*/ddpg-A_*/checkpoint_*"))
 
 
-def _descendants(pid: int) -> list[int]:
-    """PIDs of every process below ``pid`` (from /proc; Linux)."""
-    children: dict[int, list[int]] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
-            except (OSError, ValueError, IndexError):
-                continue
-            children.setdefault(ppid, []).append(int(entry))
-    out, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            out.append(child)
-            todo.append(child)
-    return out
-
-
-def _kill_tree(proc: subprocess.Popen) -> None:
-    """SIGKILL the CLI, then every process it had started (its local Ray), by PID."""
-    family = _descendants(proc.pid)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    for pid in family:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-
-
 def _episode_steps(client, exp_name):
     exp = client.get_experiment_by_name(exp_name)
     runs = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
@@ -95,7 +64,7 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
         assert _checkpoints(tmp_path), "no checkpoint before the deadline"
     finally:
         if proc.poll() is None:
-            _kill_tree(proc)
+            kill_tree(proc)
         log.close()
 
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
