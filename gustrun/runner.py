@@ -157,6 +157,8 @@ def run_experiment(
     import logging
 
     logging.getLogger("ray.rllib").setLevel(logging.ERROR)  # "new API stack" notices per config
+    # Tiny trials checkpoint every iteration on purpose (resume); Tune's warning about it is noise.
+    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     import ray
 
     from gustrun.trainable import SCORE, GustTrial

@@ -126,3 +126,18 @@ def test_cli_check_lists_trials(tmp_path):
                          capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert "ok, 18 trials" in out.stdout
+
+
+def test_docs_list_every_field_of_the_file_format():
+    import dataclasses
+
+    from gustrun import schema as S
+
+    text = (ROOT / "docs" / "experiments.md").read_text()
+    for cls in (S.Experiment, S.EnvSpec, S.AlgorithmSpec, S.BudgetSpec, S.EnvRunnersSpec,
+                S.ResourcesSpec, S.CheckpointSpec, S.EvaluationSpec, S.TrackingSpec):
+        for f in dataclasses.fields(cls):
+            if f.name != "path" and not dataclasses.is_dataclass(f.type if not isinstance(f.type, str) else None):
+                if f.name in ("env", "budget", "env_runners", "resources", "checkpoint", "evaluation", "tracking"):
+                    continue  # the groups themselves
+                assert f"`{f.name}`" in text, f"{cls.__name__}.{f.name} missing from docs/experiments.md"
