@@ -43,16 +43,21 @@ def _trial_dirname(trial) -> str:
 
 
 def latest_grid_dir(experiment_root: str) -> Optional[str]:
-    """The newest Tune experiment directory under ``<storage>/<name>``, or None."""
-    if not os.path.isdir(experiment_root):
-        return None
-    candidates = sorted(
-        (d for d in os.listdir(experiment_root)
-         if os.path.isdir(os.path.join(experiment_root, d))),
-        reverse=True,
-    )
-    from ray import tune
+    """The newest Tune experiment directory under ``<storage>/<name>``, or None.
 
+    Works for local paths and for URIs Tune's storage accepts (s3://, gs://, ...)."""
+    import pyarrow.fs
+
+    if "://" in experiment_root:
+        fs, root = pyarrow.fs.FileSystem.from_uri(experiment_root)
+    else:
+        fs, root = pyarrow.fs.LocalFileSystem(), experiment_root
+    try:
+        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
+    except OSError:
+        return None
+    candidates = sorted((os.path.basename(i.path) for i in infos
+                         if i.type == pyarrow.fs.FileType.Directory), reverse=True)
     for d in candidates:
         path = os.path.join(experiment_root, d)
         if tune.Tuner.can_restore(path):
@@ -202,8 +207,8 @@ def run_experiment(
         started = time.time()
         results = tuner.fit()
         echo(f"gustwind: training took {time.time() - started:.1f} s")
-        failed = _after_training(exp, results, tracker, echo)
-        tracker.finish("FAILED" if failed else "FINISHED")
+        failed, unfinished = _after_training(exp, results, tracker, echo)
+        tracker.finish("FAILED" if failed else "KILLED" if unfinished else "FINISHED")
         experiment_id = tracker.experiment_id
     finally:
         tracking.set_active_tracker(None)
@@ -211,15 +216,16 @@ def run_experiment(
     if uri.startswith("sqlite:///"):
         echo(f"gustwind: see the runs with: mlflow ui --backend-store-uri {uri}  "
              f"(experiment {exp.experiment_name}, #/experiments/{experiment_id}/runs)")
-    return 1 if failed else 0
+    return 1 if (failed or unfinished) else 0
 
 
 def _after_training(exp: Experiment, results, tracker, echo) -> int:
-    """Evaluate each trial's best checkpoint and log it; returns the number of failed trials."""
+    """Evaluate each finished trial's best checkpoint and log it; returns the number of trials
+    that failed or did not finish."""
     from gustrun.evaluate import evaluate_checkpoint
     from gustrun.trainable import SCORE
 
-    failed = 0
+    failed = unfinished = 0
     rows = []
     for result in results:
         trial_id = result.metrics.get("trial_id") if result.metrics else None
@@ -229,6 +235,11 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
             rows.append((name, "FAILED", "", "", f"{result.path}/error.txt"))
             continue
         spec = result.config["trial"]
+        if not result.metrics.get("done", False):  # stopped early (Ctrl-C): --resume finishes it
+            unfinished += 1
+            rows.append((spec["trial"], "paused", str(result.metrics.get("episodes_total", "")),
+                         _fmt(result.metrics.get(SCORE)), "after --resume"))
+            continue
         best = None
         try:
             best = result.get_best_checkpoint(SCORE, "max")
@@ -262,7 +273,10 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
     echo(f"{'trial':<{width}}  status  episodes  return(100)  evaluation")
     for name, status, eps, ret, ev in rows:
         echo(f"{name:<{width}}  {status:<6}  {eps:>8}  {ret:>11}  {ev}")
-    return failed
+    if unfinished:
+        echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: gustwind train "
+             f"{exp.path} --resume")
+    return failed, unfinished
 
 
 def _fmt(v) -> str:

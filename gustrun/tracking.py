@@ -151,7 +151,7 @@ class Tracker:
         self.uri = uri
         self.client = MlflowClient(uri)
         self.experiment = experiment
-        self.grid_dir = os.path.abspath(grid_dir)
+        self.grid_dir = grid_dir if "://" in grid_dir else os.path.abspath(grid_dir)
         self.code_version = code_version()
         name = experiment.experiment_name
         found = self.client.get_experiment_by_name(name)
