@@ -68,13 +68,12 @@ from algos.ddpg.exploration import AdaptiveExplorationCallback, OUNoiseConnector
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 
-try:  # importing gustwind's pure constants is allowed (no physics behind them)
-    from gustwind import info_keys as _info_keys
+# gustwind.info_keys is pure constants (no physics behind them): the one gustwind import
+# algos may make. It gives the default info keys of the wind force and the fall flag.
+from gustwind import info_keys as _info_keys
 
-    _DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
-    _DEFAULT_FALL_KEY = _info_keys.FELL
-except ImportError:  # pragma: no cover - algos used without gustwind installed
-    _DEFAULT_WIND_KEY, _DEFAULT_FALL_KEY = "wind_force_n", "fell"
+_DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
+_DEFAULT_FALL_KEY = _info_keys.FELL
 
 #: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
 DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
