@@ -7,10 +7,10 @@
 - the ``algos.metrics.EPISODE_*`` names, each a mean over the episodes of the iteration's
   window (distance, fell, flight fraction, alternating steps, mean forward speed, mean wind
   force, and per-term reward sums under ``EPISODE_REWARD_TERM_PREFIX``);
-- three per-episode series (``reduce="item_series"``: every completed episode's value, in
+- per-episode series (``reduce="item_series"``: every completed episode's value, in
   order, cleared after each iteration and concatenated across env runners):
   :data:`EPISODE_RETURNS`, :data:`EPISODE_LENGTHS`, :data:`EPISODE_DISTANCES_M`,
-  :data:`EPISODE_FELLS`, so the
+  :data:`EPISODE_FELLS`, and :data:`EPISODE_FACTS` (a dict per episode), so the
   tracker can log raw per-episode curves at step = episode.
 
 RLlib hands ``on_episode_end`` the last chunk of an episode; the earlier chunks (an episode
@@ -42,6 +42,12 @@ EPISODE_LENGTHS = "episode_lengths"
 EPISODE_DISTANCES_M = "episode_distances_m"
 #: 1.0 where the episode ended in a fall, else 0.0.
 EPISODE_FELLS = "episode_fells"
+#: One dict per completed episode with everything above and the EPISODE_* facts under their
+#: algos.metrics names (keys FACT_RETURN, FACT_LENGTH, ...): exact per-iteration means can be
+#: taken from it (RLlib's windowed means over several sample() calls per iteration are not).
+EPISODE_FACTS = "episode_facts"
+FACT_RETURN = "return"
+FACT_LENGTH = "length"
 
 _DISTANCE_KEY = K.DISTANCE_M if K else "distance_m"
 _FELL_KEY = K.FELL if K else "fell"
@@ -94,11 +100,16 @@ class EpisodeMetricsCallback(RLlibCallback):
                 metrics_logger.log_value(metric, float(last[info_key]), reduce="mean", window=100)
         fell = float(bool(last.get(_FELL_KEY, False)))
         metrics_logger.log_value(EPISODE_FELLS, fell, reduce="item_series")
+        facts = {FACT_RETURN: ret, FACT_LENGTH: float(length), M.EPISODE_FELL: fell}
+        for info_key, metric in _LAST_INFO_FACTS:
+            if info_key in last:
+                facts[metric] = float(last[info_key])
         if _FELL_KEY in last:
             metrics_logger.log_value(M.EPISODE_FELL, fell, reduce="mean", window=100)
         winds = [float(i[_WIND_KEY]) for i in infos if _WIND_KEY in i]
         if winds:
-            metrics_logger.log_value(M.EPISODE_WIND_FORCE_N, float(np.mean(winds)),
+            facts[M.EPISODE_WIND_FORCE_N] = float(np.mean(winds))
+            metrics_logger.log_value(M.EPISODE_WIND_FORCE_N, facts[M.EPISODE_WIND_FORCE_N],
                                      reduce="mean", window=100)
         terms: dict[str, float] = {}
         for info in infos:
@@ -107,5 +118,7 @@ class EpisodeMetricsCallback(RLlibCallback):
                     name = key[len(_TERM_PREFIX):]
                     terms[name] = terms.get(name, 0.0) + float(value)
         for name, total in terms.items():
+            facts[M.EPISODE_REWARD_TERM_PREFIX + name] = total
             metrics_logger.log_value(M.EPISODE_REWARD_TERM_PREFIX + name, total,
                                      reduce="mean", window=100)
+        metrics_logger.log_value(EPISODE_FACTS, facts, reduce="item_series")

@@ -24,10 +24,9 @@ from ray import tune
 
 from algos import metrics as M
 from algos.episode_metrics import (
-    EPISODE_DISTANCES_M,
-    EPISODE_FELLS,
-    EPISODE_LENGTHS,
-    EPISODE_RETURNS,
+    EPISODE_FACTS,
+    FACT_LENGTH,
+    FACT_RETURN,
     EpisodeMetricsCallback,
 )
 
@@ -40,13 +39,14 @@ RETURN_WINDOW = 100
 #: File in every checkpoint with the trial's counters and spec (read by `gustwind evaluate`).
 STATE_FILE = "gustrun_trial.json"
 
-# Keys of result["tracked"]: the filtered metric set (step = episodes). Per-episode series:
+# The filtered metric set (step = episodes). Per-episode series: tracked name -> fact key.
 PER_EPISODE = {
-    "episode/return": EPISODE_RETURNS,
-    "episode/length": EPISODE_LENGTHS,
-    "episode/distance_m": EPISODE_DISTANCES_M,
+    "episode/return": FACT_RETURN,
+    "episode/length": FACT_LENGTH,
+    "episode/distance_m": M.EPISODE_DISTANCE_M,
 }
-#: env-runner means (algos.metrics names) -> tracked name.
+#: Per-episode facts (algos.metrics names), averaged over the iteration's episodes -> tracked
+#: name; exploration sigma is the env runners' own mean.
 ENV_FACTS = {
     M.EPISODE_DISTANCE_M: "env/distance_m",
     M.EPISODE_FELL: "env/fall_rate",
@@ -112,6 +112,20 @@ def _series(value) -> list:
     return [] if math.isnan(v) else [v]
 
 
+def _facts(value) -> list[dict]:
+    """The EPISODE_FACTS series as a list of dicts (RLlib unwraps a single item)."""
+    if isinstance(value, dict):
+        return [value]
+    if isinstance(value, (list, tuple)):
+        return [v for v in value if isinstance(v, dict)]
+    return []
+
+
+def _mean(values: list) -> float | None:
+    vals = [float(v) for v in values if _finite(v) is not None]
+    return sum(vals) / len(vals) if vals else None
+
+
 def _finite(value) -> float | None:
     try:
         v = float(value)
@@ -160,11 +174,12 @@ class GustTrial(tune.Trainable):
     def step(self):
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}
-        series = {name: _series(runners.get(key)) for name, key in PER_EPISODE.items()}
-        fells = _series(runners.get(EPISODE_FELLS))
+        facts = _facts(runners.get(EPISODE_FACTS))
+        series = {name: [float(f.get(key, float("nan"))) for f in facts]
+                  for name, key in PER_EPISODE.items()}
         first = self.episodes + 1
-        self.episodes += len(series["episode/return"])
-        self.falls += int(sum(fells))
+        self.episodes += len(facts)
+        self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.returns.extend(series["episode/return"])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
         self.env_steps += int(_finite(runners.get("num_env_steps_sampled")) or 0)
@@ -176,20 +191,19 @@ class GustTrial(tune.Trainable):
             "train/env_steps": self.env_steps,
             "train/falls": self.falls,
         }
-        if series["episode/return"]:
-            rets = series["episode/return"]
-            tracked["train/episode_return_iter_mean"] = sum(rets) / len(rets)
-            lens = series["episode/length"]
-            tracked["train/episode_length_mean"] = sum(lens) / max(1, len(lens))
+        if facts:
+            tracked["train/episode_return_iter_mean"] = _mean(series["episode/return"])
+            tracked["train/episode_length_mean"] = _mean(series["episode/length"])
         for key, name in ENV_FACTS.items():
-            v = _finite(runners.get(key))
+            v = _mean([f[key] for f in facts if key in f])
+            if v is None and key == M.EXPLORATION_SIGMA:
+                v = _finite(runners.get(key))
             if v is not None:
                 tracked[name] = v
-        for key, value in runners.items():
-            if isinstance(key, str) and key.startswith(M.EPISODE_REWARD_TERM_PREFIX):
-                v = _finite(value)
-                if v is not None:
-                    tracked["reward_term/" + key[len(M.EPISODE_REWARD_TERM_PREFIX):]] = v
+        terms = sorted({k for f in facts for k in f if k.startswith(M.EPISODE_REWARD_TERM_PREFIX)})
+        for key in terms:
+            tracked["reward_term/" + key[len(M.EPISODE_REWARD_TERM_PREFIX):]] = _mean(
+                [f[key] for f in facts if key in f])
         her = _finite(result.get(M.HER_RELABELED_TRANSITIONS))
         if her is not None:
             tracked["her/relabeled_transitions"] = her

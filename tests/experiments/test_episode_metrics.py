@@ -4,9 +4,10 @@ import numpy as np
 
 from algos import metrics as M
 from algos.episode_metrics import (
-    EPISODE_DISTANCES_M, EPISODE_FELLS, EPISODE_LENGTHS, EPISODE_RETURNS, EpisodeMetricsCallback,
+    EPISODE_DISTANCES_M, EPISODE_FACTS, EPISODE_FELLS, EPISODE_LENGTHS, EPISODE_RETURNS,
+    FACT_LENGTH, FACT_RETURN, EpisodeMetricsCallback,
 )
-from gustrun.trainable import _series
+from gustrun.trainable import _facts, _series
 
 EPISODE_STEPS = 7
 
@@ -37,7 +38,7 @@ def test_episodes_longer_than_a_fragment_are_counted_whole():
               .env_runners(num_env_runners=0, rollout_fragment_length=3)
               .callbacks(callbacks_class=[EpisodeMetricsCallback]))
     runner = SingleAgentEnvRunner(config=config)
-    returns, lengths, distances, fells, terms = [], [], [], [], []
+    returns, lengths, distances, fells, terms, facts = [], [], [], [], [], []
     for _ in range(10):  # 30 steps: 4 whole episodes, each cut into 3-step chunks
         runner.sample(num_timesteps=3, random_actions=True)
         m = runner.get_metrics()
@@ -45,6 +46,7 @@ def test_episodes_longer_than_a_fragment_are_counted_whole():
         lengths += _series(m.get(EPISODE_LENGTHS).peek() if m.get(EPISODE_LENGTHS) else None)
         distances += _series(m.get(EPISODE_DISTANCES_M).peek() if m.get(EPISODE_DISTANCES_M) else None)
         fells += _series(m.get(EPISODE_FELLS).peek() if m.get(EPISODE_FELLS) else None)
+        facts += _facts(m.get(EPISODE_FACTS).peek() if m.get(EPISODE_FACTS) else None)
         key = M.EPISODE_REWARD_TERM_PREFIX + "step"
         if key in m and np.isfinite(m[key].peek()):
             terms.append(m[key].peek())
@@ -57,6 +59,19 @@ def test_episodes_longer_than_a_fragment_are_counted_whole():
     assert fells == [1.0] * 4
     # per-term sums cover every step exactly once (no chunk's first info counted twice)
     assert np.allclose(terms, sum(range(1, EPISODE_STEPS + 1)))
+    assert len(facts) == 4
+    for f in facts:
+        assert f[FACT_RETURN] == expected_return and f[FACT_LENGTH] == EPISODE_STEPS
+        assert f[M.EPISODE_REWARD_TERM_PREFIX + "step"] == sum(range(1, EPISODE_STEPS + 1))
+        assert f[M.EPISODE_REWARD_TERM_PREFIX + "alive"] == 0.5 * EPISODE_STEPS
+        assert f[M.EPISODE_FELL] == 1.0 and np.isclose(f[M.EPISODE_WIND_FORCE_N], 0.2)
+        assert np.isclose(f[M.EPISODE_DISTANCE_M], 0.1 * EPISODE_STEPS)
+
+
+def test_facts_reads_rllib_item_series_of_dicts():
+    assert _facts([{"a": 1}, {"b": 2}]) == [{"a": 1}, {"b": 2}]
+    assert _facts({"a": 1}) == [{"a": 1}]  # RLlib unwraps a single item
+    assert _facts(float("nan")) == [] and _facts(None) == []
 
 
 def test_series_reads_rllib_item_series_results():

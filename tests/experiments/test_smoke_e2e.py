@@ -70,6 +70,17 @@ def test_metrics_are_a_filtered_set_stepped_by_episode(smoke_run):
                                                                     "train/episode_return_mean_100")}
         last = max(mean)
         assert mean[last] == pytest.approx(returns[max(0, last - 100):last].mean())
+        # the reward terms' per-episode sums add up to the episode returns (exact iteration means)
+        per_iter = {m.step: m.value for m in client.get_metric_history(
+            run.info.run_id, "train/episode_return_iter_mean")}
+        term_sums = {}
+        for key in keys:
+            if key.startswith("reward_term/"):
+                for m in client.get_metric_history(run.info.run_id, key):
+                    term_sums[m.step] = term_sums.get(m.step, 0.0) + m.value
+        assert term_sums and set(term_sums) == set(per_iter)
+        for step, value in per_iter.items():
+            assert term_sums[step] == pytest.approx(value, rel=1e-6, abs=1e-6), (algo, step)
         lengths = [m.value for m in client.get_metric_history(run.info.run_id, "episode/length")]
         assert all(1 <= n <= 400 for n in lengths)
     assert "explore/sigma" in runs["ddpg"].data.metrics
