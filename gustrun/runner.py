@@ -28,6 +28,8 @@ from gustrun.schema import Experiment
 
 #: Default directory for Tune's experiment state and checkpoints (relative to the cwd).
 DEFAULT_STORAGE = "runs"
+#: Suffix of the Tune directory of a --local run (its grid is the file's `local:` one).
+LOCAL_SUFFIX = "-local"
 
 
 class RunError(RuntimeError):
@@ -42,7 +44,7 @@ def _trial_dirname(trial) -> str:
     return f"{trial.config['trial']['trial']}_{trial.trial_id}"
 
 
-def latest_grid_dir(experiment_root: str) -> Optional[str]:
+def latest_grid_dir(experiment_root: str, *, local: Optional[bool] = None) -> Optional[str]:
     """The newest Tune experiment directory under ``<storage>/<name>``, or None.
 
     Works for local paths and for URIs Tune's storage accepts (s3://, gs://, ...)."""
@@ -58,6 +60,8 @@ def latest_grid_dir(experiment_root: str) -> Optional[str]:
         return None
     candidates = sorted((os.path.basename(i.path) for i in infos
                          if i.type == pyarrow.fs.FileType.Directory), reverse=True)
+    if local is not None:  # a --local run and a full run of one file are different grids
+        candidates = [d for d in candidates if d.endswith(LOCAL_SUFFIX) == local]
     for d in candidates:
         path = os.path.join(experiment_root, d)
         if tune.Tuner.can_restore(path):
@@ -145,12 +149,12 @@ def run_experiment(
         storage_root = os.path.abspath(storage_root)
     experiment_root = os.path.join(storage_root, exp.name)
     if resume:
-        grid_dir = latest_grid_dir(experiment_root)
+        grid_dir = latest_grid_dir(experiment_root, local=local)
         if grid_dir is None:
-            raise RunError(f"--resume: no experiment to resume under {experiment_root}; "
-                           f"run without --resume to start one")
+            raise RunError(f"--resume: no {'--local ' if local else ''}run of {exp.name} to resume "
+                           f"under {experiment_root}; run without --resume to start one")
     else:
-        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + (LOCAL_SUFFIX if local else "")
         grid_dir = os.path.join(experiment_root, stamp)
 
     trials = exp.trials()
