@@ -172,7 +172,11 @@ def run_experiment(
 
     from gustrun.trainable import SCORE, GustTrial
 
-    echo("gustwind: " + connect_ray(exp, local=local, address=address, echo=echo))
+    where = connect_ray(exp, local=local, address=address, echo=echo)
+    echo("gustwind: " + where)
+    if where.startswith("attached") and uri.startswith(("sqlite:", "file:")):
+        echo(f"gustwind: warning: tracking to {uri} on the driver's disk; inside a `ray job "
+             f"submit` job that directory goes away with the job: pass --tracking-uri http://...")
     try:
         check_resources(exp)
         tracker = tracking.Tracker(uri, exp, grid_dir, resume=resume)
