@@ -17,11 +17,20 @@ What is RLlib's and what is ours:
   through ``to_dict()`` (``tune.Tuner(config.algo_class, param_space=config)``) comes back
   as the same class and keeps that relaxed check.
 - Networks, losses, target updates, the entropy temperature: RLlib's, untouched.
+- Replay (``flat_replay``, default on): the same flat numpy buffer as DDPG
+  (``algos.replay.HERTransitionReplayBuffer``, uniform, with the same HER rule), whose
+  ready batches go straight to RLlib's SAC Learner (``GustSAC._flat_replay_training_step``,
+  DQN's loop otherwise). Same buffer as DDPG = fairer comparison, and about 1.6x the env
+  steps/s of RLlib's episode-buffer path on Pendulum here (4.2 vs 2.6 on a loaded 2-core
+  machine, one run; most of what is left is RLlib's SAC update itself). ``flat_replay:
+  false`` runs RLlib's own buffers (with ``her``: algos.replay.her_episode_buffer, by
+  dotted path; with ``prioritized_replay``: RLlib's prioritized one).
 
 Choices where the paper is silent (it gives no SAC hyper-parameters):
 
-- Uniform replay (``EpisodeReplayBuffer``), as DDPG uses, not RLlib's default prioritized
-  buffer; ``prioritized_replay=True`` switches RLlib's prioritized one back on.
+- Uniform replay, as DDPG uses, not RLlib's default prioritized buffer.
+- ``updates_per_step`` (1.0) and ``rollout_fragment_length`` (64): DDPG's names and
+  defaults, so both make the same number of updates per env step.
 - RLlib's SAC builds the actor and the critic from one ``model_config``
   (``fcnet_hiddens``), so ``actor_hiddens`` and ``critic_hiddens`` must be equal. With
   ``[400, 300]`` the actor is obs -> 400 -> 300 -> (mean, log std); each of the twin
@@ -36,7 +45,25 @@ import importlib
 from dataclasses import dataclass, field
 from typing import Optional, Union
 
+import numpy as np
+
 from ray.rllib.algorithms.sac import SAC, SACConfig
+from ray.rllib.core.columns import Columns
+from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
+from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
+from ray.rllib.utils.metrics import (
+    ENV_RUNNER_RESULTS,
+    ENV_RUNNER_SAMPLING_TIMER,
+    LEARNER_RESULTS,
+    LEARNER_UPDATE_TIMER,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    REPLAY_BUFFER_ADD_DATA_TIMER,
+    REPLAY_BUFFER_SAMPLE_TIMER,
+    SYNCH_WORKER_WEIGHTS_TIMER,
+    TD_ERROR_KEY,
+    TIMERS,
+)
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from gustwind.info_keys import FELL
@@ -103,7 +130,11 @@ class SACSettings:
     rollout_fragment_length: int = 64
     """Env steps per sub-env an env runner samples per call (DDPG's default)."""
     prioritized_replay: bool = False
-    """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin)."""
+    """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin);
+    needs flat_replay: false."""
+    flat_replay: bool = True
+    """Replay from DDPG's flat numpy buffer (algos.replay.HERTransitionReplayBuffer, with the
+    same HER rule) and hand the learner ready batches; false = RLlib's episode buffers."""
 
     def __post_init__(self):
         if list(self.actor_hiddens) != list(self.critic_hiddens):
@@ -129,6 +160,10 @@ class SACSettings:
             raise ValueError(f"grad_clip={self.grad_clip}: must be > 0 or null (off)")
         if self.her_window < 0:
             raise ValueError(f"her_window={self.her_window}: must be >= 0")
+        if self.prioritized_replay and self.flat_replay:
+            raise ValueError(
+                "prioritized_replay=True needs flat_replay=False (the flat buffer is uniform)"
+            )
         if self.updates_per_step <= 0:
             raise ValueError(f"updates_per_step={self.updates_per_step}: must be > 0")
         if self.rollout_fragment_length < 1:
@@ -151,6 +186,10 @@ class GustSACConfig(SACConfig):
         super().__init__(algo_class=algo_class or GustSAC)
         #: Gradient updates per sampled env step; None leaves training_intensity alone.
         self.updates_per_step = None
+        #: Replay from the flat numpy buffer (GustSAC.training_step's own loop).
+        self.flat_replay = False
+        #: HER settings of the flat buffer: her, her_window, her_bonus, fall_info_key.
+        self.flat_replay_her = {}
 
     def validate(self) -> None:
         if self.updates_per_step is not None and not self.in_evaluation:
@@ -196,13 +235,102 @@ class GustSAC(SAC):
     def get_default_config(cls) -> GustSACConfig:
         return GustSACConfig()
 
+    def setup(self, config) -> None:
+        super().setup(config)
+        self._flat_buffer = None
+        if self.config.flat_replay:
+            from algos.replay import HERTransitionReplayBuffer
+
+            her = dict(self.config.flat_replay_her)
+            seed = self.config.seed
+            self._flat_buffer = HERTransitionReplayBuffer(
+                int(self.config.replay_buffer_config["capacity"]),
+                # Its own stream, derived from the run's seed (None: fresh entropy).
+                rng=np.random.default_rng(None if seed is None else [int(seed), 0x5AC]),
+                her=bool(her.get("her", False)),
+                her_window=int(her.get("her_window", 20)),
+                her_bonus=float(her.get("her_bonus", 10.0)),
+                fall_info_key=her.get("fall_info_key", FELL),
+            )
+            self._updates_owed = 0.0
+
     def training_step(self) -> None:
-        super().training_step()
-        num_relabeled = getattr(self.local_replay_buffer, "num_relabeled", None)
+        if self._flat_buffer is not None:
+            self._flat_replay_training_step()
+            buffer = self._flat_buffer
+        else:
+            super().training_step()
+            buffer = self.local_replay_buffer
+        num_relabeled = getattr(buffer, "num_relabeled", None)
         if num_relabeled is not None:
             self.metrics.log_value(
                 HER_RELABELED_TRANSITIONS, int(num_relabeled), reduce="max"
             )
+
+
+    def _flat_replay_training_step(self) -> None:
+        """DQN's new-stack training_step with the flat buffer: sample, store, update, sync.
+
+        The learner gets ready numpy batches (obs, actions, rewards, next obs,
+        terminateds, n_step = 1, weights = 1), so RLlib's SAC losses, networks and target
+        updates run unchanged while the episode-buffer sampling and the learner connector
+        over 256 one-step episodes per update (most of an RLlib SAC step's time here) are
+        skipped. Exactly ``updates_per_step`` updates per sampled env step on average.
+        """
+        cfg = self.config
+        with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
+            episodes, env_runner_results = synchronous_parallel_sample(
+                worker_set=self.env_runner_group,
+                concat=True,
+                sample_timeout_s=cfg.sample_timeout_s,
+                _uses_new_env_runners=True,
+                _return_metrics=True,
+            )
+        self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
+        with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
+            added = self._flat_buffer.add_episodes(episodes)
+
+        sampled_lifetime = self.metrics.peek(
+            (ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0
+        )
+        if sampled_lifetime < cfg.num_steps_sampled_before_learning_starts:
+            return
+        self._updates_owed += added * float(cfg.updates_per_step or 1.0)
+        num_updates = int(self._updates_owed)
+        self._updates_owed -= num_updates
+        batch_size = int(cfg.total_train_batch_size)
+        for _ in range(num_updates):
+            with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
+                arrays = self._flat_buffer.sample(batch_size)
+                sample = SampleBatch(
+                    {
+                        Columns.OBS: arrays["obs"],
+                        Columns.ACTIONS: arrays["actions"],
+                        Columns.REWARDS: arrays["rewards"],
+                        Columns.NEXT_OBS: arrays["next_obs"],
+                        Columns.TERMINATEDS: arrays["terminateds"],
+                        "n_step": np.ones(batch_size, np.float32),
+                        "weights": np.ones(batch_size, np.float32),
+                    }
+                )
+                # A MultiAgentBatch of numpy arrays is what the Learner turns into tensors.
+                batch = MultiAgentBatch({DEFAULT_MODULE_ID: sample}, env_steps=batch_size)
+            with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
+                learner_results = self.learner_group.update(
+                    batch=batch,
+                    timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
+                )
+                for result in learner_results:
+                    for module_results in result.values():
+                        if isinstance(module_results, dict):
+                            module_results.pop(TD_ERROR_KEY, None)
+                self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
+        if num_updates:
+            with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
+                self.env_runner_group.sync_weights(
+                    from_worker_or_learner_group=self.learner_group,
+                    inference_only=True,
+                )
 
 
 def her_buffer_type(prioritized: bool = False) -> str:
@@ -248,7 +376,7 @@ def make_config(**settings) -> GustSACConfig:
             "type": "EpisodeReplayBuffer",
             "capacity": int(s.replay_buffer_capacity),
         }
-    if s.her:
+    if s.her and not s.flat_replay:
         replay_buffer_config.update(
             type=her_buffer_type(prioritized=s.prioritized_replay),
             her_window=int(s.her_window),
@@ -277,6 +405,13 @@ def make_config(**settings) -> GustSACConfig:
         twin_q=s.twin_q,
     )
     config.updates_per_step = float(s.updates_per_step)
+    config.flat_replay = bool(s.flat_replay)
+    config.flat_replay_her = {
+        "her": bool(s.her),
+        "her_window": int(s.her_window),
+        "her_bonus": float(s.her_bonus),
+        "fall_info_key": s.fall_info_key,
+    }
     config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
     # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
     # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.

@@ -12,6 +12,7 @@ from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.registry import build_algorithm_config
 from algos.replay.her import her_relabel_rewards
 from algos.sac import GustSAC, GustSACConfig, make_config
+from algos.replay import HERTransitionReplayBuffer
 from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer
 from algos.sac.sac import HER_BUFFER_TYPE, HER_PRIORITIZED_BUFFER_TYPE
 
@@ -41,13 +42,22 @@ def test_registry_and_errors_name_the_setting():
         make_config(actor_hiddens=[64], critic_hiddens=[32])
     with pytest.raises(ValueError, match="gamma"):
         make_config(gamma=1.5)
-    # The HER switch gives the dotted path, which RLlib's own validate would reject.
-    her_config = make_config(her=True, her_window=5, her_bonus=2.0)
+    with pytest.raises(ValueError, match="flat_replay"):
+        make_config(prioritized_replay=True)
+    flat = make_config(her=True, her_window=5)
+    assert flat.flat_replay and flat.flat_replay_her["her_window"] == 5
+    # Tune's to_dict() round trip keeps the flat-replay settings.
+    again = GustSAC.get_default_config().update_from_dict(flat.to_dict())
+    assert again.flat_replay and again.flat_replay_her == flat.flat_replay_her
+    assert again.updates_per_step == 1.0
+    # With RLlib's episode buffers the HER switch gives the dotted path, which RLlib's
+    # own validate would reject.
+    her_config = make_config(her=True, her_window=5, her_bonus=2.0, flat_replay=False)
     assert her_config.replay_buffer_config["type"] == HER_BUFFER_TYPE
     her_config.environment("Pendulum-v1")
     her_config.validate()
     assert her_config.replay_buffer_config["type"] == HER_BUFFER_TYPE  # put back
-    prio = make_config(her=True, prioritized_replay=True).replay_buffer_config
+    prio = make_config(her=True, prioritized_replay=True, flat_replay=False).replay_buffer_config
     assert prio["type"] == HER_PRIORITIZED_BUFFER_TYPE and prio["alpha"] == 0.6
 
 
@@ -125,21 +135,28 @@ def _tiny(config):
 
 
 @pytest.mark.slow
-def test_sac_with_her_trains_and_counts_relabels(ray_local):
+@pytest.mark.parametrize("flat_replay", [True, False])
+def test_sac_with_her_trains_and_counts_relabels(ray_local, flat_replay):
     config = _tiny(
         make_config(
             her=True, her_window=20, actor_hiddens=[16], critic_hiddens=[16],
             train_batch_size=32, num_steps_sampled_before_learning_starts=50,
             replay_buffer_capacity=2000, updates_per_step=1.0 / 8, rollout_fragment_length=25,
+            flat_replay=flat_replay,
         )
     )
     algo = config.build_algo()
     try:
         for _ in range(2):
             result = algo.train()
-        assert isinstance(algo.local_replay_buffer, HEREpisodeReplayBuffer)
+        if flat_replay:
+            buffer = algo._flat_buffer
+            assert isinstance(buffer, HERTransitionReplayBuffer) and buffer.her
+        else:
+            buffer = algo.local_replay_buffer
+            assert isinstance(buffer, HEREpisodeReplayBuffer)
         # 25-step episodes that fall: 5 relabeled per episode.
-        assert result[HER_RELABELED_TRANSITIONS] == algo.local_replay_buffer.num_relabeled
+        assert result[HER_RELABELED_TRANSITIONS] == buffer.num_relabeled
         assert result[HER_RELABELED_TRANSITIONS] >= 5 * 4
         assert "qf_loss" in result["learners"]["default_policy"]
         # updates_per_step = 1/8: 3 updates per 25-step fragment once learning started.
@@ -159,7 +176,7 @@ def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
         make_config(
             her=True, actor_hiddens=[16], critic_hiddens=[16], train_batch_size=32,
             num_steps_sampled_before_learning_starts=50, replay_buffer_capacity=2000,
-            updates_per_step=1.0 / 8, rollout_fragment_length=25,
+            updates_per_step=1.0 / 8, rollout_fragment_length=25, flat_replay=False,
         )
     )
     tuner = tune.Tuner(
