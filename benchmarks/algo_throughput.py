@@ -1,9 +1,10 @@
 """Training throughput (env steps/s) of SAC and A3C beside DDPG's, same env, one run.
 
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/algo_throughput.py \
-        [--env biped|pendulum] [--steps 1000] [--algos ddpg,sac,a3c] [--threads 1]
+        [--env biped|pendulum] [--steps 1000] [--algos ddpg,sac,sac-rllib,a3c] [--threads 1]
 
-Each algorithm runs Algorithm.train() on the same env in this one process's local Ray
+Each algorithm (``sac`` = the default flat-replay SAC, ``sac-rllib`` = SAC on RLlib's own
+episode buffers) runs Algorithm.train() on the same env in this one process's local Ray
 (2 CPUs), one after the other, with its make_config defaults (the paper's 400-300 nets,
 batch 256, 1 gradient update per env step for DDPG and SAC; A3C: one update per 20-step
 fragment) except the warm-up, set to the same ``--warmup`` env steps for DDPG and SAC.
@@ -45,10 +46,14 @@ def _config(algo: str, env: str, env_config: dict, warmup: int, seed: int):
 
         config = make_config(num_steps_sampled_before_learning_starts=warmup)
         config.env_runners(num_env_runners=0)
-    elif algo == "sac":
+    elif algo in ("sac", "sac-rllib"):
         from algos.sac import make_config
 
-        config = make_config(num_steps_sampled_before_learning_starts=warmup)
+        # "sac": flat replay (DDPG's buffer) feeding RLlib's SAC learner, the default;
+        # "sac-rllib": RLlib's own episode replay buffer path.
+        config = make_config(
+            num_steps_sampled_before_learning_starts=warmup, flat_replay=(algo == "sac")
+        )
         config.env_runners(num_env_runners=0)
     elif algo == "a3c":
         from algos.a3c import make_config
@@ -56,7 +61,9 @@ def _config(algo: str, env: str, env_config: dict, warmup: int, seed: int):
         config = make_config()
         config.env_runners(num_env_runners=2, num_cpus_per_env_runner=0.5)
     else:
-        raise ValueError(f"--algos: unknown algorithm {algo!r}; choose ddpg, sac, a3c")
+        raise ValueError(
+            f"--algos: unknown algorithm {algo!r}; choose ddpg, sac, sac-rllib, a3c"
+        )
     return config.environment(env, env_config=env_config).debugging(seed=seed)
 
 
@@ -114,7 +121,7 @@ def main() -> None:
     p.add_argument("--wind-level", type=int, default=3, help="biped only")
     p.add_argument("--steps", type=int, default=1000, help="timed env steps per algorithm")
     p.add_argument("--warmup", type=int, default=1000, help="DDPG/SAC learning-starts steps")
-    p.add_argument("--algos", default="ddpg,sac,a3c")
+    p.add_argument("--algos", default="ddpg,sac,sac-rllib,a3c")
     p.add_argument("--threads", type=int, default=1, help="torch.set_num_threads (driver)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
@@ -137,10 +144,10 @@ def main() -> None:
           f"torch threads {args.threads}, {platform.processor() or platform.machine()}, "
           f"timed {args.steps} env steps each")
     base = next((r["env_steps_per_s"] for r in rows if r["algo"] == "ddpg"), None)
-    print(f"{'algo':6} {'runners':>7} {'env steps/s':>12} {'updates/s':>10} {'vs DDPG':>8}")
+    print(f"{'algo':9} {'runners':>7} {'env steps/s':>12} {'updates/s':>10} {'vs DDPG':>8}")
     for r in rows:
         ratio = f"{r['env_steps_per_s'] / base:8.2f}" if base else "       -"
-        print(f"{r['algo']:6} {r['num_env_runners']:7d} {r['env_steps_per_s']:12.1f} "
+        print(f"{r['algo']:9} {r['num_env_runners']:7d} {r['env_steps_per_s']:12.1f} "
               f"{r['updates_per_s']:10.1f} {ratio}")
 
 
