@@ -15,7 +15,8 @@ import collections
 import numpy as np
 
 from gustwind import info_keys as K
-from gustwind.env import GustyBipedEnv
+from gustwind.env import OBS_FIELDS, GustyBipedEnv
+from gustwind.urdf import JOINT_NAMES
 from gustrun.evaluate import find_checkpoint, load_policy
 
 STEP_LENGTH_S = 0.025
@@ -57,17 +58,19 @@ def main():
                     terms[k[len(K.REWARD_TERM_PREFIX):]] += v
             done = term or trunc
         terms_total.update(terms)
+        q = obs[OBS_FIELDS["joint_angles_rad"]]
+        worst = JOINT_NAMES[int(np.argmax(np.abs(q)))]
         row = dict(steps=n, fell=bool(info[K.FELL]), reason=info[K.TERMINATION_REASON],
                    dist=info[K.DISTANCE_M], speed=info[K.DISTANCE_M] / (n * STEP_LENGTH_S),
                    peak_v=peak_v, max_abs_y=max_y,
                    ground_share=1.0 - info[K.EPISODE_FLIGHT_FRACTION],
-                   alt=info[K.EPISODE_ALTERNATING_STEPS], ret=ret)
+                   alt=info[K.EPISODE_ALTERNATING_STEPS], ret=ret, worst=worst)
         row["walks"] = walking_verdict(row)
         rows.append(row)
         print(f"  ep {i}: steps {n:3d} {row['reason']:<10} dist {row['dist']:+.3f} m  speed "
               f"{row['speed']:+.3f} m/s (peak {peak_v:.2f})  max|y| {max_y:.3f}  ground "
               f"{row['ground_share']:.2f}  alt {row['alt']:2d}  return {ret:8.2f}  "
-              f"walks {row['walks']}")
+              f"walks {row['walks']}  largest joint at end {worst} {np.degrees(np.abs(q).max()):.0f} deg")
     a = lambda k: np.mean([r[k] for r in rows])
     print(f"summary: survival {1 - a('fell'):.0%}  steps {a('steps'):.1f}  distance {a('dist'):+.3f} m"
           f"  speed {a('speed'):+.3f} m/s  ground share {a('ground_share'):.3f}  alt steps "
