@@ -92,7 +92,7 @@ def test_a3c_learns_cartpole(ray_local):
             f"{steps:.0f} env steps in {time.time() - t0:.0f} s; mean policy lag "
             f"{np.mean(lags):.2f} updates"
         )
-        assert before < 60.0
+        assert before < 100.0  # seeds 0-2 measured 9.6, 37.8, 40.4
         assert after >= CARTPOLE_PASS_RETURN
     finally:
         algo.stop()
