@@ -8,7 +8,9 @@ EnvRunnerGroup, warms it up, then times rounds in which all N runners sample
 --steps-per-runner steps in parallel, and prints env steps/s and the ratio to N = 1.
 Ideal scaling is ratio = N while N <= free cores; this machine has 2 cores. The 1-minute
 load average is printed with each row: with other work on the machine, more runners also
-win a larger share of the cores, so read the ratios together with it.
+win a larger share of the cores, so read the ratios together with it. Steps per
+CPU-second (the runners' own process CPU time) is printed too: if it stays flat as N grows,
+sampling itself has no per-runner overhead and throughput scales with the cores it gets.
 
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/sampling_scaling.py
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/sampling_scaling.py --env Pendulum-v1 --algo ppo
@@ -82,16 +84,21 @@ def measure(args, num_runners: int) -> dict:
     steps = args.steps_per_runner
 
     def sample(runner):
+        # CPU time of the runner's process too: with other work on the machine, wall-clock
+        # throughput measures the share of the cores the runners got, CPU time the cost.
+        cpu0 = time.process_time()
         episodes = runner.sample(num_timesteps=steps, explore=True)
-        return sum(len(e) for e in episodes)
+        return sum(len(e) for e in episodes), time.process_time() - cpu0
 
     try:
         group.foreach_env_runner(sample, local_env_runner=False)  # warm-up: imports, first resets
-        times, counts = [], []
+        times, counts, cpu = [], [], []
         for _ in range(args.rounds):
             t0 = time.perf_counter()
-            counts.append(sum(group.foreach_env_runner(sample, local_env_runner=False)))
+            per_runner = group.foreach_env_runner(sample, local_env_runner=False)
             times.append(time.perf_counter() - t0)
+            counts.append(sum(n for n, _ in per_runner))
+            cpu.append(sum(c for _, c in per_runner))
     finally:
         group.stop()
     return {
@@ -99,6 +106,7 @@ def measure(args, num_runners: int) -> dict:
         "env_steps": sum(counts),
         "seconds": sum(times),
         "steps_per_s": sum(counts) / sum(times),
+        "steps_per_cpu_s": sum(counts) / max(sum(cpu), 1e-9),
         # Other processes on the machine take cores too; the 1-minute load says how many.
         "load_avg_1min": os.getloadavg()[0],
     }
@@ -128,7 +136,10 @@ def main() -> None:
             base = results[0]["steps_per_s"]
             print(f"  {n:3d} env runners: {r['steps_per_s']:8.1f} env steps/s "
                   f"({r['env_steps']} steps in {r['seconds']:.1f} s)  ratio to 1 runner: {r['steps_per_s'] / base:.2f}x "
-                  f"(ideal {min(n, cores) / min(counts[0], cores):.0f}x)  load avg {r['load_avg_1min']:.1f}", flush=True)
+                  f"(ideal {min(n, cores) / min(counts[0], cores):.0f}x)  "
+                  f"{r['steps_per_cpu_s']:.1f} steps per CPU-second "
+                  f"({r['steps_per_cpu_s'] / results[0]['steps_per_cpu_s']:.2f}x of 1 runner's)  "
+                  f"load avg {r['load_avg_1min']:.1f}", flush=True)
     finally:
         ray.shutdown()
     if len(results) > 1:
