@@ -102,8 +102,8 @@ class SACSettings:
     """Transitions per gradient step."""
     replay_buffer_capacity: int = 1_000_000
     """Replay buffer size, env steps."""
-    num_steps_sampled_before_learning_starts: int = 1500
-    """Env steps collected before the first update (RLlib's SAC default)."""
+    num_steps_sampled_before_learning_starts: int = 1000
+    """Env steps collected before the first update (DDPG's default)."""
     grad_clip: Optional[float] = 1.0
     """Clip each optimizer's gradient global norm to this (MathWorks: 1); None = off."""
     her: bool = False
