@@ -107,9 +107,9 @@ class ActuatorConfig:
     needs ~4-8 rad/s at the hip; the curve then caps power at 0.45 x 10 / 4 = 1.1 W a joint."""
     actuator_update_substeps: int = 1
     """The torque-speed curve's force limit is re-evaluated every this many physics substeps
-    from the joint speeds then. 1 (every substep) follows the curve; coarser updates are
-    cheaper but leave joints at rest unbraked between updates (docs/env.md: at 5 a coasting
-    joint brakes 4x slower, at 20 (once a control step) speeds oscillate step to step)."""
+    from the joint speeds then. 1 (every substep) follows the curve; coarser updates leave
+    joints at rest unbraked between updates (docs/env.md: at 5 a coasting joint brakes 4x
+    slower, at 20 (once a control step) speeds oscillate) and measured no faster overall."""
 
 
 @dataclass(frozen=True)
