@@ -21,8 +21,9 @@ What is RLlib's and what is ours:
   (``algos.replay.HERTransitionReplayBuffer``, uniform, with the same HER rule), whose
   ready batches go straight to RLlib's SAC Learner (``GustSAC._flat_replay_training_step``,
   DQN's loop otherwise). Same buffer as DDPG = fairer comparison, and about 1.6x the env
-  steps/s of RLlib's episode-buffer path on Pendulum here (4.2 vs 2.6 on a loaded 2-core
-  machine, one run; most of what is left is RLlib's SAC update itself). ``flat_replay:
+  steps/s of RLlib's episode-buffer path (biped, 400-300, batch 256, 1 update/step:
+  8.1 vs 5.0, DDPG 35.1, benchmarks/algo_throughput.py on a shared 2-core machine; most
+  of what is left is RLlib's SAC update itself). ``flat_replay:
   false`` runs RLlib's own buffers (with ``her``: algos.replay.her_episode_buffer, by
   dotted path; with ``prioritized_replay``: RLlib's prioritized one).
 
