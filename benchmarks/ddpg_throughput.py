@@ -9,8 +9,9 @@
 (b) updates/s of a bare PyTorch loop doing the same update (same network classes,
     optimizers, clipping, soft targets, batch 256) on a fixed batch: the floor.
 
-Both run in this one process with torch.set_num_threads(--threads); (b) is measured before
-and after (a) and averaged. Prints both and the ratio (a)/(b) (goal >= 0.8).
+Both run in this one process with torch.set_num_threads(--threads), alternating in short
+blocks (so load from other processes hits both alike); prints both rates by wall-clock
+and per CPU-second of this process, and the ratios (a)/(b) (goal >= 0.8).
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ import time
 import numpy as np
 
 
-def bare_updates_per_s(obs_dim: int, act_dim: int, batch: int, seconds: float, seed: int = 0) -> float:
+def make_bare_update(obs_dim: int, act_dim: int, batch: int, seed: int = 0):
     """The same DDPG update as DDPGTorchLearner.update_from_arrays, written plainly."""
     import torch
 
@@ -61,55 +62,37 @@ def bare_updates_per_s(obs_dim: int, act_dim: int, batch: int, seconds: float, s
 
     for _ in range(20):
         update()
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        update()
-        n += 1
-    return n / (time.perf_counter() - t0)
+    return update
 
 
-def rllib_env_steps_per_s(batch: int, measure_steps: int, num_envs: int, seed: int = 0) -> dict:
+def make_rllib_algo(batch: int, num_envs: int, block_steps: int, seed: int = 0):
     from algos.ddpg import make_config
 
     config = (
         make_config(train_batch_size=batch, updates_per_step=1.0, num_steps_sampled_before_learning_starts=1000)
         .environment("Pendulum-v1")
         .env_runners(num_env_runners=0, num_envs_per_env_runner=num_envs)
+        .reporting(min_sample_timesteps_per_iteration=block_steps)
         .debugging(seed=seed)
     )
     algo = config.build_algo()
-    try:
-        # warm-up: fill past learning-starts and run one iteration with updates
-        for _ in range(2):
-            r = algo.train()
-        steps0 = r["env_runners"]["num_env_steps_sampled_lifetime"]
-        upd0 = r["learners"]["__all_modules__"]["num_updates_lifetime"]
-        t0 = time.perf_counter()
-        while True:
-            r = algo.train()
-            steps = r["env_runners"]["num_env_steps_sampled_lifetime"]
-            if steps - steps0 >= measure_steps:
-                break
-        dt = time.perf_counter() - t0
-        upd = r["learners"]["__all_modules__"]["num_updates_lifetime"]
-        timers = r.get("timers", {})
-    finally:
-        algo.stop()
-    return {
-        "env_steps": steps - steps0,
-        "updates": upd - upd0,
-        "seconds": dt,
-        "env_steps_per_s": (steps - steps0) / dt,
-        "timers_s": {k: round(float(v), 4) for k, v in timers.items() if isinstance(v, (int, float))},
-    }
+    # warm-up: fill past learning-starts and run iterations with updates
+    while algo.train()["env_runners"]["num_env_steps_sampled_lifetime"] < 1000 + 2 * block_steps:
+        pass
+    return algo
+
+
+def _counters(result):
+    return (result["env_runners"]["num_env_steps_sampled_lifetime"],
+            result["learners"]["__all_modules__"]["num_updates_lifetime"])
 
 
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for (a) and (b)")
     p.add_argument("--batch", type=int, default=256)
-    p.add_argument("--steps", type=int, default=3000, help="env steps timed in (a)")
-    p.add_argument("--bare-seconds", type=float, default=20.0)
+    p.add_argument("--blocks", type=int, default=8, help="alternating (a)/(b) measurement blocks")
+    p.add_argument("--block-steps", type=int, default=256, help="env steps of (a) per block")
     p.add_argument("--num-envs", type=int, default=1, help="sub-envs of the env runner in (a)")
     args = p.parse_args()
 
@@ -122,16 +105,40 @@ def main() -> None:
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
 
-    b1 = bare_updates_per_s(obs_dim, act_dim, args.batch, args.bare_seconds)
-    a = rllib_env_steps_per_s(args.batch, args.steps, args.num_envs)
-    b2 = bare_updates_per_s(obs_dim, act_dim, args.batch, args.bare_seconds)
-    b = (b1 + b2) / 2
+    bare = make_bare_update(obs_dim, act_dim, args.batch)
+    algo = make_rllib_algo(args.batch, args.num_envs, args.block_steps)
+    # (a) and (b) alternate in short blocks so that load from other processes on a shared
+    # machine hits both alike; wall-clock and this process's CPU time are both summed.
+    a_wall = a_cpu = b_wall = b_cpu = 0.0
+    a_steps = a_updates = b_updates = 0
+    steps0, upd0 = _counters(algo.train())
+    for _ in range(args.blocks):
+        w, c = time.perf_counter(), time.process_time()
+        result = algo.train()
+        a_wall += time.perf_counter() - w
+        a_cpu += time.process_time() - c
+        steps, upd = _counters(result)
+        a_steps, a_updates = steps - steps0, upd - upd0
+        n = args.block_steps
+        w, c = time.perf_counter(), time.process_time()
+        for _ in range(n):
+            bare()
+        b_wall += time.perf_counter() - w
+        b_cpu += time.process_time() - c
+        b_updates += n
+    timers = {k: round(float(v), 4) for k, v in result.get("timers", {}).items()
+              if isinstance(v, (int, float))}
+    algo.stop()
+    a_rate, b_rate = a_steps / a_wall, b_updates / b_wall
+    a_rate_cpu, b_rate_cpu = a_steps / a_cpu, b_updates / b_cpu
     print(json.dumps({"torch_threads": torch.get_num_threads(), "batch": args.batch,
-                      "num_envs_per_env_runner": args.num_envs, "rllib": a}, indent=1))
-    print(f"(b) bare PyTorch DDPG updates/s:            {b:8.1f}   (before {b1:.1f}, after {b2:.1f})")
-    print(f"(a) RLlib DDPG env steps/s (1 update/step): {a['env_steps_per_s']:8.1f}   "
-          f"({a['updates']} updates in {a['env_steps']} env steps)")
-    print(f"ratio (a)/(b): {a['env_steps_per_s'] / b:.3f}   (goal >= 0.8)")
+                      "num_envs_per_env_runner": args.num_envs, "blocks": args.blocks,
+                      "rllib_env_steps": a_steps, "rllib_updates": a_updates,
+                      "last_iteration_timers_s": timers}, indent=1))
+    print(f"(b) bare PyTorch DDPG updates/s:            {b_rate:8.1f} wall   {b_rate_cpu:8.1f} per CPU-s")
+    print(f"(a) RLlib DDPG env steps/s (1 update/step): {a_rate:8.1f} wall   {a_rate_cpu:8.1f} per CPU-s"
+          f"   ({a_updates} updates in {a_steps} env steps)")
+    print(f"ratio (a)/(b): {a_rate / b_rate:.3f} wall, {a_rate_cpu / b_rate_cpu:.3f} CPU   (goal >= 0.8)")
     ray.shutdown()
 
 
