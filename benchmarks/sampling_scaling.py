@@ -11,6 +11,8 @@ load average is printed with each row: with other work on the machine, more runn
 win a larger share of the cores, so read the ratios together with it. Steps per
 CPU-second (the runners' own process CPU time) is printed too: if it stays flat as N grows,
 sampling itself has no per-runner overhead and throughput scales with the cores it gets.
+As a control, N plain busy-loop processes are run right after each row: the cores they get
+together are the ceiling any speed-up could reach on the machine at that moment.
 
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/sampling_scaling.py
     flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/sampling_scaling.py --env Pendulum-v1 --algo ppo
@@ -43,6 +45,29 @@ def _parse() -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="also print the results as one JSON line")
     return p.parse_args()
+
+
+def _burn(seconds: float, out) -> None:
+    t0, c0 = time.perf_counter(), time.process_time()
+    while time.perf_counter() - t0 < seconds:
+        pass
+    out.put(time.process_time() - c0)
+
+
+def cores_available(processes: int, seconds: float = 2.0) -> float:
+    """Cores that `processes` plain busy-loop processes get together right now (the control:
+    on a machine shared with other work, the ceiling any sampling speed-up can reach)."""
+    import multiprocessing as mp
+
+    out = mp.Queue()
+    procs = [mp.Process(target=_burn, args=(seconds, out)) for _ in range(processes)]
+    t0 = time.perf_counter()
+    for p in procs:
+        p.start()
+    cpu = sum(out.get() for _ in procs)
+    for p in procs:
+        p.join()
+    return cpu / (time.perf_counter() - t0)
 
 
 def _config(args, num_runners: int):
@@ -132,6 +157,7 @@ def main() -> None:
     try:
         for n in counts:
             r = measure(args, n)
+            r["control_cores"] = cores_available(n)
             results.append(r)
             base = results[0]["steps_per_s"]
             print(f"  {n:3d} env runners: {r['steps_per_s']:8.1f} env steps/s "
@@ -139,7 +165,8 @@ def main() -> None:
                   f"(ideal {min(n, cores) / min(counts[0], cores):.0f}x)  "
                   f"{r['steps_per_cpu_s']:.1f} steps per CPU-second "
                   f"({r['steps_per_cpu_s'] / results[0]['steps_per_cpu_s']:.2f}x of 1 runner's)  "
-                  f"load avg {r['load_avg_1min']:.1f}", flush=True)
+                  f"load avg {r['load_avg_1min']:.1f}; control: {n} busy processes got "
+                  f"{r['control_cores']:.2f} cores", flush=True)
     finally:
         ray.shutdown()
     if len(results) > 1:
