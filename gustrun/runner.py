@@ -85,9 +85,7 @@ def connect_ray(exp: Experiment, *, local: bool, address: Optional[str], echo: C
 
 def check_resources(exp: Experiment) -> None:
     """Each method's trial must fit the cluster, or Tune would wait forever (gustrun.resources)."""
-    import ray
-
-    from gustrun.resources import TrialResources, alive_node_resources, check_trial_fits
+    from gustrun.resources import TrialResources, check_trial_fits, cluster_capacity
     from gustrun.trainable import build_rllib_config
 
     seen = set()
@@ -96,8 +94,10 @@ def check_resources(exp: Experiment) -> None:
             continue
         seen.add(trial.method.label)
         needs = TrialResources.from_algorithm_config(build_rllib_config(trial.spec()))
+        # Count what an autoscaler can still add (a GPU group at 0 nodes, KubeRay's one pod).
+        totals, nodes = cluster_capacity()
         try:
-            check_trial_fits(needs, ray.cluster_resources(), nodes=alive_node_resources())
+            check_trial_fits(needs, totals, nodes=nodes)
         except ValueError as e:
             where = trial.method.where
             raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}") from None

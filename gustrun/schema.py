@@ -80,7 +80,8 @@ class AlgorithmSpec:
     env_runners: Optional[dict[str, Any]] = None
     """Overrides of the top-level env_runners group for this algorithm (e.g. A3C needs >= 1)."""
     resources: Optional[dict[str, Any]] = None
-    """Overrides of resources.num_cpus_for_main_process for this algorithm."""
+    """Overrides of the per-trial resources fields (num_cpus_for_main_process and the
+    learner fields) for this algorithm."""
 
 
 @dataclass
@@ -106,6 +107,12 @@ class EnvRunnersSpec:
     """Vectorised env copies per runner."""
     num_cpus_per_env_runner: float = 1.0
     """CPUs reserved per remote env runner."""
+    restart_failed_env_runners: bool = True
+    """Restart a remote env runner whose process died and keep training (fault tolerance)."""
+    max_num_env_runner_restarts: int = 1000
+    """Most restarts of any one env runner before the trial fails."""
+    ignore_env_runner_failures: bool = False
+    """Train on with the surviving env runners instead of restarting the failed one."""
 
 
 @dataclass
@@ -113,11 +120,24 @@ class ResourcesSpec:
     """Ray resources per trial and for the whole experiment."""
 
     num_cpus_for_main_process: float = 1.0
-    """CPUs reserved for each trial's main process (which also runs the learner)."""
+    """CPUs reserved for each trial's main process (which also runs the learner when
+    num_learners is 0)."""
+    num_learners: int = 0
+    """Remote learner actors per trial (RLlib config.learners); 0 = learn in the main process."""
+    num_cpus_per_learner: float = 1.0
+    """CPUs reserved per remote learner (ignored when num_learners is 0)."""
+    num_gpus_per_learner: float = 0.0
+    """GPUs per learner; > 0 puts the networks' updates on a GPU node (with num_learners 0, on
+    the main process's node)."""
     max_concurrent_trials: Optional[int] = None
     """Most trials running at once; null = as many as the cluster fits."""
     local_num_cpus: Optional[int] = None
     """CPUs of the fresh local Ray started by --local (null = all of this machine's)."""
+
+
+#: ResourcesSpec fields that apply to each trial (and that an algorithm entry may override).
+PER_TRIAL_RESOURCES = ("num_cpus_for_main_process", "num_learners", "num_cpus_per_learner",
+                       "num_gpus_per_learner")
 
 
 @dataclass
@@ -195,10 +215,10 @@ class Experiment:
                 if algo.label and variant:
                     label = f"{algo.label}-{variant}"
                 runners = dataclasses.replace(self.env_runners, **(algo.env_runners or {}))
-                main_cpus = float((algo.resources or {}).get(
-                    "num_cpus_for_main_process", self.resources.num_cpus_for_main_process))
+                resources = {key: (algo.resources or {}).get(key, getattr(self.resources, key))
+                             for key in PER_TRIAL_RESOURCES}
                 out.append(Method(label, algo.name, variant, reward, settings, runners,
-                                  main_cpus, f"algorithms[{i}]"))
+                                  resources, f"algorithms[{i}]"))
         return out
 
     def trials(self) -> list["Trial"]:
@@ -219,7 +239,7 @@ class Method:
     reward: str
     settings: dict
     env_runners: EnvRunnersSpec
-    num_cpus_for_main_process: float
+    resources: dict  # the PER_TRIAL_RESOURCES fields, with this algorithm's overrides
     where: str  # the YAML field it came from, for errors
 
 
@@ -257,7 +277,7 @@ class Trial:
             "algorithm_settings": dict(self.method.settings),
             "budget": dataclasses.asdict(e.budget),
             "env_runners": dataclasses.asdict(self.method.env_runners),
-            "resources": {"num_cpus_for_main_process": self.method.num_cpus_for_main_process},
+            "resources": dict(self.method.resources),
             "checkpoint": dataclasses.asdict(e.checkpoint),
             "evaluation": dataclasses.asdict(e.evaluation),
             "tracking": dataclasses.asdict(e.tracking),
@@ -431,8 +451,9 @@ def _check_semantics(exp: Experiment, err) -> None:
             _build(EnvRunnersSpec, algo.env_runners, f"{where}.env_runners", err)
         if algo.resources is not None:
             for key, value in algo.resources.items():
-                if key != "num_cpus_for_main_process":
-                    err(f"{where}.resources.{key}", "unknown field; allowed here: num_cpus_for_main_process")
+                if key not in PER_TRIAL_RESOURCES:
+                    err(f"{where}.resources.{key}",
+                        f"unknown field; allowed here: {', '.join(PER_TRIAL_RESOURCES)}")
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                     err(f"{where}.resources.{key}", f"expected a number >= 0, got {value!r}")
         if algo.variants is not None:
@@ -469,6 +490,14 @@ def _check_semantics(exp: Experiment, err) -> None:
             err(f"{pre}.num_envs_per_env_runner", f"must be >= 1, got {r.num_envs_per_env_runner}")
         if r.num_cpus_per_env_runner < 0:
             err(f"{pre}.num_cpus_per_env_runner", f"must be >= 0, got {r.num_cpus_per_env_runner}")
+        if r.max_num_env_runner_restarts < 0:
+            err(f"{pre}.max_num_env_runner_restarts", f"must be >= 0, got {r.max_num_env_runner_restarts}")
+        pre = f"{m.where}.resources" if exp.algorithms[int(m.where[11:-1])].resources else "resources"
+        if m.resources["num_learners"] < 0:
+            err(f"{pre}.num_learners", f"must be >= 0, got {m.resources['num_learners']}")
+        for key in ("num_cpus_per_learner", "num_gpus_per_learner"):
+            if m.resources[key] < 0:
+                err(f"{pre}.{key}", f"must be >= 0, got {m.resources[key]}")
     if b.iteration_env_steps is not None and b.iteration_env_steps < 1:
         err("budget.iteration_env_steps", f"must be >= 1 or null, got {b.iteration_env_steps}")
     res = exp.resources

@@ -82,7 +82,18 @@ def build_rllib_config(spec: dict):
         num_envs_per_env_runner=int(r["num_envs_per_env_runner"]),
         num_cpus_per_env_runner=r["num_cpus_per_env_runner"],
     )
-    config.resources(num_cpus_for_main_process=spec["resources"]["num_cpus_for_main_process"])
+    config.fault_tolerance(
+        restart_failed_env_runners=bool(r["restart_failed_env_runners"]),
+        max_num_env_runner_restarts=int(r["max_num_env_runner_restarts"]),
+        ignore_env_runner_failures=bool(r["ignore_env_runner_failures"]),
+    )
+    res = spec["resources"]
+    config.resources(num_cpus_for_main_process=res["num_cpus_for_main_process"])
+    config.learners(
+        num_learners=int(res["num_learners"]),
+        num_cpus_per_learner=res["num_cpus_per_learner"],
+        num_gpus_per_learner=res["num_gpus_per_learner"],
+    )
     config.debugging(seed=int(spec["seed"]))
     reporting: dict[str, Any] = {"metrics_num_episodes_for_smoothing": RETURN_WINDOW}
     if spec["budget"].get("iteration_env_steps"):

@@ -50,6 +50,27 @@ def test_variants_are_reward_plus_ddpg_switches(tmp_path):
     assert spec["env"]["reward"] == "reshaped"
 
 
+def test_scaling_and_fault_tolerance_settings_reach_the_rllib_config(tmp_path):
+    """Runners, learners, GPUs and runner restarts come from the YAML, per algorithm too."""
+    from gustrun.trainable import build_rllib_config
+
+    text = GOOD.replace("{name: sac, reward: standard}",
+                        "{name: sac, reward: standard, resources: {num_gpus_per_learner: 0.5}}")
+    text += textwrap.dedent("""
+        env_runners: {num_env_runners: 3, num_envs_per_env_runner: 2, ignore_env_runner_failures: true}
+        resources: {num_learners: 1, num_cpus_per_learner: 2}
+        """)
+    exp = load_experiment(write(tmp_path, text))
+    ddpg = next(t for t in exp.trials() if t.method.label == "ddpg-A")
+    sac = next(t for t in exp.trials() if t.method.label == "sac")
+    config = build_rllib_config(ddpg.spec())
+    assert (config.num_env_runners, config.num_envs_per_env_runner) == (3, 2)
+    assert config.ignore_env_runner_failures is True and config.restart_failed_env_runners is True
+    assert (config.num_learners, config.num_cpus_per_learner, config.num_gpus_per_learner) == (1, 2, 0)
+    sac_config = build_rllib_config(sac.spec())
+    assert (sac_config.num_learners, sac_config.num_gpus_per_learner) == (1, 0.5)
+
+
 def test_paper_grid_is_the_papers():
     exp = load_experiment(str(ROOT / "experiments" / "paper.yaml"))
     labels = [m.label for m in exp.methods()]
@@ -95,6 +116,10 @@ BAD = [
      "algorithms[0].settings", "actor_hiden"),
     ("unknown env setting", GOOD.replace("reward: reshaped}", "reward: reshaped, settings: {max_torque: 1}}"),
      "env.settings", "max_torque"),
+    ("unknown per-algorithm resource", GOOD.replace("{name: sac, reward: standard}",
+                                                    "{name: sac, reward: standard, resources: {gpus: 1}}"),
+     "algorithms[1].resources.gpus", "num_gpus_per_learner"),
+    ("negative learners", GOOD + "resources: {num_learners: -1}\n", "resources.num_learners", ">= 0"),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
     ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
 ]
