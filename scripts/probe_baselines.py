@@ -81,14 +81,10 @@ def main():
         return np.clip(1.5 * (nominal - q) / tmax, -1, 1).astype(np.float32)
     summary("PD stand (1.5 N m/rad to the initial crouch)", run(env, stand, args.episodes, args.seed))
     gait = ScriptedGait(nominal, tmax, GaitConfig())
-    def scripted(o):
-        if o[31:41].any() == 0 and gait.t > 0 and False:
-            pass
-        return gait(o)
     rows = []
     for i in range(args.episodes):
-        gait.reset()
-        rows += run(env, scripted, 1, args.seed + i)
+        gait.reset()  # the gait is open-loop in time: restart its clock each episode
+        rows += run(env, gait, 1, args.seed + i)
     summary("scripted stepping gait (gustwind.sanity)", rows)
 
 
