@@ -13,6 +13,7 @@ metric steps (= episodes, the paper's x-axis) continue where the checkpoint left
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -23,6 +24,7 @@ from typing import Any
 from ray import tune
 
 from algos import metrics as M
+from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec
 from algos.episode_metrics import (
     EPISODE_FACTS,
     FACT_LENGTH,
@@ -76,7 +78,9 @@ def build_rllib_config(spec: dict):
     env_config = {"wind_level": spec["wind_level"], "reward": spec["env"]["reward"],
                   **spec["env"]["settings"]}
     config.environment(ENV_NAME, env_config=env_config)
-    r = spec["env_runners"]
+    # A spec stored by an older gustwind (a trial being resumed) may lack newer fields: they
+    # take the schema's defaults, as they would in a file that leaves them out.
+    r = {**dataclasses.asdict(EnvRunnersSpec()), **spec["env_runners"]}
     config.env_runners(
         num_env_runners=int(r["num_env_runners"]),
         num_envs_per_env_runner=int(r["num_envs_per_env_runner"]),
@@ -87,7 +91,7 @@ def build_rllib_config(spec: dict):
         max_num_env_runner_restarts=int(r["max_num_env_runner_restarts"]),
         ignore_env_runner_failures=bool(r["ignore_env_runner_failures"]),
     )
-    res = spec["resources"]
+    res = {key: spec["resources"].get(key, getattr(ResourcesSpec(), key)) for key in PER_TRIAL_RESOURCES}
     config.resources(num_cpus_for_main_process=res["num_cpus_for_main_process"])
     config.learners(
         num_learners=int(res["num_learners"]),

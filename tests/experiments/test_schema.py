@@ -166,3 +166,16 @@ def test_docs_list_every_field_of_the_file_format():
                 if f.name in ("env", "budget", "env_runners", "resources", "checkpoint", "evaluation", "tracking"):
                     continue  # the groups themselves
                 assert f"`{f.name}`" in text, f"{cls.__name__}.{f.name} missing from docs/experiments.md"
+
+
+def test_a_spec_stored_before_newer_fields_existed_still_builds(tmp_path):
+    """--resume reads the trial spec Tune stored; fields added since then take their defaults."""
+    from gustrun.trainable import build_rllib_config
+
+    spec = load_experiment(write(tmp_path, GOOD)).trials()[0].spec()
+    for key in ("restart_failed_env_runners", "max_num_env_runner_restarts", "ignore_env_runner_failures"):
+        del spec["env_runners"][key]
+    spec["resources"] = {"num_cpus_for_main_process": 0.5}
+    config = build_rllib_config(spec)
+    assert config.restart_failed_env_runners is True and config.num_learners == 0
+    assert config.num_cpus_for_main_process == 0.5
