@@ -5,8 +5,8 @@ range; each node has its own short temp dir (Unix socket paths must stay under 1
 All commands of the cluster run with the same RAY_AUTH_MODE=token and one random token
 in RAY_AUTH_TOKEN, so nothing reads or writes ~/.ray/auth_token. Teardown signals the
 `ray start` processes by PID (SIGTERM makes `ray start --block` stop its own node's
-processes), then kills whatever of their process groups is left, and never runs
-`ray stop` (which would end every Ray process on the machine, other people's too).
+processes), then kills whatever of their process groups is left, and never uses the Ray
+CLI's stop subcommand (which would end every Ray process on the machine, other people's too).
 """
 
 from __future__ import annotations
