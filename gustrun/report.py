@@ -5,9 +5,14 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
 
 - ``reward_curves_<method>.png`` (Figures 6-11): one panel per wind level; each seed's raw
   per-episode returns pale, its 100-episode running mean dark;
-- ``distance.png`` (Figure 12): distance walked in 10 s by the best checkpoint
-  (``eval/distance_m_mean``) against wind level, one line per method, mean over seeds with
-  the seeds' standard deviation as error bars and each seed as a dot;
+- ``distance.png`` (Figure 12): distance walked in 10 s (left) and survival rate (right) of
+  the best checkpoint against wind level, one line per method, mean over seeds with the
+  seeds' standard deviation as error bars and each seed as a dot. The levels are those the
+  checkpoints were tested at: ``eval/level<L>/...`` where the grid set
+  ``evaluation.wind_levels`` (trained at one level, tested at several), else each trial's
+  own level (``eval/...``, one grid per level as in the paper);
+- ``figure12.md``: the same numbers as a table, with the share of evaluation episodes that
+  are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed;
 - ``table3.md`` (Table 3): per method, the episode at which the ``window``-episode running
   mean return first reaches ``threshold`` (135) at wind level 3, mean and spread over seeds,
   and how many seeds reached it at all; the paper's figure beside it.
@@ -57,6 +62,28 @@ class RunData:
     returns: np.ndarray  # per-episode, index i = episode i + 1
     eval_distance_m: Optional[float] = None
     eval_survival: Optional[float] = None
+    #: tested level -> {"distance_m_mean": .., "survival_rate": .., ...} (``eval/level<L>/``)
+    eval_by_level: dict = field(default_factory=dict)
+
+    def tested(self) -> dict:
+        """Evaluation metrics by the level they were measured at (see the module doc)."""
+        if self.eval_by_level:
+            return self.eval_by_level
+        if self.eval_distance_m is None:
+            return {}
+        return {self.wind_level: {"distance_m_mean": self.eval_distance_m,
+                                  "survival_rate": self.eval_survival}}
+
+
+def eval_metrics_by_level(metrics: dict) -> dict:
+    """{level: {name: value}} from ``eval/level<L>/<name>`` metric keys."""
+    out: dict = defaultdict(dict)
+    for key, value in metrics.items():
+        if key.startswith("eval/level"):
+            level, _, name = key[len("eval/level"):].partition("/")
+            if level.isdigit() and name:
+                out[int(level)][name] = value
+    return dict(out)
 
 
 @dataclass
@@ -159,6 +186,7 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False):
             returns=_history(client, r.info.run_id, "episode/return"),
             eval_distance_m=r.data.metrics.get("eval/distance_m_mean"),
             eval_survival=r.data.metrics.get("eval/survival_rate"),
+            eval_by_level=eval_metrics_by_level(r.data.metrics),
         ))
     return exp.experiment_id, parent, data
 
@@ -198,38 +226,92 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[s
     return paths
 
 
-def plot_distance(runs: list[RunData], out_dir: str) -> Optional[str]:
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    any_data = False
+def _by_method_level(runs: list[RunData], name: str) -> dict:
+    """{method: {tested level: [value per seed]}} of one evaluation metric."""
+    out: dict = {}
     for method in _methods(runs):
         by_level = defaultdict(list)
         for r in runs:
-            if r.method == method and r.eval_distance_m is not None:
-                by_level[r.wind_level].append(r.eval_distance_m)
-        if not by_level:
-            continue
-        any_data = True
-        levels = sorted(by_level)
-        means = [np.mean(by_level[lv]) for lv in levels]
-        stds = [np.std(by_level[lv]) for lv in levels]
-        bar = ax.errorbar(levels, means, yerr=stds, marker="o", capsize=3,
-                          label=METHOD_TITLES.get(method, method))
-        for lv in levels:
-            ax.scatter([lv] * len(by_level[lv]), by_level[lv], s=8, alpha=0.4,
-                       color=bar[0].get_color())
-    if not any_data:
-        plt.close(fig)
+            if r.method != method:
+                continue
+            for level, values in r.tested().items():
+                v = values.get(name)
+                if v is not None and np.isfinite(v):
+                    by_level[level].append(float(v))
+        if by_level:
+            out[method] = dict(by_level)
+    return out
+
+
+def plot_distance(runs: list[RunData], out_dir: str) -> Optional[str]:
+    distance = _by_method_level(runs, "distance_m_mean")
+    if not distance:
         return None
-    ax.set_xlabel("wind level (Beaufort)")
+    survival = _by_method_level(runs, "survival_rate")
+    plt = _pyplot()
+    fig, (ax, ax_s) = plt.subplots(1, 2, figsize=(10, 4))
+    for method, by_level in distance.items():
+        levels = sorted(by_level)
+        bar = ax.errorbar(levels, [np.mean(by_level[lv]) for lv in levels],
+                          yerr=[np.std(by_level[lv]) for lv in levels], marker="o", capsize=3,
+                          label=METHOD_TITLES.get(method, method))
+        color = bar[0].get_color()
+        for lv in levels:
+            ax.scatter([lv] * len(by_level[lv]), by_level[lv], s=8, alpha=0.4, color=color)
+        surv = survival.get(method, {})
+        if surv:
+            ls = sorted(surv)
+            ax_s.errorbar(ls, [np.mean(surv[lv]) for lv in ls], yerr=[np.std(surv[lv]) for lv in ls],
+                          marker="o", capsize=3, color=color, label=METHOD_TITLES.get(method, method))
+    for a in (ax, ax_s):
+        a.set_xlabel("wind level (Beaufort)")
+        a.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
     ax.set_ylabel("distance walked in 10 s (m)")
-    ax.set_title("Best checkpoint, deterministic policy (mean +- std over seeds)")
+    ax.set_title("Best checkpoint, deterministic policy")
+    ax_s.set_ylabel("survival rate (10 s without a fall)")
+    ax_s.set_ylim(-0.05, 1.05)
+    ax_s.set_title("mean +- std over seeds")
     ax.legend(fontsize=7)
     fig.tight_layout()
     path = os.path.join(out_dir, "distance.png")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def figure12_markdown(runs: list[RunData]) -> Optional[str]:
+    """Figure 12's numbers per method and tested level, mean +- std over seeds."""
+    distance = _by_method_level(runs, "distance_m_mean")
+    if not distance:
+        return None
+    other = {name: _by_method_level(runs, name)
+             for name in ("survival_rate", "walking_rate", "speed_mps_mean")}
+
+    def cell(values, fmt):
+        if not values:
+            return "-"
+        return f"{fmt(np.mean(values))} +- {fmt(np.std(values))}" if len(values) > 1 else fmt(values[0])
+
+    m = lambda x: f"{x:.3f}"  # noqa: E731
+    pct = lambda x: f"{x:.0%}"  # noqa: E731
+    lines = [
+        "# Figure 12: the best checkpoint's test, by wind level",
+        "",
+        "Deterministic policy, seeded 10 s episodes; each cell is the mean +- std over seeds of "
+        "the per-seed means. Stable walking: `gustrun.evaluate.WALKING` (survives, a foot on "
+        "the ground >= 90 % of steps, >= 3 alternating steps, 0.05 m/s < mean speed <= "
+        "sqrt(0.5 g L), abs(y) <= 0.5 m).",
+        "",
+        "| Method | Wind level | Seeds | Distance in 10 s (m) | Survival | Stable walking | Speed (m/s) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for method, by_level in distance.items():
+        for level in sorted(by_level):
+            get = lambda name: other[name].get(method, {}).get(level, [])  # noqa: E731
+            lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | {len(by_level[level])} | "
+                         f"{cell(by_level[level], m)} | {cell(get('survival_rate'), pct)} | "
+                         f"{cell(get('walking_rate'), pct)} | {cell(get('speed_mps_mean'), m)} |")
+    return "\n".join(lines) + "\n"
 
 
 def table3(runs: list[RunData], threshold: float, window: int,
@@ -306,6 +388,12 @@ def make_report(
     dist = plot_distance(runs, out_dir)
     if dist:
         paths.append(dist)
+    fig12 = figure12_markdown(runs)
+    if fig12:
+        path = os.path.join(out_dir, "figure12.md")
+        with open(path, "w") as f:
+            f.write(fig12)
+        paths.append(path)
     rows = table3(runs, threshold, window)
     md = os.path.join(out_dir, "table3.md")
     with open(md, "w") as f:

@@ -256,15 +256,27 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
         candidates = [c for c in (best, result.checkpoint) if c is not None]
         ev = exp.evaluation
         summary = None
-        done = tracker.has_metric(trial_id, spec, "eval/distance_m_mean")
+        own_level = spec["wind_level"]
+        other_levels = [lv for lv in (ev.wind_levels or []) if lv != own_level]
+        # Evaluated already (an earlier run of this grid) unless levels were added since.
+        done = tracker.has_metric(trial_id, spec, "eval/distance_m_mean") and all(
+            tracker.has_metric(trial_id, spec, f"eval/level{lv}/distance_m_mean")
+            for lv in (ev.wind_levels or []))
         for checkpoint in candidates if (ev.episodes > 0 and not done) else []:
             try:
                 with tempfile.TemporaryDirectory() as tmp:
                     video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
-                    summary = evaluate_checkpoint(checkpoint.path, wind_level=spec["wind_level"],
+                    summary = evaluate_checkpoint(checkpoint.path, wind_level=own_level,
                                                   episodes=ev.episodes, seed=ev.seed, video=video)
                     step = int(result.metrics.get("episodes_total", 0))
-                    tracker.log_metrics(trial_id, spec, summary.metrics(), step)
+                    metrics = summary.metrics()
+                    if ev.wind_levels and own_level in ev.wind_levels:
+                        metrics.update(summary.metrics(f"eval/level{own_level}/"))
+                    for level in other_levels:
+                        at = evaluate_checkpoint(checkpoint.path, wind_level=level,
+                                                 episodes=ev.episodes, seed=ev.seed)
+                        metrics.update(at.metrics(f"eval/level{level}/"))
+                    tracker.log_metrics(trial_id, spec, metrics, step)
                     if video and os.path.exists(video):
                         tracker.log_artifacts(trial_id, spec, video, "evaluation")
                 tracker.log_artifacts(trial_id, spec, checkpoint.path,
@@ -276,7 +288,8 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
             _log_curve(tracker, trial_id, spec)
         rows.append((spec["trial"], "ok", str(result.metrics.get("episodes_total", "")),
                      _fmt(result.metrics.get(SCORE)),
-                     f"{summary.distance_mean_m:.2f} m, {summary.survival_rate:.0%} survived" if summary else "-"))
+                     f"{summary.distance_mean_m:.2f} m, {summary.survival_rate:.0%} survived, "
+                     f"{summary.walking_rate:.0%} walked" if summary else "-"))
     width = max(len(r[0]) for r in rows) if rows else 10
     echo(f"{'trial':<{width}}  status  episodes  return(100)  evaluation")
     for name, status, eps, ret, ev in rows:

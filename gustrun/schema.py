@@ -161,6 +161,9 @@ class EvaluationSpec:
     """Seed of the first evaluation episode (episode i uses seed + i)."""
     video: bool = True
     """Record one evaluation episode as an mp4 artifact."""
+    wind_levels: Optional[list[int]] = None
+    """Also test the best checkpoint at these Beaufort levels (Figure 12 from a grid trained at
+    one level); metrics ``eval/level<L>/...`` beside ``eval/...`` at the trial's own level."""
 
 
 @dataclass
@@ -511,6 +514,17 @@ def _check_semantics(exp: Experiment, err) -> None:
         err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
     if exp.evaluation.episodes < 0:
         err("evaluation.episodes", f"must be >= 0, got {exp.evaluation.episodes}")
+    if exp.evaluation.wind_levels is not None:
+        levels = exp.evaluation.wind_levels
+        if not isinstance(levels, list) or not levels:
+            err("evaluation.wind_levels", f"expected a non-empty list of Beaufort levels, e.g. "
+                                          f"[3, 4, 5, 6], got {levels!r}")
+        for i, level in enumerate(levels):
+            if isinstance(level, bool) or not isinstance(level, int) or not 0 <= level <= MAX_WIND_LEVEL:
+                err(f"evaluation.wind_levels[{i}]",
+                    f"Beaufort level must be an integer 0..{MAX_WIND_LEVEL}, got {level!r}")
+        if len(set(map(str, levels))) != len(levels):
+            err("evaluation.wind_levels", f"duplicate levels in {levels}")
 
 
 def check_component_settings(exp: Experiment, err=None) -> None:

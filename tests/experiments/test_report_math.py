@@ -36,3 +36,27 @@ def test_table3_rows_mean_and_spread_over_seeds():
     md = table3_markdown(rows, 135.0, 100)
     assert "| proposed method (D) | 2 | 2/2 | 215 | 25 | 190 | 240 | 2269 |" in md
     assert "| SAC | 1 | 0/1 | not reached |" in md
+
+
+def test_figure12_uses_the_tested_levels_and_spreads_over_seeds():
+    from gustrun.report import eval_metrics_by_level, figure12_markdown
+
+    metrics = {"eval/distance_m_mean": 0.5, "eval/level3/distance_m_mean": 0.5,
+               "eval/level3/survival_rate": 1.0, "eval/level5/distance_m_mean": 0.1,
+               "eval/level5/survival_rate": 0.0, "eval/level5/walking_rate": 0.0,
+               "eval/levelx/distance_m_mean": 9.0, "loss/critic": 1.0}
+    by_level = eval_metrics_by_level(metrics)
+    assert by_level == {3: {"distance_m_mean": 0.5, "survival_rate": 1.0},
+                        5: {"distance_m_mean": 0.1, "survival_rate": 0.0, "walking_rate": 0.0}}
+    empty = np.zeros(3)
+    # trained at 3, tested at 3 and 5 (two seeds); a grid trained per level (own level only)
+    runs = [RunData("a", "ddpg-D", 3, 0, empty, 0.5, 1.0, by_level),
+            RunData("b", "ddpg-D", 3, 1, empty, 0.3, 0.5,
+                    {3: {"distance_m_mean": 0.3, "survival_rate": 0.5},
+                     5: {"distance_m_mean": 0.3, "survival_rate": 0.2}}),
+            RunData("c", "sac", 4, 0, empty, 0.2, 0.9)]
+    md = figure12_markdown(runs)
+    assert "| proposed method (D) | 3 | 2 | 0.400 +- 0.100 | 75% +- 25% | - | - |" in md
+    assert "| proposed method (D) | 5 | 2 | 0.200 +- 0.100 | 10% +- 10% | 0% | - |" in md
+    assert "| SAC | 4 | 1 | 0.200 | 90% | - | - |" in md
+    assert figure12_markdown([RunData("d", "a3c", 3, 0, empty)]) is None

@@ -92,3 +92,17 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
     # the trial's checkpointed counters continued (Tune restored it, not a fresh start)
     state = json.loads(sorted(_checkpoints(tmp_path))[-1].joinpath("gustrun_trial.json").read_text())
     assert state["episodes"] >= BUDGET
+
+    # Levels added to `evaluation.wind_levels` since: a --resume of the finished grid tests the
+    # best checkpoint there, trains nothing more, and keeps the trial's own-level result.
+    (tmp_path / "resume.yaml").write_text(EXPERIMENT.replace(
+        "evaluation: {episodes: 1, video: false}",
+        "evaluation: {episodes: 1, video: false, wind_levels: [3, 6]}"))
+    out = gustwind("train", "resume.yaml", "--local", "--resume", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    run, again = _episode_steps(client, "resume")
+    assert again["episode/return"] == episodes
+    for level in (3, 6):
+        for name in ("distance_m_mean", "survival_rate", "walking_rate", "ground_share_mean"):
+            assert f"eval/level{level}/{name}" in run.data.metrics, (level, name)
+    assert run.data.metrics["eval/level3/distance_m_mean"] == run.data.metrics["eval/distance_m_mean"]

@@ -120,6 +120,10 @@ BAD = [
                                                     "{name: sac, reward: standard, resources: {gpus: 1}}"),
      "algorithms[1].resources.gpus", "num_gpus_per_learner"),
     ("negative learners", GOOD + "resources: {num_learners: -1}\n", "resources.num_learners", ">= 0"),
+    ("unknown evaluation level", GOOD + "evaluation: {wind_levels: [3, 14]}\n",
+     "evaluation.wind_levels[1]", "0..12"),
+    ("empty evaluation levels", GOOD + "evaluation: {wind_levels: []}\n", "evaluation.wind_levels",
+     "non-empty"),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
     ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
 ]
