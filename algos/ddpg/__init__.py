@@ -7,7 +7,7 @@ settings, with defaults (one home: DDPGConfig.__init__ / DDPGConfig.training doc
     actor_weight_decay=1e-5, critic_weight_decay=2e-4, gamma=0.99, tau=5e-3,
     train_batch_size=256, grad_clip=1.0, updates_per_step=1.0,
     replay_buffer_capacity=1_000_000, num_steps_sampled_before_learning_starts=1000,
-    store_buffer_in_checkpoints=False,
+    store_buffer_in_checkpoints=True,
     her=False, her_window=20, her_bonus=10.0, fall_info_key=gustwind.info_keys.FELL,
     adaptive_exploration=False, ou_theta=1.0, ou_sigma=0.1, ou_dt=0.025, ae_alpha=0.3,
     ae_force_threshold_n=0.35, wind_force_info_key=gustwind.info_keys.WIND_FORCE_N,

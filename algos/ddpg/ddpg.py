@@ -30,9 +30,11 @@ list and every EnvRunner instantiates each class and calls them in list order
 changes sigma is the ``adaptive_exploration`` switch.
 
 Checkpoints: the learner (networks, targets, optimizers) and env-runner state are saved
-by RLlib; the replay buffer only with ``store_buffer_in_checkpoints=True`` (1e6
-transitions of a 44-dim obs are ~0.4 GB). A restored run without it refills the buffer
-and keeps learning (learning-start is counted in lifetime env steps).
+by RLlib, and the filled part of the replay buffer too (``store_buffer_in_checkpoints``,
+default on: 100k transitions of the 44-dim obs are about 40 MB a checkpoint, 1e6 about
+0.4 GB). With it off a restored run refills an empty buffer and keeps learning
+(learning-start is counted in lifetime env steps), but its learning curve dips: the resumed
+runs of docs/results/PROGRESS.md section 4 lost ~100k transitions that way.
 
 Limits: 0 or 1 Learner (``num_learners``); env-to-module connectors that change
 observations are not seen by the buffer (it stores the env's raw observations).
@@ -115,7 +117,7 @@ class DDPGConfig(AlgorithmConfig):
         # --- replay ---
         self.replay_buffer_capacity = 1_000_000
         self.num_steps_sampled_before_learning_starts = 1000
-        self.store_buffer_in_checkpoints = False
+        self.store_buffer_in_checkpoints = True
         # --- modified HER (paper 2.3, Algorithm 1) ---
         self.her = False
         self.her_window = 20
@@ -178,7 +180,8 @@ class DDPGConfig(AlgorithmConfig):
             updates_per_step: Gradient updates per sampled env step (training intensity).
             replay_buffer_capacity: Transitions kept in the replay buffer.
             num_steps_sampled_before_learning_starts: Env steps before the first update.
-            store_buffer_in_checkpoints: Save the replay buffer with checkpoints.
+            store_buffer_in_checkpoints: Save the replay buffer with checkpoints (default on,
+                so a --resume continues with the experience it had).
             her: Modified HER on/off (paper 2.3).
             her_window: Steps before a fall stored without the bonus (paper: 20).
             her_bonus: Reward added to earlier steps of a fallen episode (paper: 10).

@@ -48,8 +48,9 @@ def test_ddpg_learns_pendulum(ray_local):
 def test_checkpoint_restore_continues_training(ray_local, tmp_path):
     from ray.rllib.algorithms.algorithm import Algorithm
 
+    # the default stores the replay buffer in checkpoints: the restored run has it back
     config = _pendulum(seed=1, num_steps_sampled_before_learning_starts=100, train_batch_size=32,
-                       store_buffer_in_checkpoints=True, her=True, actor_hiddens=[16], critic_hiddens=[16])
+                       her=True, actor_hiddens=[16], critic_hiddens=[16])
     algo = config.reporting(min_sample_timesteps_per_iteration=200).build_algo()
     try:
         algo.train()
