@@ -57,7 +57,8 @@ checkpoint:
   best: true
 
 evaluation:
-  episodes: 0                     # set to 10 with wind_levels [3, 4, 5, 6] before --resume
+  episodes: 10
+  wind_levels: [3, 4, 5, 6]       # Figure 12: the level-3 best checkpoints tested at 3-6
   video: false
 
 tracking:

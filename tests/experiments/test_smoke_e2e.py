@@ -130,8 +130,10 @@ def test_report_from_the_tracked_runs(smoke_run):
     assert out.returncode == 0, out.stderr[-2000:]
     report = cwd / "reports" / "smoke"
     for name in ("reward_curves_ddpg-D.png", "reward_curves_sac.png", "reward_curves_a3c.png",
-                 "distance.png", "table3.md"):
+                 "distance.png", "table3.md", "figure12.md"):
         assert (report / name).stat().st_size > 0, name
+    fig12 = (report / "figure12.md").read_text()
+    assert "| proposed method (D) | 3 | 1 |" in fig12 and "| A3C | 3 | 1 |" in fig12
     table = (report / "table3.md").read_text()
     rows = [ln for ln in table.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
     assert [r.split("|")[1].strip() for r in rows] == ["proposed method (D)", "SAC", "A3C"]
