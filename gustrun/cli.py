@@ -1,7 +1,7 @@
 """The ``gustwind`` command line: train, evaluate, report (and check a file without running).
 
     gustwind train FILE [--local] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
-    gustwind evaluate CHECKPOINT --wind-level L [--episodes N] [--video out.mp4] [--seed S]
+    gustwind evaluate CHECKPOINT --wind-level L [L ...] [--episodes N] [--video out.mp4] [--seed S]
     gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
     gustwind check FILE [--local]
 
@@ -34,7 +34,8 @@ def _parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="test a checkpoint: distance in 10 s, survival rate")
     e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
-    e.add_argument("--wind-level", type=int, required=True, help="Beaufort level 0..12")
+    e.add_argument("--wind-level", type=int, nargs="+", required=True,
+                   help="Beaufort level(s) 0..12; several give Figure 12's row for this checkpoint")
     e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
     e.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     e.add_argument("--video", help="write one episode as mp4 to this path")
@@ -89,15 +90,21 @@ def main(argv=None) -> int:
         if args.command == "evaluate":
             from gustrun.evaluate import CheckpointError, evaluate_checkpoint
 
-            try:
-                summary = evaluate_checkpoint(args.checkpoint, wind_level=args.wind_level,
-                                              episodes=args.episodes, seed=args.seed,
-                                              video=args.video, reward=args.reward)
-            except CheckpointError as e:
-                return _fail(str(e))
-            print("\n".join(summary.lines()))
-            if args.video:
-                print(f"video: {args.video}")
+            levels = args.wind_level
+            for level in levels:
+                video = args.video
+                if video and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
+                    stem, ext = os.path.splitext(video)
+                    video = f"{stem}_level{level}{ext or '.mp4'}"
+                try:
+                    summary = evaluate_checkpoint(args.checkpoint, wind_level=level,
+                                                  episodes=args.episodes, seed=args.seed,
+                                                  video=video, reward=args.reward)
+                except CheckpointError as e:
+                    return _fail(str(e))
+                print("\n".join(summary.lines()))
+                if video:
+                    print(f"video: {video}")
             return 0
         if args.command == "report":
             from gustrun.report import ReportError, make_report

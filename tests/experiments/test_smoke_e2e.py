@@ -112,9 +112,13 @@ def test_evaluate_a_checkpoint_through_the_cli(smoke_run, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "wind level 5: distance in 10 s" in out.stdout and "survival" in out.stdout
     assert video.stat().st_size > 1000
-    # a trial directory means its best checkpoint
-    out = gustwind("evaluate", str(trial_dirs[0]), "--wind-level", "3", "--episodes", "1", cwd=tmp_path)
+    # a trial directory means its best checkpoint; several levels give one summary each
+    out = gustwind("evaluate", str(trial_dirs[0]), "--wind-level", "3", "6", "--episodes", "1",
+                   cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
+    summaries = [ln for ln in out.stdout.splitlines() if ln.startswith("wind level ")]
+    assert [ln.split(":")[0] for ln in summaries] == ["wind level 3", "wind level 6"]
+    assert all("stable walking" in ln for ln in summaries)
 
 
 def test_evaluate_missing_checkpoint_is_one_line(tmp_path):
