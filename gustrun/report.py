@@ -64,6 +64,21 @@ class RunData:
     eval_survival: Optional[float] = None
     #: tested level -> {"distance_m_mean": .., "survival_rate": .., ...} (``eval/level<L>/``)
     eval_by_level: dict = field(default_factory=dict)
+    #: per training iteration: episodes so far, env steps so far, training seconds so far
+    iter_episodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iter_env_steps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iter_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
+        """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
+        if self.iter_episodes.size == 0:
+            return None, None
+        i = int(np.searchsorted(self.iter_episodes, episode))
+        if i >= self.iter_episodes.size:
+            return None, None
+        steps = float(self.iter_env_steps[i]) if i < self.iter_env_steps.size else None
+        secs = float(self.iter_seconds[i]) if i < self.iter_seconds.size else None
+        return steps, secs
 
     def tested(self) -> dict:
         """Evaluation metrics by the level they were measured at (see the module doc)."""
@@ -91,6 +106,14 @@ class Table3Row:
     method: str
     runs: int
     reached: list[int] = field(default_factory=list)
+    reached_env_steps: list[float] = field(default_factory=list)
+    reached_seconds: list[float] = field(default_factory=list)
+    #: per seed: best running mean (full windows, else over all episodes), episodes, env
+    #: steps and training seconds at the end
+    best_mean: list[float] = field(default_factory=list)
+    episodes: list[int] = field(default_factory=list)
+    env_steps: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
 
     @property
     def mean(self) -> float:
@@ -125,6 +148,15 @@ def episodes_to_threshold(returns: np.ndarray, threshold: float, window: int) ->
 def _history(client, run_id: str, key: str) -> np.ndarray:
     hist = sorted(client.get_metric_history(run_id, key), key=lambda m: m.step)
     return np.array([m.value for m in hist], dtype=float)
+
+
+def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
+    steps = sorted(client.get_metric_history(run_id, "train/env_steps"), key=lambda m: m.step)
+    secs = {m.step: m.value for m in client.get_metric_history(run_id, "time/total_s")}
+    episodes = np.array([m.step for m in steps], dtype=float)
+    return (episodes, np.array([m.value for m in steps], dtype=float),
+            np.array([secs.get(m.step, np.nan) for m in steps], dtype=float))
 
 
 def plot_run_curve(client, run_id: str, path: str, *, title: str = "") -> bool:
@@ -187,6 +219,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False):
             eval_distance_m=r.data.metrics.get("eval/distance_m_mean"),
             eval_survival=r.data.metrics.get("eval/survival_rate"),
             eval_by_level=eval_metrics_by_level(r.data.metrics),
+            **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
+                       _iteration_history(client, r.info.run_id))),
         ))
     return exp.experiment_id, parent, data
 
@@ -326,8 +360,30 @@ def table3(runs: list[RunData], threshold: float, window: int,
             hit = episodes_to_threshold(r.returns, threshold, window)
             if hit is not None:
                 row.reached.append(hit)
+                steps, secs = r.at_episode(hit)
+                if steps is not None:
+                    row.reached_env_steps.append(steps)
+                if secs is not None and np.isfinite(secs):
+                    row.reached_seconds.append(secs)
+            if r.returns.size:
+                mean = running_mean(r.returns, window)
+                row.best_mean.append(float(mean[window - 1:].max() if r.returns.size >= window
+                                           else mean.max()))
+            row.episodes.append(int(r.returns.size))
+            if r.iter_env_steps.size:
+                row.env_steps.append(float(r.iter_env_steps[-1]))
+            if r.iter_seconds.size and np.isfinite(r.iter_seconds[-1]):
+                row.seconds.append(float(r.iter_seconds[-1]))
         rows.append(row)
     return rows
+
+
+def _mean_std(values, fmt="{:.0f}") -> str:
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return fmt.format(values[0])
+    return f"{fmt.format(np.mean(values))} +- {fmt.format(np.std(values))}"
 
 
 def table3_markdown(rows: list[Table3Row], threshold: float, window: int,
@@ -338,8 +394,8 @@ def table3_markdown(rows: list[Table3Row], threshold: float, window: int,
         f"Episode at which the {window}-episode running mean return first reaches {threshold:g} "
         "(full windows only), over seeds. Paper: Zhang et al. 2024, Table 3 (one run per method).",
         "",
-        "| Method | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| Method | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper | Env steps | Training s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for row in rows:
         if row.reached:
@@ -349,7 +405,25 @@ def table3_markdown(rows: list[Table3Row], threshold: float, window: int,
         paper = PAPER_TABLE3.get(row.method)
         lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {row.runs} | "
                      f"{len(row.reached)}/{row.runs} | " + " | ".join(stats) +
-                     f" | {paper if paper is not None else 'not reached'} |")
+                     f" | {paper if paper is not None else 'not reached'} | "
+                     f"{_mean_std(row.reached_env_steps)} | {_mean_std(row.reached_seconds)} |")
+    lines += [
+        "",
+        "Env steps and training seconds to the threshold are those at the end of the training "
+        "iteration in which it was reached (mean +- std over the seeds that reached it).",
+        "",
+        "## Where each method got to",
+        "",
+        f"Per seed, then mean +- std over seeds: the best {window}-episode running mean return "
+        f"(full windows; over all episodes if fewer), and the budget used.",
+        "",
+        f"| Method | Seeds | Best return({window}) | Episodes | Env steps | Training s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {row.runs} | "
+                     f"{_mean_std(row.best_mean, '{:.2f}')} | {_mean_std(row.episodes)} | "
+                     f"{_mean_std(row.env_steps)} | {_mean_std(row.seconds)} |")
     return "\n".join(lines) + "\n"
 
 

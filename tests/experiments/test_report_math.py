@@ -60,3 +60,21 @@ def test_figure12_uses_the_tested_levels_and_spreads_over_seeds():
     assert "| proposed method (D) | 5 | 2 | 0.200 +- 0.100 | 10% +- 10% | 0% | - |" in md
     assert "| SAC | 4 | 1 | 0.200 | 90% | - | - |" in md
     assert figure12_markdown([RunData("d", "a3c", 3, 0, empty)]) is None
+
+
+def test_table3_gives_env_steps_and_seconds_to_threshold_and_where_each_seed_got():
+    returns = np.concatenate([np.zeros(100), np.full(100, 150.0)])
+    run = RunData("a", "ddpg-D", 3, 0, returns,
+                  iter_episodes=np.array([50.0, 150.0, 200.0]),
+                  iter_env_steps=np.array([1000.0, 5000.0, 9000.0]),
+                  iter_seconds=np.array([10.0, 60.0, 100.0]))
+    slow = RunData("b", "ddpg-D", 3, 1, np.zeros(120), iter_episodes=np.array([120.0]),
+                   iter_env_steps=np.array([4000.0]), iter_seconds=np.array([40.0]))
+    rows = table3([run, slow], 135.0, 10)
+    row = rows[0]
+    assert row.reached == [109]  # the 10-mean first reaches 135 at episode 109
+    assert row.reached_env_steps == [5000.0] and row.reached_seconds == [60.0]  # iteration 2
+    assert row.best_mean == [150.0, 0.0] and row.episodes == [200, 120]
+    md = table3_markdown(rows, 135.0, 10)
+    assert "| 1/2 | 109 | 0 | 109 | 109 | 2269 | 5000 | 60 |" in md
+    assert "| proposed method (D) | 2 | 75.00 +- 75.00 | 160 +- 40 | 6500 +- 2500 | 70 +- 30 |" in md

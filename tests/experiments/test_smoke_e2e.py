@@ -138,8 +138,14 @@ def test_report_from_the_tracked_runs(smoke_run):
         assert (report / name).stat().st_size > 0, name
     fig12 = (report / "figure12.md").read_text()
     assert "| proposed method (D) | 3 | 1 |" in fig12 and "| A3C | 3 | 1 |" in fig12
-    table = (report / "table3.md").read_text()
+    table, got_to = (report / "table3.md").read_text().split("## Where each method got to")
     rows = [ln for ln in table.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+    reached = [ln for ln in got_to.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+    assert [r.split("|")[1].strip() for r in reached] == ["proposed method (D)", "SAC", "A3C"]
+    for r in reached:  # best return, episodes (>= the 8-episode budget), env steps, seconds
+        cells = [c.strip() for c in r.split("|")[3:7]]
+        assert all(c != "-" for c in cells), r
+        assert int(cells[1]) >= 8 and float(cells[2]) > 0 and float(cells[3]) > 0, r
     assert [r.split("|")[1].strip() for r in rows] == ["proposed method (D)", "SAC", "A3C"]
     assert all("0/1" in r and "not reached" in r for r in rows)  # 8 episodes cannot reach 135
     assert "| 2269 |" in rows[0] and "| 2890 |" in rows[1]  # the paper's column
