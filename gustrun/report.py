@@ -250,8 +250,10 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[s
             ax.set_xlabel("episode")
             ax.legend(loc="lower right", fontsize=7)
         axes[0][0].set_ylabel("episode return")
-        fig.suptitle(f"{METHOD_TITLES.get(method, method)}: raw returns (pale), "
-                     f"{window}-episode mean (dark)", fontsize=10)
+        title = METHOD_TITLES.get(method, method)
+        what = f"raw returns (pale), {window}-episode mean (dark)"
+        # one narrow panel: two title lines, so the title fits the figure
+        fig.suptitle(f"{title}: {what}" if len(levels) > 1 else f"{title}\n{what}", fontsize=10)
         fig.tight_layout()
         path = os.path.join(out_dir, f"reward_curves_{method}.png")
         fig.savefig(path, dpi=110)
