@@ -6,9 +6,10 @@
 #       --tracking-uri sqlite:///runs/mlflow.db --out docs/results/compare_level3
 # Departures from experiments/paper.yaml, each to fit the machine or measured necessary:
 # - budget 12,000 env steps a trial (about 600-1,000 episodes early in training), not 5000
-#   episodes: ~18 trials x 12k steps is what one core does in about 75 minutes;
+#   episodes: the 18 trials took 5,161 s (86 min) of training on one core here;
 # - train_batch_size 64 (Lillicrap et al.'s DDPG batch) instead of MathWorks' 256: the update
-#   of the 400-300 nets is most of the time, and 64 costs about a third of 256;
+#   of the 400-300 nets is most of the time; measured side by side, batch 64 ran 1.8x the
+#   env steps an hour of batch 256;
 # - her_bonus 0.1 (the reshaped reward's survival bonus) instead of 10: with 10 the paper's
 #   rule pays a forward dive 90 and standing 10 s nothing (docs/results/PROGRESS.md, 2-4);
 # - the best checkpoint is tested at wind levels 3-6 (Figure 12) instead of training a grid

@@ -262,6 +262,15 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[s
     return paths
 
 
+def _mean_std(values, fmt="{:.0f}") -> str:
+    """'m' for one value, 'm +- s' (mean, std) for several, '-' for none."""
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return fmt.format(values[0])
+    return f"{fmt.format(np.mean(values))} +- {fmt.format(np.std(values))}"
+
+
 def _by_method_level(runs: list[RunData], name: str) -> dict:
     """{method: {tested level: [value per seed]}} of one evaluation metric."""
     out: dict = {}
@@ -323,13 +332,7 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
     other = {name: _by_method_level(runs, name)
              for name in ("survival_rate", "walking_rate", "speed_mps_mean")}
 
-    def cell(values, fmt):
-        if not values:
-            return "-"
-        return f"{fmt(np.mean(values))} +- {fmt(np.std(values))}" if len(values) > 1 else fmt(values[0])
-
-    m = lambda x: f"{x:.3f}"  # noqa: E731
-    pct = lambda x: f"{x:.0%}"  # noqa: E731
+    m, pct = "{:.3f}", "{:.0%}"
     lines = [
         "# Figure 12: the best checkpoint's test, by wind level",
         "",
@@ -345,8 +348,8 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
         for level in sorted(by_level):
             get = lambda name: other[name].get(method, {}).get(level, [])  # noqa: E731
             lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | {len(by_level[level])} | "
-                         f"{cell(by_level[level], m)} | {cell(get('survival_rate'), pct)} | "
-                         f"{cell(get('walking_rate'), pct)} | {cell(get('speed_mps_mean'), m)} |")
+                         f"{_mean_std(by_level[level], m)} | {_mean_std(get('survival_rate'), pct)} | "
+                         f"{_mean_std(get('walking_rate'), pct)} | {_mean_std(get('speed_mps_mean'), m)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -378,14 +381,6 @@ def table3(runs: list[RunData], threshold: float, window: int,
                 row.seconds.append(float(r.iter_seconds[-1]))
         rows.append(row)
     return rows
-
-
-def _mean_std(values, fmt="{:.0f}") -> str:
-    if not values:
-        return "-"
-    if len(values) == 1:
-        return fmt.format(values[0])
-    return f"{fmt.format(np.mean(values))} +- {fmt.format(np.std(values))}"
 
 
 def table3_markdown(rows: list[Table3Row], threshold: float, window: int,

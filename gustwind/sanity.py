@@ -115,9 +115,14 @@ def survival(level: int, episodes: int = 5, seed: int = 0, gait: GaitConfig = Ga
         for episode in range(episodes):
             obs, _ = env.reset(seed=seed + episode)
             policy.reset()
-            done = False
+            done, total, terms = False, 0.0, {}
             while not done:
-                obs, _, terminated, truncated, info = env.step(policy(obs))
+                obs, reward, terminated, truncated, info = env.step(policy(obs))
+                total += float(reward)
+                for key, value in info.items():
+                    if key.startswith(K.REWARD_TERM_PREFIX):
+                        name = key[len(K.REWARD_TERM_PREFIX):]
+                        terms[name] = terms.get(name, 0.0) + float(value)
                 done = terminated or truncated
             results.append({
                 "level": level, "seed": seed + episode,
@@ -127,6 +132,8 @@ def survival(level: int, episodes: int = 5, seed: int = 0, gait: GaitConfig = Ga
                 "lateral_m": info[K.LATERAL_DEVIATION_M],
                 "alternating_steps": info[K.EPISODE_ALTERNATING_STEPS],
                 "flight_fraction": info[K.EPISODE_FLIGHT_FRACTION],
+                "return": total,
+                "reward_terms": terms,  # each weighted term summed over the episode
             })
     finally:
         env.close()

@@ -17,16 +17,7 @@ import numpy as np
 from gustwind import info_keys as K
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.urdf import JOINT_NAMES
-from gustrun.evaluate import find_checkpoint, load_policy
-
-STEP_LENGTH_S = 0.025
-
-
-def walking_verdict(row):
-    """Issue 7's stable-walking test for one episode."""
-    return (not row["fell"] and row["ground_share"] >= 0.9 and row["alt"] >= 3
-            and row["speed"] > 0.05 and row["max_abs_y"] <= 0.5)
-
+from gustrun.evaluate import find_checkpoint, load_policy, walks
 
 def main():
     ap = argparse.ArgumentParser()
@@ -61,11 +52,13 @@ def main():
         q = obs[OBS_FIELDS["joint_angles_rad"]]
         worst = JOINT_NAMES[int(np.argmax(np.abs(q)))]
         row = dict(steps=n, fell=bool(info[K.FELL]), reason=info[K.TERMINATION_REASON],
-                   dist=info[K.DISTANCE_M], speed=info[K.DISTANCE_M] / (n * STEP_LENGTH_S),
+                   dist=info[K.DISTANCE_M], speed=info[K.DISTANCE_M] / (n * env.config.physics.control_period_s),
                    peak_v=peak_v, max_abs_y=max_y,
                    ground_share=1.0 - info[K.EPISODE_FLIGHT_FRACTION],
                    alt=info[K.EPISODE_ALTERNATING_STEPS], ret=ret, worst=worst)
-        row["walks"] = walking_verdict(row)
+        row["walks"] = walks(fell=row["fell"], ground_share=row["ground_share"],
+                             alternating_steps=row["alt"], speed_mps=row["speed"],
+                             max_abs_y_m=max_y, leg_length_m=env.config.robot.leg_length_m)
         rows.append(row)
         print(f"  ep {i}: steps {n:3d} {row['reason']:<10} dist {row['dist']:+.3f} m  speed "
               f"{row['speed']:+.3f} m/s (peak {peak_v:.2f})  max|y| {max_y:.3f}  ground "

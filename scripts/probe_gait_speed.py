@@ -15,31 +15,19 @@ import itertools
 import numpy as np
 
 from gustwind import info_keys as K
-from gustwind.env import GustyBipedEnv
-from gustwind.sanity import GaitConfig, ScriptedGait
+from gustwind.sanity import GaitConfig, survival
 
 
 def run(level: int, gait: GaitConfig, episodes: int, seed: int, settings: dict) -> dict:
-    env = GustyBipedEnv(wind_level=level, **settings)
-    policy = ScriptedGait(env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm, gait)
-    rows = []
-    try:
-        for i in range(episodes):
-            obs, _ = env.reset(seed=seed + i)
-            policy.reset()
-            ret, acc, done = 0.0, 0.0, False
-            while not done:
-                obs, r, term, trunc, info = env.step(policy(obs))
-                ret += r
-                acc += info.get(K.REWARD_TERM_PREFIX + "joint_acceleration", 0.0)
-                done = term or trunc
-            rows.append(dict(survived=not info[K.FELL], dist=info[K.DISTANCE_M], ret=ret, acc=acc,
-                             ground=1 - info[K.EPISODE_FLIGHT_FRACTION],
-                             alt=info[K.EPISODE_ALTERNATING_STEPS],
-                             steps=info[K.STEP]))
-    finally:
-        env.close()
-    return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+    """Means over the episodes of gustwind.sanity.survival's per-episode summaries."""
+    rows = survival(level, episodes=episodes, seed=seed, gait=gait, **settings)
+    mean = lambda xs: float(np.mean(list(xs)))  # noqa: E731
+    return dict(survived=mean(r["end"] == K.TERMINATION_TIME_LIMIT for r in rows),
+                dist=mean(r["distance_m"] for r in rows), ret=mean(r["return"] for r in rows),
+                acc=mean(r["reward_terms"].get("joint_acceleration", 0.0) for r in rows),
+                ground=mean(1 - r["flight_fraction"] for r in rows),
+                alt=mean(r["alternating_steps"] for r in rows),
+                steps=mean(r["survived_s"] / gait.control_period_s for r in rows))
 
 
 def main() -> None:
