@@ -6,10 +6,11 @@ settings, with defaults (one home: DDPGConfig.__init__ / DDPGConfig.training doc
     actor_hiddens=[400, 300], critic_hiddens=[400, 300], actor_lr=1e-3, critic_lr=1e-3,
     actor_weight_decay=1e-5, critic_weight_decay=2e-4, gamma=0.99, tau=5e-3,
     train_batch_size=256, grad_clip=1.0, updates_per_step=1.0,
+    twin_q=False, target_policy_noise=0.0, target_noise_clip=0.5, policy_delay=1,
     replay_buffer_capacity=1_000_000, num_steps_sampled_before_learning_starts=1000,
     store_buffer_in_checkpoints=True,
     her=False, her_window=20, her_bonus=10.0, fall_info_key=gustwind.info_keys.FELL,
-    adaptive_exploration=False, ou_theta=1.0, ou_sigma=0.1, ou_dt=0.025, ae_alpha=0.3,
+    adaptive_exploration=False, exploration_noise="ou", gaussian_sigma=0.1, ou_theta=1.0, ou_sigma=0.1, ou_dt=0.025, ae_alpha=0.3,
     ae_force_threshold_n=0.35, wind_force_info_key=gustwind.info_keys.WIND_FORCE_N,
     rollout_fragment_length=64
 
@@ -27,9 +28,10 @@ _ENV_RUNNER_SETTINGS = {"rollout_fragment_length"}
 SETTINGS = (
     "actor_hiddens", "critic_hiddens", "actor_lr", "critic_lr", "actor_weight_decay",
     "critic_weight_decay", "gamma", "tau", "train_batch_size", "grad_clip",
-    "updates_per_step", "replay_buffer_capacity", "num_steps_sampled_before_learning_starts",
+    "updates_per_step", "twin_q", "target_policy_noise", "target_noise_clip", "policy_delay",
+    "replay_buffer_capacity", "num_steps_sampled_before_learning_starts",
     "store_buffer_in_checkpoints", "her", "her_window", "her_bonus", "fall_info_key",
-    "adaptive_exploration", "ou_theta", "ou_sigma", "ou_dt", "ae_alpha",
+    "adaptive_exploration", "exploration_noise", "gaussian_sigma", "ou_theta", "ou_sigma", "ou_dt", "ae_alpha",
     "ae_force_threshold_n", "wind_force_info_key", "rollout_fragment_length",
 )
 

@@ -66,7 +66,7 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
-from algos.ddpg.exploration import AdaptiveExplorationCallback, OUNoiseConnector
+from algos.ddpg.exploration import EXPLORATION_NOISES, AdaptiveExplorationCallback, OUNoiseConnector
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 
@@ -114,6 +114,11 @@ class DDPGConfig(AlgorithmConfig):
         self.lr = None  # unused: actor_lr / critic_lr
         self.train_batch_size_per_learner = 256
         self.updates_per_step = 1.0
+        # --- TD3's changes to DDPG (Fujimoto et al. 2018), off by default (the paper's DDPG) ---
+        self.twin_q = False
+        self.target_policy_noise = 0.0
+        self.target_noise_clip = 0.5
+        self.policy_delay = 1
         # --- replay ---
         self.replay_buffer_capacity = 1_000_000
         self.num_steps_sampled_before_learning_starts = 1000
@@ -123,7 +128,10 @@ class DDPGConfig(AlgorithmConfig):
         self.her_window = 20
         self.her_bonus = 10.0
         self.fall_info_key = _DEFAULT_FALL_KEY
-        # --- OU exploration (MathWorks: mean attraction 1, sigma 0.1, sample time Ts) ---
+        # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
+        #     or independent Gaussian per step (TD3, SB3) ---
+        self.exploration_noise = "ou"
+        self.gaussian_sigma = 0.1
         self.ou_theta = 1.0
         self.ou_sigma = 0.1
         self.ou_dt = 0.025
@@ -150,6 +158,10 @@ class DDPGConfig(AlgorithmConfig):
         critic_weight_decay: Optional[float] = NotProvided,
         tau: Optional[float] = NotProvided,
         updates_per_step: Optional[float] = NotProvided,
+        twin_q: Optional[bool] = NotProvided,
+        target_policy_noise: Optional[float] = NotProvided,
+        target_noise_clip: Optional[float] = NotProvided,
+        policy_delay: Optional[int] = NotProvided,
         replay_buffer_capacity: Optional[int] = NotProvided,
         num_steps_sampled_before_learning_starts: Optional[int] = NotProvided,
         store_buffer_in_checkpoints: Optional[bool] = NotProvided,
@@ -157,6 +169,8 @@ class DDPGConfig(AlgorithmConfig):
         her_window: Optional[int] = NotProvided,
         her_bonus: Optional[float] = NotProvided,
         fall_info_key: Optional[str] = NotProvided,
+        exploration_noise: Optional[str] = NotProvided,
+        gaussian_sigma: Optional[float] = NotProvided,
         ou_theta: Optional[float] = NotProvided,
         ou_sigma: Optional[float] = NotProvided,
         ou_dt: Optional[float] = NotProvided,
@@ -178,6 +192,12 @@ class DDPGConfig(AlgorithmConfig):
             critic_weight_decay: L2 weight decay of the critic.
             tau: Soft target update rate, target <- tau online + (1 - tau) target.
             updates_per_step: Gradient updates per sampled env step (training intensity).
+            twin_q: Two critics, targets from their minimum (TD3's clipped double Q).
+            target_policy_noise: Std of the Gaussian noise added to the target action
+                (TD3's target-policy smoothing; normalised action units; 0 turns it off).
+            target_noise_clip: That noise is clipped to +- this (TD3: 0.5).
+            policy_delay: The actor and the target nets step every this many critic
+                updates (TD3: 2; 1 is DDPG).
             replay_buffer_capacity: Transitions kept in the replay buffer.
             num_steps_sampled_before_learning_starts: Env steps before the first update.
             store_buffer_in_checkpoints: Save the replay buffer with checkpoints (default on,
@@ -186,6 +206,10 @@ class DDPGConfig(AlgorithmConfig):
             her_window: Steps before a fall stored without the bonus (paper: 20).
             her_bonus: Reward added to earlier steps of a fallen episode (paper: 10).
             fall_info_key: Info key whose truthy value at termination marks a fall.
+            exploration_noise: "ou" (temporally correlated, the paper's and MathWorks') or
+                "gaussian" (independent per step, TD3's and SB3's).
+            gaussian_sigma: Std of the Gaussian exploration noise (normalised action units);
+                the base scale that adaptive exploration raises when the noise is Gaussian.
             ou_theta: OU mean attraction, 1/s.
             ou_sigma: OU noise scale sigma_base (normalised action units / sqrt(s)).
             ou_dt: OU time step, s (the env's control step).
@@ -222,6 +246,13 @@ class DDPGConfig(AlgorithmConfig):
         _check.in_range("gamma", self.gamma, 0.0, 1.0)
         _check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
         _check.positive("updates_per_step", self.updates_per_step)
+        _check.boolean("twin_q", self.twin_q)
+        _check.nonneg("target_policy_noise", self.target_policy_noise)
+        _check.nonneg("target_noise_clip", self.target_noise_clip)
+        _check.positive_int("policy_delay", self.policy_delay)
+        if self.exploration_noise not in EXPLORATION_NOISES:
+            _check.fail("exploration_noise", self.exploration_noise, f"one of {list(EXPLORATION_NOISES)}")
+        _check.nonneg("gaussian_sigma", self.gaussian_sigma)
         _check.positive("ou_theta", self.ou_theta)
         _check.nonneg("ou_sigma", self.ou_sigma)
         _check.positive("ou_dt", self.ou_dt)
@@ -244,6 +275,11 @@ class DDPGConfig(AlgorithmConfig):
         if self.is_multi_agent:
             raise ValueError("multi_agent: DDPG here is single-agent; remove the multi_agent() settings")
 
+    @property
+    def base_exploration_sigma(self) -> float:
+        """The exploration noise's scale before any wind adaptation."""
+        return float(self.gaussian_sigma if self.exploration_noise == "gaussian" else self.ou_sigma)
+
     @override(AlgorithmConfig)
     def get_default_rl_module_spec(self) -> RLModuleSpec:
         from algos.ddpg.ddpg_rl_module import DDPGTorchRLModule
@@ -261,6 +297,7 @@ class DDPGConfig(AlgorithmConfig):
         return super()._model_config_auto_includes | {
             "actor_hiddens": list(self.actor_hiddens),
             "critic_hiddens": list(self.critic_hiddens),
+            "twin_q": bool(self.twin_q),
         }
 
     @override(AlgorithmConfig)
@@ -269,7 +306,8 @@ class DDPGConfig(AlgorithmConfig):
 
         pipeline = super().build_module_to_env_connector(env=env, spaces=spaces)
         noise = OUNoiseConnector(
-            theta=self.ou_theta, sigma=self.ou_sigma, dt=self.ou_dt, seed=self.seed
+            theta=self.ou_theta, sigma=self.base_exploration_sigma, dt=self.ou_dt,
+            seed=self.seed, kind=self.exploration_noise,
         )
         # Noise goes on the normalised action, before it is unsquashed to the env's bounds.
         try:
@@ -293,6 +331,10 @@ class _SettingChecker:
     def nonneg(self, name, v):
         if not (isinstance(v, (int, float)) and v >= 0):
             self.fail(name, v, "a number >= 0")
+
+    def boolean(self, name, v):
+        if not isinstance(v, bool):
+            self.fail(name, v, "true or false")
 
     def positive_int(self, name, v):
         if not (isinstance(v, int) and v > 0):

@@ -1,43 +1,41 @@
-"""DDPG losses and updates (paper Algorithm 2, lines 16-20) as an RLlib TorchLearner.
+"""DDPG losses and updates (paper Algorithm 2, lines 16-20) as an RLlib TorchLearner,
+with TD3's three changes (Fujimoto et al. 2018) as switches.
 
 Per update, on a batch of K transitions (s, a, r, s', terminated):
 
-    y      = r + gamma (1 - terminated) Q'(s', mu'(s'))        (no gradient; truncation is
-                                                                not termination)
-    L_Q    = 1/K sum (y - Q(s, a))^2                           critic step (critic params)
-    L_mu   = -1/K sum Q(s, mu(s))                              actor step (actor params
+    a'     = mu'(s')  [+ clip(N(0, target_policy_noise), +-target_noise_clip), clipped to +-1]
+    y      = r + gamma (1 - terminated) Q'(s', a')             (no gradient; truncation is
+             [twin_q: min(Q1'(s', a'), Q2'(s', a'))]           not termination)
+    L_Q    = 1/K sum (y - Q(s, a))^2   [twin_q: + the same for Q2]   critic step
+    every policy_delay-th update (1: every update, plain DDPG):
+    L_mu   = -1/K sum Q1(s, mu(s))                             actor step (actor params
                                                                 only: the critic is frozen)
-    theta' <- tau theta + (1 - tau) theta'                     soft targets, both nets
+    theta' <- tau theta + (1 - tau) theta'                     soft targets, all nets
 
 The critic is stepped first and the actor's loss uses the updated critic (the order of
-Algorithm 2 and of Lillicrap et al.). Each network has its own Adam optimizer, learning
-rate and L2 weight decay (MathWorks: L2 2e-4 critic, 1e-5 actor), and its gradient is
-clipped to global norm ``grad_clip`` (MathWorks' GradientThreshold 1).
+Algorithm 2 and of Lillicrap et al.). The actor and the critic(s) each have an Adam optimizer
+(a twin-Q module's two critics share one), with its own learning rate and L2 weight decay
+(MathWorks: L2 2e-4 critic, 1e-5 actor), and gradients clipped to global norm ``grad_clip``
+(MathWorks' GradientThreshold 1; None turns clipping off). With all three switches on and
+no weight decay or clipping this is SB3's / Fujimoto's TD3 update.
 
-Two ways in:
-- ``update_from_arrays`` (what the DDPG Algorithm calls): many updates in one call on
-  numpy batches sampled from the flat replay buffer, moved to torch once, with none of
-  RLlib's per-update batch / connector / metrics machinery. This is where the speed is.
-- RLlib's generic ``Learner.update(batch=...)`` path also works (``compute_loss_for_module``
-  + per-optimizer ``compute_gradients``), computing both losses from one forward pass; it is
-  kept so the Learner behaves like any RLlib Learner, not used by the DDPG Algorithm.
+``update_from_arrays`` (what the DDPG Algorithm calls) runs many updates in one call on numpy
+batches sampled from the flat replay buffer, moved to torch once, with none of RLlib's
+per-update batch / connector / metrics machinery. RLlib's generic ``Learner.update`` path is
+not used and not supported.
 """
 from __future__ import annotations
 
-from typing import Any, Dict
+from typing import Dict
 
 import numpy as np
 
-from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.learner import POLICY_LOSS_KEY
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.core.rl_module.apis import TargetNetworkAPI
 from ray.rllib.utils.annotations import override
 from ray.rllib.utils.framework import try_import_torch
-from ray.rllib.utils.metrics import ALL_MODULES
-from ray.rllib.utils.typing import ModuleID, ParamDict, TensorType
-
-from algos.ddpg.ddpg_rl_module import QF_PREDS
+from ray.rllib.utils.typing import ModuleID
 
 torch, nn = try_import_torch()
 
@@ -79,16 +77,20 @@ class DDPGTorchLearner(TorchLearner):
             if isinstance(mod, TargetNetworkAPI)
             else None
         )
-        self._temp_losses: Dict[Any, TensorType] = {}
+        #: Critic updates so far: the actor and the targets step every ``policy_delay``-th.
+        self._num_critic_updates = 0
+        seed = getattr(self.config, "seed", None)
+        self._noise_generator = torch.Generator(device=self._device)
+        self._noise_generator.manual_seed(int(seed) + 7919 if seed is not None else torch.seed())
 
     @override(TorchLearner)
     def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
         module = self._module[module_id]
         for name, net, lr, wd in (
-            (CRITIC_OPTIMIZER, module.critic, config.critic_lr, config.critic_weight_decay),
-            (ACTOR_OPTIMIZER, module.actor, config.actor_lr, config.actor_weight_decay),
+            (CRITIC_OPTIMIZER, module.critic_params(), config.critic_lr, config.critic_weight_decay),
+            (ACTOR_OPTIMIZER, list(module.actor.parameters()), config.actor_lr, config.actor_weight_decay),
         ):
-            params = self.get_parameters(net)
+            params = net
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=name,
@@ -97,11 +99,12 @@ class DDPGTorchLearner(TorchLearner):
                 lr_or_lr_schedule=lr,
             )
 
-    # --- fast path ----------------------------------------------------------------------
+    # --- the update ----------------------------------------------------------------------
     def update_from_arrays(self, arrays: Dict[str, np.ndarray], module_id: ModuleID = None) -> Dict[str, float]:
-        """Run ``U`` sequential DDPG updates on arrays shaped (U, batch, ...).
+        """Run ``U`` sequential updates on arrays shaped (U, batch, ...).
 
-        Keys: obs, actions, rewards, next_obs, terminateds. Returns the mean losses.
+        Keys: obs, actions, rewards, next_obs, terminateds. Returns the mean losses (the
+        actor's over the updates that stepped it).
         """
         from ray.rllib.core import DEFAULT_MODULE_ID
 
@@ -113,25 +116,45 @@ class DDPGTorchLearner(TorchLearner):
         dev = self._device
         t = {k: torch.from_numpy(np.ascontiguousarray(v)).to(dev) for k, v in arrays.items()}
         n_updates = t["obs"].shape[0]
-        stats = torch.zeros(3, device=dev)
-        critic_params = list(module.critic.parameters())
+        critic_params = module.critic_params()
         actor_params = list(module.actor.parameters())
         clip = config.grad_clip
         gamma, tau = config.gamma, config.tau
+        twin = module.twin_q
+        noise_std, noise_clip = config.target_policy_noise, config.target_noise_clip
+        delay = max(int(config.policy_delay), 1)
+        pairs = module.get_target_network_pairs()
+        sum_q_loss = torch.zeros((), device=dev)
+        sum_q = torch.zeros((), device=dev)
+        sum_mu_loss = torch.zeros((), device=dev)
+        n_actor = 0
         for i in range(n_updates):
             obs, act, nobs = t["obs"][i], t["actions"][i], t["next_obs"][i]
             with torch.no_grad():
-                q_next = module.target_critic(nobs, module.target_actor(nobs))
+                next_act = module.target_actor(nobs)
+                if noise_std > 0:
+                    eps = torch.randn(next_act.shape, generator=self._noise_generator, device=dev) * noise_std
+                    next_act = (next_act + eps.clamp(-noise_clip, noise_clip)).clamp(-1.0, 1.0)
+                q_next = module.target_critic(nobs, next_act)
+                if twin:
+                    q_next = torch.minimum(q_next, module.target_critic2(nobs, next_act))
                 y = td_target(t["rewards"][i], t["terminateds"][i], q_next, gamma)
             q = module.critic(obs, act)
             lq = critic_loss(q, y)
+            if twin:
+                lq = lq + critic_loss(module.critic2(obs, act), y)
             critic_opt.zero_grad(set_to_none=True)
             lq.backward()
             if clip:
                 torch.nn.utils.clip_grad_norm_(critic_params, clip, foreach=True)
             critic_opt.step()
+            sum_q_loss += lq.detach()
+            sum_q += q.detach().mean()
+            self._num_critic_updates += 1
+            if self._num_critic_updates % delay:
+                continue
 
-            # Policy gradient through the (just updated) critic, held fixed: only the
+            # Policy gradient through the (just updated) first critic, held fixed: only the
             # actor's parameters receive gradients.
             lmu = actor_loss(module.critic(obs, module.actor(obs)))
             grads = torch.autograd.grad(lmu, actor_params)
@@ -140,57 +163,23 @@ class DDPGTorchLearner(TorchLearner):
             if clip:
                 torch.nn.utils.clip_grad_norm_(actor_params, clip, foreach=True)
             actor_opt.step()
-
-            soft_update(module.actor, module.target_actor, tau)
-            soft_update(module.critic, module.target_critic, tau)
-            stats += torch.stack([lq.detach(), lmu.detach(), q.detach().mean()])
-        stats = (stats / max(n_updates, 1)).tolist()
+            sum_mu_loss += lmu.detach()
+            n_actor += 1
+            for online, target in pairs:
+                soft_update(online, target, tau)
+        n = max(n_updates, 1)
         return {
-            QF_LOSS_KEY: stats[0],
-            POLICY_LOSS_KEY: stats[1],
-            QF_MEAN_KEY: stats[2],
+            QF_LOSS_KEY: float(sum_q_loss) / n,
+            POLICY_LOSS_KEY: float(sum_mu_loss) / max(n_actor, 1),
+            QF_MEAN_KEY: float(sum_q) / n,
             "num_updates": n_updates,
+            "num_actor_updates": n_actor,
         }
 
-    # --- RLlib's generic path -----------------------------------------------------------
+    # RLlib's generic Learner.update(batch=...) path: abstract in TorchLearner, not used here.
     @override(TorchLearner)
-    def compute_loss_for_module(
-        self, *, module_id: ModuleID, config, batch: Dict[str, Any], fwd_out: Dict[str, TensorType]
-    ) -> TensorType:
-        module = self._module[module_id].unwrapped()
-        with torch.no_grad():
-            q_next = module.forward_target(batch)["q_target_next"]
-        y = td_target(
-            batch[Columns.REWARDS].float(), batch[Columns.TERMINATEDS].float(), q_next, config.gamma
+    def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
+        raise NotImplementedError(
+            "DDPGTorchLearner trains through update_from_arrays (the DDPG Algorithm's "
+            "training_step), not Learner.update(batch=...)"
         )
-        lq = critic_loss(fwd_out[QF_PREDS], y)
-        lmu = actor_loss(module.critic(batch[Columns.OBS], fwd_out[Columns.ACTIONS]))
-        self._temp_losses[(module_id, CRITIC_OPTIMIZER)] = lq
-        self._temp_losses[(module_id, ACTOR_OPTIMIZER)] = lmu
-        self.metrics.log_dict(
-            {QF_LOSS_KEY: lq, POLICY_LOSS_KEY: lmu, QF_MEAN_KEY: fwd_out[QF_PREDS].mean()},
-            key=module_id,
-            window=1,
-        )
-        return lq + lmu
-
-    @override(TorchLearner)
-    def compute_gradients(self, loss_per_module, **kwargs) -> ParamDict:
-        grads = {}
-        for module_id in set(loss_per_module.keys()) - {ALL_MODULES}:
-            for optim_name, optim in self.get_optimizers_for_module(module_id):
-                # autograd.grad, not backward(): the actor loss must not leave gradients
-                # in the critic's parameters (the critic is frozen for the policy step).
-                params = self.filter_param_dict_for_optimizer(self._params, optim)
-                loss = self._temp_losses.pop((module_id, optim_name))
-                values = torch.autograd.grad(loss, list(params.values()), retain_graph=True)
-                grads.update(zip(params.keys(), values))
-        return grads
-
-    @override(TorchLearner)
-    def after_gradient_based_update(self, *, timesteps: Dict[str, Any]) -> None:
-        super().after_gradient_based_update(timesteps=timesteps)
-        for module_id, module in self.module._rl_modules.items():
-            config = self.config.get_config_for_module(module_id)
-            for online, target in module.unwrapped().get_target_network_pairs():
-                soft_update(online, target, config.tau)

@@ -72,7 +72,9 @@ class DDPGCritic(nn.Module):
 
 
 class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
-    """model_config keys: ``actor_hiddens`` (default [400, 300]), ``critic_hiddens``."""
+    """model_config keys: ``actor_hiddens`` (default [400, 300]), ``critic_hiddens``,
+    ``twin_q`` (default False: a second critic ``critic2`` of the same layout, TD3's clipped
+    double Q; Fujimoto et al. 2018)."""
 
     @override(TorchRLModule)
     def setup(self):
@@ -80,8 +82,12 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         act_dim = int(self.action_space.shape[0])
         cfg = self.model_config or {}
         self.actor = DDPGActor(obs_dim, act_dim, list(cfg.get("actor_hiddens", [400, 300])))
+        self.twin_q = bool(cfg.get("twin_q", False))
         if not self.inference_only:
-            self.critic = DDPGCritic(obs_dim, act_dim, list(cfg.get("critic_hiddens", [400, 300])))
+            critic_hiddens = list(cfg.get("critic_hiddens", [400, 300]))
+            self.critic = DDPGCritic(obs_dim, act_dim, critic_hiddens)
+            if self.twin_q:
+                self.critic2 = DDPGCritic(obs_dim, act_dim, critic_hiddens)
 
     # Inference and exploration both return the deterministic action; the OU noise is
     # added by the module-to-env connector (algos.ddpg.exploration), which knows each
@@ -102,12 +108,27 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     def make_target_networks(self) -> None:
         self.target_actor = copy.deepcopy(self.actor)
         self.target_critic = copy.deepcopy(self.critic)
-        for p in list(self.target_actor.parameters()) + list(self.target_critic.parameters()):
-            p.requires_grad_(False)
+        targets = [self.target_actor, self.target_critic]
+        if self.twin_q:
+            self.target_critic2 = copy.deepcopy(self.critic2)
+            targets.append(self.target_critic2)
+        for net in targets:
+            for p in net.parameters():
+                p.requires_grad_(False)
 
     @override(TargetNetworkAPI)
     def get_target_network_pairs(self):
-        return [(self.actor, self.target_actor), (self.critic, self.target_critic)]
+        pairs = [(self.actor, self.target_actor), (self.critic, self.target_critic)]
+        if self.twin_q:
+            pairs.append((self.critic2, self.target_critic2))
+        return pairs
+
+    def critic_params(self) -> list:
+        """Parameters of the critic(s): one optimizer steps both critics of a twin-Q module."""
+        params = list(self.critic.parameters())
+        if self.twin_q:
+            params += list(self.critic2.parameters())
+        return params
 
     @override(TargetNetworkAPI)
     def forward_target(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
@@ -117,7 +138,10 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     # --- InferenceOnlyAPI ---------------------------------------------------------------
     @override(InferenceOnlyAPI)
     def get_non_inference_attributes(self) -> List[str]:
-        return ["critic", "target_actor", "target_critic"]
+        names = ["critic", "target_actor", "target_critic"]
+        if self.twin_q:
+            names += ["critic2", "target_critic2"]
+        return names
 
     def get_initial_state(self):
         return {}

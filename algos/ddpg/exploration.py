@@ -1,4 +1,4 @@
-"""DDPG exploration: OU action noise per sub-env, and wind-adaptive scale (paper 2.6).
+"""DDPG exploration: OU (or Gaussian) action noise per sub-env, and wind-adaptive scale (paper 2.6).
 
 Roles (RLlib's new API stack):
 - ``OUNoiseConnector`` (module-to-env ConnectorV2 piece, runs in every EnvRunner): adds an
@@ -35,6 +35,9 @@ OU_STATE_KEY = "ddpg_ou_state"
 OU_SIGMA_KEY = "ddpg_ou_sigma"
 OU_RNG_KEY = "ddpg_ou_rng"
 
+#: The kinds of exploration noise: temporally correlated OU, or independent Gaussian.
+EXPLORATION_NOISES = ("ou", "gaussian")
+
 
 def adaptive_sigma(
     wind_force_n: float, *, sigma_base: float, alpha: float, force_threshold_n: float
@@ -55,10 +58,14 @@ class OUNoiseConnector(ConnectorV2):
         sigma: float,
         dt: float,
         seed: Optional[int] = None,
+        kind: str = "ou",
         **kwargs,
     ):
         super().__init__(input_observation_space, input_action_space, **kwargs)
+        if kind not in EXPLORATION_NOISES:
+            raise ValueError(f"exploration_noise: {kind!r} is not one of {list(EXPLORATION_NOISES)}")
         self.theta, self.sigma, self.dt = float(theta), float(sigma), float(dt)
+        self.kind = kind
         # Fallback stream for episodes the callback did not seed (no DDPG callback).
         self._fallback_rng = np.random.default_rng(seed)
 
@@ -78,13 +85,16 @@ class OUNoiseConnector(ConnectorV2):
             data = episode.custom_data
             sigma = data.get(OU_SIGMA_KEY, self.sigma)
             rng = data.get(OU_RNG_KEY) or self._fallback_rng
-            state = data.get(OU_STATE_KEY)
-            if state is None:
-                state = np.zeros(np.shape(action), dtype=np.float32)
-            state = ou_step(state, theta=self.theta, sigma=sigma, dt=self.dt, mu=0.0, rng=rng)
-            data[OU_STATE_KEY] = state
+            if self.kind == "gaussian":
+                noise = sigma * rng.standard_normal(np.shape(action))
+            else:
+                noise = data.get(OU_STATE_KEY)
+                if noise is None:
+                    noise = np.zeros(np.shape(action), dtype=np.float32)
+                noise = ou_step(noise, theta=self.theta, sigma=sigma, dt=self.dt, mu=0.0, rng=rng)
+                data[OU_STATE_KEY] = noise
             sigmas.append(sigma)
-            return np.clip(action + state, -1.0, 1.0).astype(np.float32)
+            return np.clip(action + noise, -1.0, 1.0).astype(np.float32)
 
         self.foreach_batch_item_change_in_place(batch, column=Columns.ACTIONS, func=add_noise)
         if metrics is not None and sigmas:
@@ -112,8 +122,8 @@ class AdaptiveExplorationCallback(RLlibCallback):
             rng = np.random.default_rng(ss)
         self._episodes_created += 1
         episode.custom_data[OU_RNG_KEY] = rng
-        if cfg is not None and hasattr(cfg, "ou_sigma"):
-            episode.custom_data[OU_SIGMA_KEY] = float(cfg.ou_sigma)
+        if cfg is not None and hasattr(cfg, "base_exploration_sigma"):
+            episode.custom_data[OU_SIGMA_KEY] = cfg.base_exploration_sigma
 
     def on_episode_start(self, *, episode, env_runner=None, **kwargs):
         # The reset's info carries the first wind reading; it sets the first action's scale.
@@ -129,7 +139,7 @@ class AdaptiveExplorationCallback(RLlibCallback):
             return  # no sensor reading this step: keep the last scale
         episode.custom_data[OU_SIGMA_KEY] = adaptive_sigma(
             float(np.linalg.norm(force)),
-            sigma_base=cfg.ou_sigma,
+            sigma_base=cfg.base_exploration_sigma,
             alpha=cfg.ae_alpha,
             force_threshold_n=cfg.ae_force_threshold_n,
         )

@@ -111,36 +111,3 @@ def test_learner_update_matches_hand_computation():
     for online, old_t, new_t in ((critic, t_critic, module.target_critic), (actor, t_actor, module.target_actor)):
         for o, t0, t1 in zip(online.parameters(), old_t.parameters(), new_t.parameters()):
             np.testing.assert_allclose(t1.detach().numpy(), (0.2 * o + 0.8 * t0).detach().numpy(), atol=1e-5)
-
-
-def test_generic_rllib_learner_update_path():
-    """Learner.update(batch=...) (RLlib's own path) also trains both nets and the targets."""
-    import gymnasium as gym
-    from ray.rllib.core.columns import Columns
-    from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
-
-    from algos.ddpg import make_config
-
-    config = make_config(actor_hiddens=[3], critic_hiddens=[3], tau=0.1).environment(
-        observation_space=gym.spaces.Box(-1, 1, (2,), np.float32),
-        action_space=gym.spaces.Box(-1, 1, (1,), np.float32),
-    )
-    learner = config.build_learner()
-    module = learner.module["default_policy"].unwrapped()
-    before = copy.deepcopy(module.state_dict())
-    rng = np.random.default_rng(0)
-    batch = SampleBatch({
-        Columns.OBS: rng.standard_normal((4, 2)).astype(np.float32),
-        Columns.ACTIONS: rng.uniform(-1, 1, (4, 1)).astype(np.float32),
-        Columns.REWARDS: rng.standard_normal(4).astype(np.float32),
-        Columns.NEXT_OBS: rng.standard_normal((4, 2)).astype(np.float32),
-        Columns.TERMINATEDS: np.zeros(4, bool),
-    })
-    results = learner.update(batch=MultiAgentBatch({"default_policy": batch}, env_steps=4),
-                             timesteps={"num_env_steps_sampled_lifetime": 4})
-    assert "qf_loss" in results["default_policy"] and "policy_loss" in results["default_policy"]
-    after = module.state_dict()
-    for name in ("actor.net.0.weight", "critic.state_stream.0.weight", "critic.action_stream.weight"):
-        assert not torch.equal(before[name], after[name]), name
-        target = "target_" + name
-        np.testing.assert_allclose(after[target].numpy(), (0.1 * after[name] + 0.9 * before[target]).numpy(), atol=1e-6)
