@@ -1,6 +1,7 @@
 """Env throughput against the physics floor, measured side by side in one run (not a test).
 
-    flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/env_throughput.py [--steps 4000]
+    flock /tmp/gustwind-heavy.lock .venv/bin/python benchmarks/env_throughput.py [--steps 4000] \
+        [--profiles geared mathworks] [--physics-hz 800 400]
 
 For each scenario it times (1) ``env.step``; (2) inside those same env steps, the time spent
 in PyBullet's ``stepSimulation`` alone ("in-env physics": the floor for exactly the states
@@ -128,8 +129,12 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenarios", nargs="+", default=["gait", "random"])
     parser.add_argument("--repeats", type=int, default=2, help="alternating env/bare rounds")
-    parser.add_argument("--actuator-update-substeps", type=int, nargs="+", default=[1, 5],
+    parser.add_argument("--actuator-update-substeps", type=int, nargs="+", default=[1],
                         help="env setting actuator_update_substeps values to compare")
+    parser.add_argument("--profiles", nargs="+", default=["geared", "mathworks"],
+                        help="dynamics profiles to compare (gustwind.config.PROFILES)")
+    parser.add_argument("--physics-hz", type=float, nargs="+", default=[800.0],
+                        help="physics rates to compare, e.g. 800 400")
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -138,25 +143,27 @@ def main(argv=None):
           f"physics {1 / probe.config.physics.physics_timestep_s:.0f} Hz, {probe.substeps} "
           f"substeps per {probe.control_period_s * 1000:.0f} ms control step, "
           f"{probe.config.physics.solver_iterations} solver iterations, wind level {args.level}")
-    substeps = probe.substeps
     probe.close()
-    print(f"{'scenario':8s}  {'upd':>3s}  {'env steps/s':>11s}  {'in-env physics':>14s}  "
+    print(f"{'profile':9s}  {'Hz':>4s}  {'scenario':8s}  {'upd':>3s}  {'env steps/s':>11s}  {'in-env physics':>14s}  "
           f"{'bare loop':>9s}  {'bare substeps/s':>15s}  {'env/in-env':>10s}  "
           f"{'env/bare':>8s}  episodes")
-    for kind in args.scenarios:
-        for update in args.actuator_update_substeps:
-            overrides = dict(actuator_update_substeps=update)
-            env_time = inside_time = bare_time = 0.0
-            episodes = 0
-            for _ in range(args.repeats):  # alternate, so load drifts hit both alike
-                t, inside, e = time_env(kind, args.steps, args.level, args.seed, **overrides)
-                env_time, inside_time, episodes = env_time + t, inside_time + inside, episodes + e
-                bare_time += time_bare(kind, args.steps, args.level, args.seed, **overrides)
-            n = args.steps * args.repeats
-            print(f"{kind:8s}  {update:3d}  {n / env_time:11.0f}  {n / inside_time:14.0f}  "
-                  f"{n / bare_time:9.0f}  {n * substeps / bare_time:15.0f}  "
-                  f"{env_time / inside_time:10.3f}  {env_time / bare_time:8.3f}  {episodes}",
-                  flush=True)
+    grid = [(profile, hz, kind, update) for profile in args.profiles for hz in args.physics_hz
+            for kind in args.scenarios for update in args.actuator_update_substeps]
+    for profile, hz, kind, update in grid:
+        overrides = dict(profile=profile, physics_timestep_s=1.0 / hz,
+                         actuator_update_substeps=update)
+        substeps = int(round(probe.control_period_s * hz))
+        env_time = inside_time = bare_time = 0.0
+        episodes = 0
+        for _ in range(args.repeats):  # alternate, so load drifts hit both alike
+            t, inside, e = time_env(kind, args.steps, args.level, args.seed, **overrides)
+            env_time, inside_time, episodes = env_time + t, inside_time + inside, episodes + e
+            bare_time += time_bare(kind, args.steps, args.level, args.seed, **overrides)
+        n = args.steps * args.repeats
+        print(f"{profile:9s}  {hz:4.0f}  {kind:8s}  {update:3d}  {n / env_time:11.0f}  "
+              f"{n / inside_time:14.0f}  {n / bare_time:9.0f}  {n * substeps / bare_time:15.0f}  "
+              f"{env_time / inside_time:10.3f}  {env_time / bare_time:8.3f}  {episodes}",
+              flush=True)
 
 
 if __name__ == "__main__":

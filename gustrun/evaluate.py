@@ -118,6 +118,22 @@ class EvaluationSummary:
             f"{prefix}walking_rate": self.walking_rate,
         }
 
+    def verdict(self) -> dict:
+        """The summary as plain JSON-able data (the last line that tools print)."""
+        mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+        return {
+            "wind_level": self.wind_level,
+            "episodes": self.episodes,
+            "walked_fraction": self.walking_rate,
+            "survived_fraction": self.survival_rate,
+            "distance_m_mean": self.distance_mean_m,
+            "speed_mps_mean": mean(self.speeds_mps),
+            "return_mean": mean(self.returns),
+            "length_mean": mean(self.lengths),
+            "alternating_steps_mean": mean(self.alternating_steps),
+            "ground_share_mean": mean(self.ground_shares),
+        }
+
     def lines(self) -> list[str]:
         out = [f"{'episode':>7}  {'distance (m)':>12}  {'steps':>5}  {'return':>8}  fell  "
                f"{'speed':>6}  {'ground':>6}  {'alt':>3}  {'max|y|':>6}  walks"]
@@ -189,29 +205,20 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
     return policy, _read_state(checkpoint).get("spec", {})
 
 
-def evaluate_checkpoint(
-    path: str,
+def evaluate_policy(
+    policy: Callable[[np.ndarray], np.ndarray],
+    env_kwargs: dict,
     *,
     wind_level: int,
     episodes: int = 10,
     seed: int = 10_000,
-    video: Optional[str] = None,
-    reward: Optional[str] = None,
 ) -> EvaluationSummary:
-    """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
+    """Run ``episodes`` seeded episodes of ``policy`` (obs -> action) on a GustyBipedEnv made
+    with ``env_kwargs`` at ``wind_level``: the one evaluation rollout (checkpoints, exported
+    policies, the reference learner and the optimised gaits all go through it)."""
     from gustwind import info_keys as K
-    from gustwind.config import MAX_WIND_LEVEL
-
-    # Input checks first: a bad path is one line, before PyBullet prints its banner.
-    if not 0 <= int(wind_level) <= MAX_WIND_LEVEL:
-        raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
-    if episodes < 1:
-        raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
-    checkpoint = find_checkpoint(path)
     from gustwind.env import GustyBipedEnv
-    policy, spec = load_policy(checkpoint)
-    env_kwargs = dict(spec.get("env", {}).get("settings", {}))
-    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+
     env = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
     summary = EvaluationSummary(wind_level=int(wind_level))
     try:
@@ -242,6 +249,34 @@ def evaluate_checkpoint(
                 max_abs_y_m=max_y, leg_length_m=env.config.robot.leg_length_m))
     finally:
         env.close()
+    return summary
+
+
+def evaluate_checkpoint(
+    path: str,
+    *,
+    wind_level: int,
+    episodes: int = 10,
+    seed: int = 10_000,
+    video: Optional[str] = None,
+    reward: Optional[str] = None,
+) -> EvaluationSummary:
+    """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
+    from gustwind import info_keys as K
+    from gustwind.config import MAX_WIND_LEVEL
+
+    # Input checks first: a bad path is one line, before PyBullet prints its banner.
+    if not 0 <= int(wind_level) <= MAX_WIND_LEVEL:
+        raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
+    if episodes < 1:
+        raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
+    checkpoint = find_checkpoint(path)
+    from gustwind.env import GustyBipedEnv
+    policy, spec = load_policy(checkpoint)
+    env_kwargs = dict(spec.get("env", {}).get("settings", {}))
+    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+    summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
+                              seed=seed)
     if video:
         from gustwind.video import record_episode
 

@@ -49,7 +49,15 @@ class RobotConfig:
     foot_mass_kg: float = 0.025
     """Foot mass, kg (density 1000 kg/m^3 x 5x5x1 cm)."""
     foot_forward_offset_m: float = 0.005
-    """How far the foot's centre sits ahead of the ankle axis, m (a little heel behind the ankle)."""
+    """How far the foot's centre sits ahead of the ankle axis, m (a little heel behind the ankle;
+    MathWorks: -0.01, the foot's centre 1 cm behind the ankle)."""
+    hip_forward_offset_m: float = 0.0
+    """How far the hip line sits ahead of the torso's centre along x, m (MathWorks: the torso is
+    offset x -1 cm from the hip line, so the hips are 1 cm ahead: 0.01)."""
+    hip_height_above_torso_bottom_m: float = 0.0
+    """Height of the hip line above the torso box's bottom face, m (0: the legs hang from the
+    bottom face; MathWorks: the torso is offset z -2 cm from the hip line, read here as its box
+    reaching 2 cm below the hips: 0.02)."""
     contact_sphere_radius_m: float = 0.0025
     """Radius of the 4 contact spheres at each foot's bottom corners, m (paper 3.1: 2.5 mm)."""
     joint_link_mass_kg: float = 0.002
@@ -77,7 +85,23 @@ class RobotConfig:
     joint_friction_nm: float = 0.0
     """Coulomb joint friction, N m (applied through the joint motor, see gustwind.actuator)."""
     ground_lateral_friction: float = 0.9
-    """Foot-ground Coulomb friction coefficient (MathWorks static friction 0.9)."""
+    """Foot-ground Coulomb friction coefficient (MathWorks static friction 0.9). PyBullet has
+    one coefficient for sticking and sliding where Simscape has two (static 0.9, kinetic 0.7
+    above 0.01 m/s); a stance foot sticks, so the static value is the one kept."""
+    contact_stiffness_npm: float = 0.0
+    """Normal stiffness of each foot contact point, N/m (MathWorks: 500, soft ground); 0 keeps
+    PyBullet's rigid contact. Set with contact_damping_nspm through changeDynamics, which
+    turns the pair into the solver's ERP/CFM (docs/env.md)."""
+    contact_damping_nspm: float = 0.0
+    """Normal damping of each foot contact point, N s/m (MathWorks: 50); used with
+    contact_stiffness_npm > 0."""
+    torso_linear_damping_nspm: float = 0.0
+    """World damping on the free torso's linear velocity, N/(m/s) (MathWorks: 1e-3), applied
+    as an explicit force once per control step."""
+    torso_angular_damping_nmspr: float = 0.0
+    """World damping on the free torso's angular velocity, N m/(rad/s) (MathWorks: 5e-2),
+    applied as an explicit torque at every physics substep (its time constant on the torso
+    alone is ~3 ms, shorter than a control step)."""
 
     @property
     def leg_length_m(self) -> float:
@@ -214,12 +238,31 @@ class EpisodeConfig:
     """Initial knee flexion, rad (well inside the 60 deg termination)."""
     init_ankle_pitch_rad: float = -0.25
     """Initial ankle pitch, rad (keeps the foot flat with the crouch)."""
+    init_hip_height_m: float = 0.0
+    """If > 0, the start crouch is set by the hip's height above the ankle axis, m, feet under
+    the hips and flat (knee 2a, hip and ankle pitch -a, cos a = h / (thigh + shank)); this
+    overrides the three init angles (MathWorks: hip height 0.18 m, knee ~52 deg)."""
     init_perturb_probability: float = 0.5
     """Share of episodes that start perturbed (MathWorks: half of them)."""
+    init_reset_mode: str = "joint_noise"
+    """How a perturbed episode starts: "joint_noise" (uniform joint-angle noise and a torso
+    speed) or "split_stance" (MathWorks' walkerResetFcn: the feet placed apart along x and
+    outwards along y by inverse kinematics, and in init_velocity_probability of them a
+    torso speed)."""
+    init_split_x_m: float = 0.05
+    """split_stance: the left foot's x offset from its hip is uniform in +- this, m; the right
+    foot's is its negative (MathWorks: 5 cm)."""
+    init_split_y_m: float = 0.025
+    """split_stance: each foot moves outwards by uniform 0..this, m (MathWorks: 2.5 cm)."""
+    init_velocity_probability: float = 1.0
+    """Share of perturbed episodes that also start with a torso speed (MathWorks: 0.5)."""
     init_joint_noise_rad: float = 0.05
     """Perturbed episodes: uniform +- this added to each joint angle, rad."""
     init_velocity_noise_mps: float = 0.1
-    """Perturbed episodes: uniform +- this initial torso velocity along x and y, m/s."""
+    """Perturbed episodes: uniform +- this initial torso velocity along x, m/s (MathWorks 0.05)."""
+    init_lateral_velocity_noise_mps: float = -1.0
+    """Perturbed episodes: uniform +- this initial torso velocity along y, m/s; negative: the
+    same as init_velocity_noise_mps (MathWorks: 0.025)."""
     render_width_px: int = 320
     """Width of rgb_array frames, pixels."""
     render_height_px: int = 240
@@ -230,6 +273,10 @@ class EpisodeConfig:
 class EnvConfig:
     """Everything the env needs, grouped by concern."""
 
+    profile: str = "geared"
+    """The dynamics profile the defaults come from: "geared" (our geared-motor robot, rigid
+    ground) or "mathworks" (the paper's robot: MathWorks' WalkingRobot parameters). Fields
+    given by name override the profile (PROFILES lists what each profile sets)."""
     wind_level: int = 3
     """Beaufort level of the wind, 0 (calm) .. 12."""
     reward: str = "reshaped"
@@ -248,6 +295,46 @@ class EnvConfig:
 
 
 REWARD_NAMES = ("standard", "reshaped")
+RESET_MODES = ("joint_noise", "split_stance")
+
+#: Field values of each dynamics profile; fields not listed keep the dataclass defaults.
+#: "mathworks" is MathWorks' Simscape WalkingRobot (robotParametersRL.m, walkerResetFcn), the
+#: robot the paper trained; docs/env.md says how each item is translated to PyBullet.
+PROFILES: dict[str, dict] = {
+    "geared": {},
+    "mathworks": {
+        # A full action is 3 N m; the 1 N m s/rad joint damping is the motor's speed term
+        # (torque = 3 a - 1 omega), solved implicitly by PyBullet's velocity motor
+        # (gustwind.actuator), so no passive damping is added on top.
+        "max_torque_nm": 3.0,
+        "no_load_speed_rad_s": 3.0,
+        "joint_damping_nms_per_rad": 0.0,
+        # Soft ground: 500 N/m, 50 N s/m per contact point; friction 0.9 (static).
+        "contact_stiffness_npm": 500.0,
+        "contact_damping_nspm": 50.0,
+        "ground_lateral_friction": 0.9,
+        # World damping on the free torso.
+        "torso_linear_damping_nspm": 1e-3,
+        "torso_angular_damping_nmspr": 5e-2,
+        # Geometry: foot 5 x 4 x 1 cm at density 1000 (20 g), centred 1 cm behind the
+        # ankle; torso offset x -1 cm, z -2 cm from the hip line.
+        "foot_width_m": 0.04,
+        "foot_mass_kg": 0.02,
+        "foot_forward_offset_m": -0.01,
+        "hip_forward_offset_m": 0.01,
+        "hip_height_above_torso_bottom_m": 0.02,
+        # Start: hips 18 cm above the ankles; walkerResetFcn's split stance in half the
+        # episodes, and a torso speed in half of those.
+        "init_hip_height_m": 0.18,
+        "init_reset_mode": "split_stance",
+        "init_perturb_probability": 0.5,
+        "init_split_x_m": 0.05,
+        "init_split_y_m": 0.025,
+        "init_velocity_probability": 0.5,
+        "init_velocity_noise_mps": 0.05,
+        "init_lateral_velocity_noise_mps": 0.025,
+    },
+}
 MAX_WIND_LEVEL = 12
 
 _GROUPS = ("robot", "actuator", "physics", "wind", "rewards", "episode")
@@ -272,10 +359,15 @@ FIELD_GROUP = _field_index()
 
 
 def make_config(**overrides) -> EnvConfig:
-    """Build an EnvConfig from defaults plus ``overrides`` given by field name.
+    """Build an EnvConfig from the defaults of ``profile`` (PROFILES) plus ``overrides`` given
+    by field name.
 
     Raises ValueError naming an unknown field or a bad value.
     """
+    profile = overrides.get("profile", EnvConfig.profile)
+    if profile not in PROFILES:
+        raise ValueError(f"profile must be one of {sorted(PROFILES)}, got {profile!r}")
+    overrides = {**PROFILES[profile], **overrides}
     unknown = sorted(set(overrides) - set(FIELD_GROUP))
     if unknown:
         raise ValueError(
@@ -300,6 +392,8 @@ def validate_config(config: EnvConfig) -> None:
                          f"got {level!r}")
     if not 0 <= int(level) <= MAX_WIND_LEVEL:
         raise ValueError(f"wind_level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
+    if config.profile not in PROFILES:
+        raise ValueError(f"profile must be one of {sorted(PROFILES)}, got {config.profile!r}")
     if config.reward not in REWARD_NAMES:
         raise ValueError(f"reward must be one of {list(REWARD_NAMES)}, got {config.reward!r}")
     a = config.actuator
@@ -319,7 +413,25 @@ def validate_config(config: EnvConfig) -> None:
         raise ValueError(f"solver_iterations must be >= 1, got {p.solver_iterations!r}")
     if config.wind.gust_theta_per_s <= 0:
         raise ValueError(f"gust_theta_per_s must be > 0 1/s, got {config.wind.gust_theta_per_s!r}")
+    r = config.robot
+    for name in ("contact_stiffness_npm", "contact_damping_nspm", "torso_linear_damping_nspm",
+                 "torso_angular_damping_nmspr"):
+        if not getattr(r, name) >= 0:
+            raise ValueError(f"{name} must be >= 0, got {getattr(r, name)!r}")
+    if r.contact_stiffness_npm > 0 and not r.contact_damping_nspm > 0:
+        raise ValueError("contact_damping_nspm must be > 0 when contact_stiffness_npm is set "
+                         f"(PyBullet needs both), got {r.contact_damping_nspm!r}")
     e = config.episode
+    if e.init_reset_mode not in RESET_MODES:
+        raise ValueError(f"init_reset_mode must be one of {list(RESET_MODES)}, got "
+                         f"{e.init_reset_mode!r}")
+    if not 0.0 <= e.init_velocity_probability <= 1.0:
+        raise ValueError("init_velocity_probability must be in [0, 1], got "
+                         f"{e.init_velocity_probability!r}")
+    if e.init_hip_height_m > 0 and not (
+            e.init_hip_height_m < r.thigh_length_m + r.shank_length_m):
+        raise ValueError("init_hip_height_m must be below thigh_length_m + shank_length_m "
+                         f"(a straight leg), got {e.init_hip_height_m!r}")
     if not 0.0 <= e.init_perturb_probability <= 1.0:
         raise ValueError("init_perturb_probability must be in [0, 1], got "
                          f"{e.init_perturb_probability!r}")

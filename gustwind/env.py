@@ -144,20 +144,34 @@ class GustyBipedEnv(gym.Env):
             # the air here is the wind model, so it is switched off.
             p.changeDynamics(self._robot, link, lateralFriction=cfg.robot.ground_lateral_friction,
                              linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        r = cfg.robot
+        if r.contact_stiffness_npm > 0:
+            # Soft ground: PyBullet turns the per-contact stiffness and damping into the
+            # solver's ERP / CFM for every contact point of these links.
+            for foot in self._feet:
+                p.changeDynamics(self._robot, foot, contactStiffness=r.contact_stiffness_npm,
+                                 contactDamping=r.contact_damping_nspm, physicsClientId=cid)
+        self._angular_damping = r.torso_angular_damping_nmspr
+        self._linear_damping = r.torso_linear_damping_nspm
         # Motors start off: no torque until the first action.
         p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
                                     physicsClientId=cid)
         e = cfg.episode
-        self._nominal_q = np.zeros(N_JOINTS)
-        for leg in (0, 5):
-            self._nominal_q[leg + 1] = e.init_hip_pitch_rad
-            self._nominal_q[leg + 2] = e.init_knee_rad
-            self._nominal_q[leg + 3] = e.init_ankle_pitch_rad
-        r = cfg.robot
-        # Torso height with the nominal crouch and flat feet on the ground.
-        self._nominal_z = (r.torso_height_m / 2 + r.thigh_length_m * math.cos(e.init_hip_pitch_rad)
-                           + r.shank_length_m * math.cos(e.init_hip_pitch_rad + e.init_knee_rad)
+        if e.init_hip_height_m > 0:
+            self._nominal_q = np.concatenate([self._leg_ik(0.0, 0.0, e.init_hip_height_m)] * 2)
+        else:
+            self._nominal_q = np.zeros(N_JOINTS)
+            for leg in (0, 5):
+                self._nominal_q[leg + 1] = e.init_hip_pitch_rad
+                self._nominal_q[leg + 2] = e.init_knee_rad
+                self._nominal_q[leg + 3] = e.init_ankle_pitch_rad
+        hip_pitch, knee = self._nominal_q[1], self._nominal_q[2]
+        # Torso height with the nominal crouch and flat feet on the ground (reset then puts
+        # the lowest sole corner exactly on the ground).
+        self._nominal_z = (r.torso_height_m / 2 - r.hip_height_above_torso_bottom_m
+                           + r.thigh_length_m * math.cos(hip_pitch)
+                           + r.shank_length_m * math.cos(hip_pitch + knee)
                            + r.foot_thickness_m)
         self._foot_corners = np.array(
             [[r.foot_forward_offset_m + sx * r.foot_length_m / 2, sy * r.foot_width_m / 2,
@@ -167,6 +181,29 @@ class GustyBipedEnv(gym.Env):
         for j in self._joints:
             p.resetJointState(self._robot, j, self._nominal_q[j], 0.0, physicsClientId=cid)
         self._initial_state = p.saveState(physicsClientId=cid)
+
+    def _leg_ik(self, dx: float, dy: float, height: float) -> np.ndarray:
+        """Joint angles (hip roll, hip pitch, knee, ankle pitch, ankle roll) that put one leg's
+        ankle ``dx`` ahead of and ``dy`` beside (+y) its hip, ``height`` below it, with the
+        torso level and the foot flat. Pitch angles follow the URDF's convention (positive
+        swings the part below backwards); the knee bends forward."""
+        r = self.config.robot
+        roll = math.atan2(dy, height)
+        hz = math.hypot(height, dy)  # hip-to-ankle length in the rolled leg plane, vertical part
+        d = math.hypot(dx, hz)
+        reach = r.thigh_length_m + r.shank_length_m
+        if d >= reach:
+            raise ValueError(f"the start pose puts the ankle {d:.3f} m from the hip, beyond the "
+                             f"leg's {reach:.3f} m: lower init_hip_height_m or the split")
+        # Two links: law of cosines for the knee, then the thigh's angle from vertical.
+        lt, ls = r.thigh_length_m, r.shank_length_m
+        knee = math.pi - math.acos((lt ** 2 + ls ** 2 - d ** 2) / (2 * lt * ls))
+        beta = math.atan2(dx, hz)
+        alpha = math.asin(ls * math.sin(knee) / d)
+        thigh = beta + alpha  # thigh angle forward of vertical
+        hip_pitch = -thigh
+        ankle_pitch = -(hip_pitch + knee)
+        return np.array([roll, hip_pitch, knee, ankle_pitch, -roll])
 
     def _lowest_sole_z(self) -> float:
         states = p.getLinkStates(self._robot, self._feet, physicsClientId=self._client)
@@ -187,9 +224,14 @@ class GustyBipedEnv(gym.Env):
         base_velocity = np.zeros(3)
         self.perturbed = bool(rng.random() < e.init_perturb_probability)
         if self.perturbed:  # MathWorks: half the episodes start with small random offsets
-            q += rng.uniform(-e.init_joint_noise_rad, e.init_joint_noise_rad, N_JOINTS)
-            base_velocity[:2] = rng.uniform(-e.init_velocity_noise_mps,
-                                            e.init_velocity_noise_mps, 2)
+            if e.init_reset_mode == "split_stance":
+                q = self._split_stance(rng)
+            else:
+                q += rng.uniform(-e.init_joint_noise_rad, e.init_joint_noise_rad, N_JOINTS)
+            if rng.random() < e.init_velocity_probability:
+                vy = (e.init_lateral_velocity_noise_mps if e.init_lateral_velocity_noise_mps >= 0
+                      else e.init_velocity_noise_mps)
+                base_velocity[:2] = rng.uniform(-1.0, 1.0, 2) * (e.init_velocity_noise_mps, vy)
         for j in self._joints:
             p.resetJointState(self._robot, j, q[j], 0.0, physicsClientId=cid)
         p.resetBasePositionAndOrientation(self._robot, [0, 0, self._nominal_z], [0, 0, 0, 1],
@@ -216,6 +258,22 @@ class GustyBipedEnv(gym.Env):
         info = self._info(reward_terms={name: 0.0 for name, _ in self._terms})
         return self._observation(), info
 
+    def _split_stance(self, rng) -> np.ndarray:
+        """MathWorks' walkerResetFcn: the left ankle x uniform in +-init_split_x_m from its
+        hip, the right at minus that; each foot outwards by uniform 0..init_split_y_m; the hips
+        keep their nominal height (the torso drops so that both feet stay on the ground)."""
+        e = self.config.episode
+        dx = float(rng.uniform(-e.init_split_x_m, e.init_split_x_m))
+        out = rng.uniform(0.0, e.init_split_y_m, 2)
+        hip_pitch, knee = self._nominal_q[1], self._nominal_q[2]
+        r = self.config.robot
+        height = r.thigh_length_m * math.cos(hip_pitch) + r.shank_length_m * math.cos(hip_pitch + knee)
+        # Both ankles at one height below the hips, as far from them as the longer reach allows.
+        reach = r.thigh_length_m + r.shank_length_m
+        height = min(height, 0.98 * math.sqrt(reach ** 2 - dx ** 2 - max(out) ** 2))
+        return np.concatenate([self._leg_ik(dx, float(out[0]), height),
+                               self._leg_ik(-dx, -float(out[1]), height)])
+
     def step(self, action):
         if self._wind is None:
             raise RuntimeError("call reset() before step()")
@@ -231,6 +289,10 @@ class GustyBipedEnv(gym.Env):
         cid, robot = self._client, self._robot
         force = self._wind.step()
         wind_on = self._wind.force_n > 0.0
+        if self._linear_damping > 0.0:
+            # World damping on the torso's linear velocity, as one push with the wind's.
+            force = force - self._linear_damping * self._vel
+            wind_on = True
         if wind_on:
             # The drag acts at the torso's centre of mass (the base origin, so no spurious
             # torque), in the torso frame of the step's start: the torso turns little in 25 ms.
@@ -242,7 +304,9 @@ class GustyBipedEnv(gym.Env):
         fast = actuators.friction_nm == 0.0
         free_speeds = actuators.free_speeds(a)
         speeds = self._qd.tolist()
-        if fast and update_every == 1:
+        if self._angular_damping > 0.0:
+            self._step_physics_with_angular_damping(a, force_link if wind_on else None)
+        elif fast and update_every == 1:
             # The default hot loop: the motor's torque-speed curve at every substep's joint
             # speeds (gustwind.actuator), one wind push, one physics step.
             b = actuators.back_emf_damping_nms_per_rad
@@ -296,6 +360,36 @@ class GustyBipedEnv(gym.Env):
             self._terminated_reason = K.TERMINATION_TIME_LIMIT
         info = self._info(reward_terms)
         return self._observation(), reward, terminated, truncated, info
+
+    def _step_physics_with_angular_damping(self, a, force_link) -> None:
+        """The control step's substeps with the world's rotational damping on the torso,
+        -c omega as an explicit torque at every substep (stable: c dt / I is ~0.4 on the
+        torso box at 800 Hz), plus the motor curve and the push of the default loop."""
+        cid, robot, joints = self._client, self._robot, self._joints
+        actuators = self._actuators
+        free_speeds = actuators.free_speeds(a)
+        fast = actuators.friction_nm == 0.0
+        c = self._angular_damping
+        speeds, omega = self._qd.tolist(), self._ang_vel
+        origin = (0.0, 0.0, 0.0)
+        for k in range(self.substeps):
+            if k:
+                speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
+                omega = p.getBaseVelocity(robot, physicsClientId=cid)[1]
+            if k % self._update_every == 0:
+                if fast:
+                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
+                else:
+                    targets, forces = actuators.motor_settings(a, np.array(speeds))
+                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
+                                            targetVelocities=targets, forces=forces,
+                                            physicsClientId=cid)
+            if force_link is not None:
+                p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                     physicsClientId=cid)
+            p.applyExternalTorque(robot, -1, [-c * w for w in omega], p.WORLD_FRAME,
+                                  physicsClientId=cid)
+            p.stepSimulation(physicsClientId=cid)
 
     # ------------------------------------------------------------------ state --
     def _read_state(self) -> None:

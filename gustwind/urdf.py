@@ -94,7 +94,8 @@ def urdf_text(c: RobotConfig) -> str:
     floor = c.leg_inertia_floor_kgm2
     jm = c.joint_link_mass_kg
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        hip_xyz = (0.0, sign * c.hip_lateral_offset_m, -dz / 2)
+        hip_xyz = (c.hip_forward_offset_m, sign * c.hip_lateral_offset_m,
+                   -dz / 2 + c.hip_height_above_torso_bottom_m)
         parts += [
             _joint(f"{side}_hip_roll", "torso", f"{side}_hip", "1 0 0", hip_xyz,
                    -c.hip_roll_limit_rad, c.hip_roll_limit_rad, c),
