@@ -68,6 +68,16 @@ def soft_update(online: nn.Module, target: nn.Module, tau: float) -> None:
     torch._foreach_lerp_(t, list(online.parameters()), tau)
 
 
+def _adam(params, weight_decay: float):
+    """Adam with its fused kernel where torch has one for these tensors (CPU since torch 2.4):
+    the same update as the per-tensor loop, about 25 % less time per 400-300 critic step
+    here (algos/ddpg/NOTES.md)."""
+    try:
+        return torch.optim.Adam(params, weight_decay=weight_decay, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, weight_decay=weight_decay)
+
+
 class DDPGTorchLearner(TorchLearner):
     @override(TorchLearner)
     def build(self) -> None:
@@ -81,7 +91,9 @@ class DDPGTorchLearner(TorchLearner):
         self._num_critic_updates = 0
         seed = getattr(self.config, "seed", None)
         self._noise_generator = torch.Generator(device=self._device)
-        self._noise_generator.manual_seed(int(seed) + 7919 if seed is not None else torch.seed())
+        self._noise_generator.manual_seed(
+            int(seed) + 7919 if seed is not None
+            else int(np.random.SeedSequence().entropy % (2 ** 63)))
 
     @override(TorchLearner)
     def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
@@ -94,7 +106,7 @@ class DDPGTorchLearner(TorchLearner):
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=name,
-                optimizer=torch.optim.Adam(params, weight_decay=wd),
+                optimizer=_adam(params, weight_decay=wd),
                 params=params,
                 lr_or_lr_schedule=lr,
             )

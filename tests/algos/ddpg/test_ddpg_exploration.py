@@ -98,6 +98,18 @@ def test_connector_scale_from_episode_and_no_noise_without_explore():
     assert np.std(fresh) == pytest.approx(0.05 * np.sqrt(0.1), rel=0.2)
 
 
+def test_gaussian_connector_noise_is_independent_per_step_with_std_sigma():
+    conn = OUNoiseConnector(theta=1.0, sigma=0.1, dt=0.025, kind="gaussian")
+    x = _run_connector(conn, _episodes(2, seed=6), 4000)
+    assert np.std(x[:, 0]) == pytest.approx(0.1, rel=0.05)
+    lag1 = np.corrcoef(x[:-1, 0], x[1:, 0])[0, 1]
+    assert abs(lag1) < 0.05  # OU at theta dt = 0.025 would be ~0.975
+    ou = _run_connector(OUNoiseConnector(theta=1.0, sigma=0.1, dt=0.025), _episodes(1, seed=6), 4000)
+    assert np.corrcoef(ou[:-1, 0], ou[1:, 0])[0, 1] > 0.9
+    with pytest.raises(ValueError, match="exploration_noise"):
+        OUNoiseConnector(theta=1.0, sigma=0.1, dt=0.025, kind="pink")
+
+
 # --- the callback, on a remote env runner, with a toy env reporting a controlled force ---
 def _force_env_class():
     """Defined in a function so Ray ships it by value to the env-runner process."""

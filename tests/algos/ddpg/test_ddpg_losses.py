@@ -111,3 +111,106 @@ def test_learner_update_matches_hand_computation():
     for online, old_t, new_t in ((critic, t_critic, module.target_critic), (actor, t_actor, module.target_actor)):
         for o, t0, t1 in zip(online.parameters(), old_t.parameters(), new_t.parameters()):
             np.testing.assert_allclose(t1.detach().numpy(), (0.2 * o + 0.8 * t0).detach().numpy(), atol=1e-5)
+
+
+# ---------------------------------------------------------------- TD3's three switches --
+def _td3_learner(**settings):
+    import gymnasium as gym
+    from algos.ddpg import make_config
+
+    config = make_config(
+        actor_hiddens=[3], critic_hiddens=[3], actor_lr=0.1, critic_lr=0.05, gamma=0.9, tau=0.2,
+        actor_weight_decay=0.0, critic_weight_decay=0.0, grad_clip=None, train_batch_size=2,
+        **settings,
+    ).environment(
+        observation_space=gym.spaces.Box(-1, 1, (2,), np.float32),
+        action_space=gym.spaces.Box(-1, 1, (1,), np.float32),
+    )
+    learner = config.build_learner()
+    return learner, learner.module["default_policy"].unwrapped()
+
+
+def _batch(n_updates=1):
+    rng = np.random.default_rng(3)
+    return {
+        "obs": rng.uniform(-1, 1, (n_updates, 2, 2)).astype(np.float32),
+        "actions": rng.uniform(-1, 1, (n_updates, 2, 1)).astype(np.float32),
+        "rewards": rng.uniform(-1, 1, (n_updates, 2)).astype(np.float32),
+        "next_obs": rng.uniform(-1, 1, (n_updates, 2, 2)).astype(np.float32),
+        "terminateds": np.zeros((n_updates, 2), np.float32),
+    }
+
+
+def test_twin_q_target_is_the_minimum_of_the_two_target_critics_and_both_critics_learn():
+    learner, module = _td3_learner(twin_q=True)
+    assert module.twin_q and hasattr(module, "critic2") and hasattr(module, "target_critic2")
+    # Make the second target critic clearly lower, so the min must pick it.
+    with torch.no_grad():
+        module.target_critic2.out.bias -= 5.0
+    c1, c2 = copy.deepcopy(module.critic), copy.deepcopy(module.critic2)
+    t_actor, t1, t2 = (copy.deepcopy(m) for m in (module.target_actor, module.target_critic,
+                                                    module.target_critic2))
+    batch = _batch()
+    out = learner.update_from_arrays(batch)
+    tb = {k: torch.from_numpy(v[0]) for k, v in batch.items()}
+    with torch.no_grad():
+        a2 = t_actor(tb["next_obs"])
+        q_min = torch.minimum(t1(tb["next_obs"], a2), t2(tb["next_obs"], a2))
+        assert torch.all(q_min == t2(tb["next_obs"], a2))
+        y = tb["rewards"] + 0.9 * q_min
+    expected = ((c1(tb["obs"], tb["actions"]) - y) ** 2).mean() + ((c2(tb["obs"], tb["actions"]) - y) ** 2).mean()
+    assert out["qf_loss"] == pytest.approx(expected.item(), rel=1e-5)
+    for before, after in ((c1, module.critic), (c2, module.critic2)):
+        assert not torch.equal(before.out.weight, after.out.weight)
+
+
+def test_policy_delay_steps_the_actor_and_targets_only_every_second_update():
+    learner, module = _td3_learner(twin_q=True, policy_delay=2)
+    actor0 = copy.deepcopy(module.actor.state_dict())
+    target0 = copy.deepcopy(module.target_critic.state_dict())
+    out = learner.update_from_arrays(_batch(1))
+    assert out["num_actor_updates"] == 0
+    for k, v in module.actor.state_dict().items():
+        assert torch.equal(v, actor0[k]), k
+    for k, v in module.target_critic.state_dict().items():
+        assert torch.equal(v, target0[k]), k
+    out = learner.update_from_arrays(_batch(1))
+    assert out["num_actor_updates"] == 1
+    assert not torch.equal(module.actor.state_dict()["net.0.weight"], actor0["net.0.weight"])
+    out = learner.update_from_arrays(_batch(4))
+    assert out["num_updates"] == 4 and out["num_actor_updates"] == 2
+
+
+def test_target_policy_noise_is_clipped_and_changes_the_target():
+    # Noise of std 10 clipped at 0.5 is almost surely +-0.5: each target action is
+    # clamp(mu'(s') +- 0.5, -1, 1), so the loss is one of the 4 sign combinations' losses.
+    plain, m_plain = _td3_learner()
+    noisy, m_noisy = _td3_learner(target_policy_noise=10.0, target_noise_clip=0.5)
+    with torch.no_grad():  # a target critic that surely depends on the action: Q ~ 5 a
+        for m in (m_plain.target_critic,):
+            m.action_stream.weight.fill_(5.0)
+            m.action_stream.bias.fill_(10.0)
+            m.out.weight.fill_(1.0)
+    m_noisy.load_state_dict(m_plain.state_dict())
+    critic, t_actor, t_critic = (copy.deepcopy(m) for m in (m_noisy.critic, m_noisy.target_actor,
+                                                            m_noisy.target_critic))
+    batch = _batch()
+    lq_plain = plain.update_from_arrays(batch)["qf_loss"]
+    lq_noisy = noisy.update_from_arrays(batch)["qf_loss"]
+    assert lq_noisy != pytest.approx(lq_plain, rel=1e-6)
+    tb = {k: torch.from_numpy(v[0]) for k, v in batch.items()}
+    candidates = []
+    with torch.no_grad():
+        mu = t_actor(tb["next_obs"])
+        for signs in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            a2 = (mu + 0.5 * torch.tensor(signs, dtype=torch.float32).unsqueeze(-1)).clamp(-1, 1)
+            y = tb["rewards"] + 0.9 * t_critic(tb["next_obs"], a2)
+            candidates.append(((critic(tb["obs"], tb["actions"]) - y) ** 2).mean().item())
+    assert min(abs(lq_noisy - c) for c in candidates) < 1e-5 * max(1.0, abs(lq_noisy))
+    from algos.ddpg import make_config
+    with pytest.raises(ValueError, match="policy_delay"):
+        make_config(policy_delay=0).validate()
+    with pytest.raises(ValueError, match="target_policy_noise"):
+        make_config(target_policy_noise=-0.1).validate()
+    with pytest.raises(ValueError, match="exploration_noise"):
+        make_config(exploration_noise="pink").validate()
