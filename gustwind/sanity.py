@@ -38,6 +38,9 @@ class GaitConfig:
     """Hip roll (feet downwind, torso upwind) per newton of measured lateral wind, rad/N."""
     lateral_speed_gain: float = 0.3
     """Hip roll per m/s of lateral torso speed (step the feet under a sideways fall), rad/(m/s)."""
+    torso_lean_rad: float = 0.0
+    """Both hips flexed (and ankles the opposite way) by this, rad: leans the torso forward
+    over the feet, which a faster gait needs."""
     kp_nm_per_rad: float = 1.5
     """Joint PD stiffness, N m/rad."""
     kd_nms_per_rad: float = 0.0
@@ -74,6 +77,9 @@ class ScriptedGait:
         lift_left = ramp * c.lift_rad * max(0.0, math.sin(phase))
         lift_right = ramp * c.lift_rad * max(0.0, -math.sin(phase))
         swing = ramp * c.stride_rad * math.cos(phase)
+        for leg in (0, 5):
+            q[leg + HIP_PITCH] -= c.torso_lean_rad
+            q[leg + ANKLE_PITCH] += c.torso_lean_rad
         for leg, lift, sign in ((0, lift_left, 1.0), (5, lift_right, -1.0)):
             # The swing leg's hip goes from back (+) to front (-) while it is lifted.
             q[leg + HIP_PITCH] += -lift + sign * swing

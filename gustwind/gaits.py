@@ -1,0 +1,217 @@
+"""A gait found by an optimiser, not by hand: CMA-ES over the scripted gait's parameters.
+
+The closed-loop gait of :mod:`gustwind.sanity` (phase-based joint targets, PD, ankle and
+hip-roll balance feedback) has 10 parameters (:data:`BOUNDS`). CMA-ES (the ``cma`` package)
+searches them, in [0, 1]-scaled coordinates, for the largest mean return over a few seeded
+episodes at one wind level. The result is a small JSON file: the parameters, the env settings
+it was tuned on, and how it did. It is a non-learning baseline and a teacher for learners.
+
+    python -m gustwind.gaits optimise --profile mathworks --wind-level 3 --episodes 3 \\
+        --generations 30 --out docs/results/gaits/mathworks.json
+    python -m gustwind.gaits replay docs/results/gaits/mathworks.json --wind-level 3 --episodes 10
+
+``replay`` runs the gait through :func:`gustwind.rollout.evaluate_policy` (evaluation seeds
+10000 on) and prints per-episode lines; its last line is JSON with ``walked_fraction`` (the
+stable-walking verdict), ``survived_fraction``, ``return_mean``, ``speed_mps_mean``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+
+import numpy as np
+
+from gustwind.sanity import GaitConfig, ScriptedGait
+
+#: The searched GaitConfig fields and their ranges (low, high).
+BOUNDS: dict[str, tuple[float, float]] = {
+    "period_s": (0.25, 0.9),
+    "roll_amplitude_rad": (0.0, 0.2),
+    "lift_rad": (0.0, 0.3),
+    "stride_rad": (0.0, 0.4),
+    "balance_speed_gain": (-1.0, 2.0),
+    "balance_pitch_gain": (-1.0, 3.0),
+    "wind_lean_gain": (0.0, 2.0),
+    "lateral_speed_gain": (-0.5, 1.0),
+    "torso_lean_rad": (-0.1, 0.3),
+    "kp_nm_per_rad": (0.3, 5.0),
+}
+NAMES = tuple(BOUNDS)
+
+
+def to_config(unit: np.ndarray, control_period_s: float = 0.025) -> GaitConfig:
+    """GaitConfig from [0, 1]-scaled coordinates (clipped into the box)."""
+    u = np.clip(np.asarray(unit, dtype=float), 0.0, 1.0)
+    values = {name: lo + float(x) * (hi - lo) for (name, (lo, hi)), x in zip(BOUNDS.items(), u)}
+    return GaitConfig(control_period_s=control_period_s, **values)
+
+
+def to_unit(config: GaitConfig) -> np.ndarray:
+    """The [0, 1]-scaled coordinates of ``config``'s searched fields."""
+    return np.array([(getattr(config, n) - lo) / (hi - lo) for n, (lo, hi) in BOUNDS.items()])
+
+
+def make_gait(env, config: GaitConfig) -> ScriptedGait:
+    return ScriptedGait(env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm, config)
+
+
+def episode_returns(config: GaitConfig, env, seeds) -> list[float]:
+    """Return of the gait in one episode per seed on ``env`` (reused across calls)."""
+    gait = make_gait(env, config)
+    out = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=int(seed))
+        gait.reset()
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(gait(obs))
+            total += float(reward)
+            done = terminated or truncated
+        out.append(total)
+    return out
+
+
+def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: int,
+             popsize: int, sigma0: float, seed: int, start: GaitConfig = GaitConfig(),
+             log=print) -> dict:
+    """CMA-ES on the mean return over ``episodes`` seeded episodes (seeds 0..episodes-1)."""
+    import cma
+
+    from gustwind.env import GustyBipedEnv
+
+    env = GustyBipedEnv(wind_level=wind_level, **env_kwargs)
+    period = env.control_period_s
+    seeds = list(range(episodes))
+    es = cma.CMAEvolutionStrategy(
+        np.clip(to_unit(start), 0.0, 1.0), sigma0,
+        {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed + 1, "verbose": -9},
+    )
+    best_x, best_f, t0 = None, -np.inf, time.perf_counter()
+    try:
+        for gen in range(generations):
+            xs = es.ask()
+            fs = [float(np.mean(episode_returns(to_config(x, period), env, seeds))) for x in xs]
+            es.tell(xs, [-f for f in fs])
+            i = int(np.argmax(fs))
+            if fs[i] > best_f:
+                best_x, best_f = np.array(xs[i]), fs[i]
+            log(f"generation {gen + 1:>3}/{generations}  best {max(fs):8.2f}  mean "
+                f"{np.mean(fs):8.2f}  best so far {best_f:8.2f}  ({time.perf_counter() - t0:.0f} s)")
+    finally:
+        env.close()
+    config = to_config(best_x, period)
+    return {
+        "gait": {n: getattr(config, n) for n in NAMES},
+        "env": {"wind_level": wind_level, **env_kwargs},
+        "optimiser": {"method": "CMA-ES (cma)", "episodes": episodes, "generations": generations,
+                      "popsize": popsize, "sigma0": sigma0, "seed": seed,
+                      "objective": "mean return over seeds 0..episodes-1",
+                      "best_objective": best_f,
+                      "seconds": round(time.perf_counter() - t0, 1)},
+    }
+
+
+def load(path: str) -> tuple[GaitConfig, dict]:
+    """(GaitConfig, env settings) from an optimised-gait file."""
+    with open(path) as fh:
+        data = json.load(fh)
+    try:
+        gait = data["gait"]
+        env = dict(data.get("env", {}))
+    except (KeyError, TypeError):
+        raise ValueError(f"{path}: not a gait file (expected keys 'gait' and 'env')") from None
+    unknown = sorted(set(gait) - {f.name for f in dataclasses.fields(GaitConfig)})
+    if unknown:
+        raise ValueError(f"{path}: unknown gait parameter(s) {unknown}")
+    env.pop("wind_level", None)
+    return GaitConfig(**gait), env
+
+
+def replay(path: str, *, wind_level: int, episodes: int, seed: int = 10_000):
+    """Evaluate a gait file; returns the EvaluationSummary."""
+    from gustwind.env import GustyBipedEnv
+    from gustwind.rollout import evaluate_policy
+
+    config, env_kwargs = load(path)
+    probe = GustyBipedEnv(wind_level=wind_level, **env_kwargs)
+    gait = make_gait(probe, dataclasses.replace(config, control_period_s=probe.control_period_s))
+    probe.close()
+    return evaluate_policy(gait, env_kwargs, wind_level=wind_level, episodes=episodes, seed=seed)
+
+
+def _settings(items) -> dict:
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {item!r}: expected name=value, e.g. joint_accel_unit_rad_s2=300")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m gustwind.gaits", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    o = sub.add_parser("optimise", help="tune the scripted gait with CMA-ES")
+    o.add_argument("--profile", default="mathworks")
+    o.add_argument("--reward", default="reshaped")
+    o.add_argument("--wind-level", type=int, default=3)
+    o.add_argument("--episodes", type=int, default=3)
+    o.add_argument("--generations", type=int, default=30)
+    o.add_argument("--popsize", type=int, default=10)
+    o.add_argument("--sigma0", type=float, default=0.25)
+    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--set", action="append", metavar="NAME=VALUE", help="env setting, repeatable")
+    o.add_argument("--out", required=True, help="where to write the gait file (.json)")
+    r = sub.add_parser("replay", help="evaluate a gait file")
+    r.add_argument("file")
+    r.add_argument("--wind-level", type=int, default=3)
+    r.add_argument("--episodes", type=int, default=10)
+    r.add_argument("--seed", type=int, default=10_000)
+    args = ap.parse_args(argv)
+    if args.command == "optimise":
+        env_kwargs = {"profile": args.profile, "reward": args.reward, **_settings(args.set)}
+        result = optimise(env_kwargs=env_kwargs, wind_level=args.wind_level,
+                          episodes=args.episodes, generations=args.generations,
+                          popsize=args.popsize, sigma0=args.sigma0, seed=args.seed,
+                          log=lambda line: print(line, flush=True))
+        summary = replay_data(result, wind_level=args.wind_level)
+        result["evaluation"] = {f"level{args.wind_level}": summary.verdict()}
+        with open(args.out, "w") as fh:
+            json.dump(result, fh, indent=2)
+            fh.write("\n")
+        print(json.dumps(summary.verdict()))
+        return 0
+    try:
+        summary = replay(args.file, wind_level=args.wind_level, episodes=args.episodes,
+                         seed=args.seed)
+    except (OSError, ValueError) as e:
+        print(f"gaits replay: {e}", file=sys.stderr)
+        return 2
+    for line in summary.lines():
+        print(line)
+    print(json.dumps(summary.verdict()))
+    return 0
+
+
+def replay_data(result: dict, *, wind_level: int, episodes: int = 10):
+    """Evaluate an optimise() result before it is written (the same path as ``replay``)."""
+    import os
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
+        json.dump(result, fh)
+    try:
+        return replay(fh.name, wind_level=wind_level, episodes=episodes)
+    finally:
+        os.unlink(fh.name)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,183 @@
+"""One home for running a policy on the env and judging its episodes: the stable-walking
+verdict (:func:`walks`, :data:`WALKING`), the per-episode summary and the evaluation rollout.
+
+:func:`evaluate_policy` runs seeded deterministic episodes of any callable ``obs -> action``
+(with an optional ``reset()`` called at each episode start, as a scripted gait has) and
+measures, per episode, what tells walking from standing, hopping, leaping or diving: distance,
+survival, the share of steps with a foot on the ground, alternating steps, mean forward speed
+and the largest lateral offset. ``gustrun.evaluate`` (checkpoints, exported policies),
+``gustwind.gaits`` and the reference learner all go through it. numpy only (no training stack).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from gustwind import info_keys as K
+from gustwind.config import GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class WalkingCriteria:
+    """Issue 7's test of "stable walking" for one deterministic episode."""
+
+    min_ground_share: float = 0.9
+    """At least one foot on the ground in at least this share of the control steps."""
+    min_alternating_steps: int = 3
+    """Feet alternating: at least this many lone touch-downs of the other foot (L, R, L, R = 3)."""
+    min_speed_mps: float = 0.05
+    """Mean forward speed over the episode above this, m/s (it moves, it does not stand)."""
+    max_froude: float = 0.5
+    """Mean speed at most sqrt(max_froude g L), L the leg length: walking gives way to running
+    near Froude number v^2 / (g L) = 0.5 (about 1.0 m/s for the 0.21 m leg)."""
+    max_abs_y_m: float = 0.5
+    """Never more than this far off the path, m."""
+
+    def max_speed_mps(self, leg_length_m: float) -> float:
+        return float(np.sqrt(self.max_froude * GRAVITY_MPS2 * leg_length_m))
+
+
+WALKING = WalkingCriteria()
+
+
+def walks(*, fell: bool, ground_share: float, alternating_steps: int, speed_mps: float,
+          max_abs_y_m: float, leg_length_m: float, criteria: WalkingCriteria = WALKING) -> bool:
+    """Whether one episode is stable walking: survives the 10 s, keeps a foot down, alternates
+    its feet, moves forward at a walking speed and stays near the path."""
+    return (not fell and ground_share >= criteria.min_ground_share
+            and alternating_steps >= criteria.min_alternating_steps
+            and criteria.min_speed_mps < speed_mps <= criteria.max_speed_mps(leg_length_m)
+            and max_abs_y_m <= criteria.max_abs_y_m)
+
+
+@dataclass
+class EvaluationSummary:
+    """Outcome of N deterministic evaluation episodes."""
+
+    wind_level: int
+    distances_m: list[float] = field(default_factory=list)
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    fell: list[bool] = field(default_factory=list)
+    speeds_mps: list[float] = field(default_factory=list)
+    ground_shares: list[float] = field(default_factory=list)
+    alternating_steps: list[int] = field(default_factory=list)
+    max_abs_y_m: list[float] = field(default_factory=list)
+    walking: list[bool] = field(default_factory=list)
+
+    @property
+    def episodes(self) -> int:
+        return len(self.distances_m)
+
+    @property
+    def distance_mean_m(self) -> float:
+        return float(np.mean(self.distances_m)) if self.distances_m else float("nan")
+
+    @property
+    def distance_std_m(self) -> float:
+        return float(np.std(self.distances_m)) if self.distances_m else float("nan")
+
+    @property
+    def survival_rate(self) -> float:
+        return 1.0 - float(np.mean(self.fell)) if self.fell else float("nan")
+
+    @property
+    def walking_rate(self) -> float:
+        return float(np.mean(self.walking)) if self.walking else float("nan")
+
+    def metrics(self, prefix: str = "eval/") -> dict[str, float]:
+        """The MLflow metrics of this evaluation (``eval/`` prefix by default)."""
+        mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+        return {
+            f"{prefix}distance_m_mean": self.distance_mean_m,
+            f"{prefix}distance_m_std": self.distance_std_m,
+            f"{prefix}survival_rate": self.survival_rate,
+            f"{prefix}return_mean": mean(self.returns),
+            f"{prefix}length_mean": mean(self.lengths),
+            f"{prefix}episodes": float(self.episodes),
+            f"{prefix}speed_mps_mean": mean(self.speeds_mps),
+            f"{prefix}ground_share_mean": mean(self.ground_shares),
+            f"{prefix}alternating_steps_mean": mean(self.alternating_steps),
+            f"{prefix}max_abs_y_m_mean": mean(self.max_abs_y_m),
+            f"{prefix}walking_rate": self.walking_rate,
+        }
+
+    def verdict(self) -> dict:
+        """The summary as plain JSON-able data (the last line that tools print)."""
+        mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+        return {
+            "wind_level": self.wind_level,
+            "episodes": self.episodes,
+            "walked_fraction": self.walking_rate,
+            "survived_fraction": self.survival_rate,
+            "distance_m_mean": self.distance_mean_m,
+            "speed_mps_mean": mean(self.speeds_mps),
+            "return_mean": mean(self.returns),
+            "length_mean": mean(self.lengths),
+            "alternating_steps_mean": mean(self.alternating_steps),
+            "ground_share_mean": mean(self.ground_shares),
+        }
+
+    def lines(self) -> list[str]:
+        out = [f"{'episode':>7}  {'distance (m)':>12}  {'steps':>5}  {'return':>8}  fell  "
+               f"{'speed':>6}  {'ground':>6}  {'alt':>3}  {'max|y|':>6}  walks"]
+        for i in range(self.episodes):
+            out.append(f"{i:>7}  {self.distances_m[i]:>12.3f}  {self.lengths[i]:>5}  "
+                       f"{self.returns[i]:>8.2f}  {'yes ' if self.fell[i] else 'no  '}  "
+                       f"{self.speeds_mps[i]:>6.3f}  {self.ground_shares[i]:>6.2f}  "
+                       f"{self.alternating_steps[i]:>3}  {self.max_abs_y_m[i]:>6.3f}  "
+                       f"{'yes' if self.walking[i] else 'no'}")
+        out.append(f"wind level {self.wind_level}: distance in 10 s {self.distance_mean_m:.3f} "
+                   f"+- {self.distance_std_m:.3f} m, survival {self.survival_rate:.0%}, "
+                   f"stable walking {self.walking_rate:.0%} of {self.episodes} episodes")
+        return out
+
+
+def evaluate_policy(
+    policy: Callable[[np.ndarray], np.ndarray],
+    env_kwargs: dict,
+    *,
+    wind_level: int,
+    episodes: int = 10,
+    seed: int = 10_000,
+) -> EvaluationSummary:
+    """Run ``episodes`` seeded episodes of ``policy`` (obs -> action) on a GustyBipedEnv made
+    with ``env_kwargs`` at ``wind_level``: the one evaluation rollout (checkpoints, exported
+    policies, the reference learner and the optimised gaits all go through it)."""
+    from gustwind.env import GustyBipedEnv
+
+    env = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
+    summary = EvaluationSummary(wind_level=int(wind_level))
+    try:
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            if hasattr(policy, "reset"):
+                policy.reset()
+            total, steps, done, max_y = 0.0, 0, False, 0.0
+            while not done:
+                obs, r, terminated, truncated, info = env.step(policy(obs))
+                total += float(r)
+                steps += 1
+                max_y = max(max_y, abs(float(info.get(K.LATERAL_DEVIATION_M, 0.0))))
+                done = terminated or truncated
+            distance = float(info.get(K.DISTANCE_M, 0.0))
+            fell = bool(info.get(K.FELL, False))
+            speed = distance / (steps * env.config.physics.control_period_s)
+            ground = 1.0 - float(info.get(K.EPISODE_FLIGHT_FRACTION, 0.0))
+            alternating = int(info.get(K.EPISODE_ALTERNATING_STEPS, 0))
+            summary.distances_m.append(distance)
+            summary.returns.append(total)
+            summary.lengths.append(steps)
+            summary.fell.append(fell)
+            summary.speeds_mps.append(speed)
+            summary.ground_shares.append(ground)
+            summary.alternating_steps.append(alternating)
+            summary.max_abs_y_m.append(max_y)
+            summary.walking.append(walks(
+                fell=fell, ground_share=ground, alternating_steps=alternating, speed_mps=speed,
+                max_abs_y_m=max_y, leg_length_m=env.config.robot.leg_length_m))
+    finally:
+        env.close()
+    return summary

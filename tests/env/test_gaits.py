@@ -1,0 +1,56 @@
+"""The optimised-gait tool: CMA-ES over the scripted gait, its file, and the replay command."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gustwind import gaits
+from gustwind.sanity import GaitConfig
+
+
+def test_unit_coordinates_round_trip_and_clip_into_the_box():
+    config = GaitConfig(period_s=0.5, stride_rad=0.1, kp_nm_per_rad=2.0)
+    back = gaits.to_config(gaits.to_unit(config))
+    for name in gaits.NAMES:
+        assert getattr(back, name) == pytest.approx(getattr(config, name))
+    low = gaits.to_config(np.full(len(gaits.NAMES), -3.0))
+    assert all(getattr(low, n) == lo for n, (lo, _) in gaits.BOUNDS.items())
+
+
+def test_optimise_writes_a_file_that_replay_reproduces(tmp_path):
+    out = tmp_path / "gait.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "gustwind.gaits", "optimise", "--profile", "mathworks",
+         "--episodes", "1", "--generations", "2", "--popsize", "4", "--out", str(out)],
+        capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    data = json.loads(out.read_text())
+    assert set(data["gait"]) == set(gaits.NAMES) and data["env"]["profile"] == "mathworks"
+    # The objective is the mean return over seeds 0..episodes-1: replaying seed 0 gives it.
+    config, env_kwargs = gaits.load(str(out))
+    from gustwind.env import GustyBipedEnv
+    env = GustyBipedEnv(wind_level=3, **env_kwargs)
+    try:
+        again = gaits.episode_returns(config, env, [0])[0]
+    finally:
+        env.close()
+    assert again == pytest.approx(data["optimiser"]["best_objective"], rel=1e-9)
+    replay = subprocess.run(
+        [sys.executable, "-m", "gustwind.gaits", "replay", str(out), "--episodes", "2"],
+        capture_output=True, text=True, timeout=300)
+    assert replay.returncode == 0, replay.stderr
+    verdict = json.loads(replay.stdout.strip().splitlines()[-1])
+    for key in ("walked_fraction", "return_mean", "speed_mps_mean", "survived_fraction"):
+        assert key in verdict
+    assert verdict["episodes"] == 2
+
+
+def test_replay_of_a_non_gait_file_is_a_one_line_error(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"weights": []}')
+    done = subprocess.run([sys.executable, "-m", "gustwind.gaits", "replay", str(bad)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "not a gait file" in done.stderr and "Traceback" not in done.stderr
