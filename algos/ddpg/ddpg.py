@@ -66,7 +66,12 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
-from algos.ddpg.exploration import EXPLORATION_NOISES, AdaptiveExplorationCallback, OUNoiseConnector
+from algos.ddpg.exploration import (
+    EXPLORATION_NOISES,
+    AdaptiveExplorationCallback,
+    OUNoiseConnector,
+    set_uniform_actions,
+)
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 
@@ -76,6 +81,10 @@ from gustwind import info_keys as _info_keys
 
 _DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
 _DEFAULT_FALL_KEY = _info_keys.FELL
+
+#: The critic layouts (algos.ddpg.ddpg_rl_module.CRITIC_LAYOUTS; named here so that the
+#: config validates without importing torch modules).
+CRITIC_LAYOUT_NAMES = ("two_stream", "concat")
 
 #: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
 DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
@@ -116,6 +125,7 @@ class DDPGConfig(AlgorithmConfig):
         self.updates_per_step = 1.0
         # --- TD3's changes to DDPG (Fujimoto et al. 2018), off by default (the paper's DDPG) ---
         self.twin_q = False
+        self.critic_layout = "two_stream"
         self.target_policy_noise = 0.0
         self.target_noise_clip = 0.5
         self.policy_delay = 1
@@ -131,6 +141,7 @@ class DDPGConfig(AlgorithmConfig):
         # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
         #     or independent Gaussian per step (TD3, SB3) ---
         self.exploration_noise = "ou"
+        self.random_warmup = False
         self.gaussian_sigma = 0.1
         self.ou_theta = 1.0
         self.ou_sigma = 0.1
@@ -159,6 +170,7 @@ class DDPGConfig(AlgorithmConfig):
         tau: Optional[float] = NotProvided,
         updates_per_step: Optional[float] = NotProvided,
         twin_q: Optional[bool] = NotProvided,
+        critic_layout: Optional[str] = NotProvided,
         target_policy_noise: Optional[float] = NotProvided,
         target_noise_clip: Optional[float] = NotProvided,
         policy_delay: Optional[int] = NotProvided,
@@ -170,6 +182,7 @@ class DDPGConfig(AlgorithmConfig):
         her_bonus: Optional[float] = NotProvided,
         fall_info_key: Optional[str] = NotProvided,
         exploration_noise: Optional[str] = NotProvided,
+        random_warmup: Optional[bool] = NotProvided,
         gaussian_sigma: Optional[float] = NotProvided,
         ou_theta: Optional[float] = NotProvided,
         ou_sigma: Optional[float] = NotProvided,
@@ -193,6 +206,9 @@ class DDPGConfig(AlgorithmConfig):
             tau: Soft target update rate, target <- tau online + (1 - tau) target.
             updates_per_step: Gradient updates per sampled env step (training intensity).
             twin_q: Two critics, targets from their minimum (TD3's clipped double Q).
+            critic_layout: "two_stream" (the paper's Figure 5 and MathWorks': obs through
+                the hidden layers, the action through one layer, added before the last
+                ReLU) or "concat" ([obs, action] through every layer: Fujimoto's, SB3's).
             target_policy_noise: Std of the Gaussian noise added to the target action
                 (TD3's target-policy smoothing; normalised action units; 0 turns it off).
             target_noise_clip: That noise is clipped to +- this (TD3: 0.5).
@@ -208,6 +224,9 @@ class DDPGConfig(AlgorithmConfig):
             fall_info_key: Info key whose truthy value at termination marks a fall.
             exploration_noise: "ou" (temporally correlated, the paper's and MathWorks') or
                 "gaussian" (independent per step, TD3's and SB3's).
+            random_warmup: Until num_steps_sampled_before_learning_starts env steps exist,
+                act uniformly at random in [-1, 1] instead of actor + noise (SB3's and
+                Fujimoto's warm-up).
             gaussian_sigma: Std of the Gaussian exploration noise (normalised action units);
                 the base scale that adaptive exploration raises when the noise is Gaussian.
             ou_theta: OU mean attraction, 1/s.
@@ -247,6 +266,9 @@ class DDPGConfig(AlgorithmConfig):
         _check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
         _check.positive("updates_per_step", self.updates_per_step)
         _check.boolean("twin_q", self.twin_q)
+        _check.boolean("random_warmup", self.random_warmup)
+        if self.critic_layout not in CRITIC_LAYOUT_NAMES:
+            _check.fail("critic_layout", self.critic_layout, f"one of {list(CRITIC_LAYOUT_NAMES)}")
         _check.nonneg("target_policy_noise", self.target_policy_noise)
         _check.nonneg("target_noise_clip", self.target_noise_clip)
         _check.positive_int("policy_delay", self.policy_delay)
@@ -298,6 +320,7 @@ class DDPGConfig(AlgorithmConfig):
             "actor_hiddens": list(self.actor_hiddens),
             "critic_hiddens": list(self.critic_hiddens),
             "twin_q": bool(self.twin_q),
+            "critic_layout": self.critic_layout,
         }
 
     @override(AlgorithmConfig)
@@ -375,10 +398,27 @@ class DDPG(Algorithm):
         )
         # Fractional updates owed (updates_per_step x new steps need not be whole).
         self._update_credit = 0.0
+        # Whether the env runners were told to act at random (random_warmup).
+        self._random_actions_on = False
+
+    def _set_random_warmup(self, sampled: int) -> None:
+        """Tell the env runners' noise connectors whether to act at random (warm-up)."""
+        cfg = self.config
+        on = bool(cfg.random_warmup) and sampled < cfg.num_steps_sampled_before_learning_starts
+        if on == self._random_actions_on:
+            return
+        self.env_runner_group.foreach_env_runner(
+            lambda runner, on=on: set_uniform_actions(runner, on), local_env_runner=True
+        )
+        self._random_actions_on = on
 
     @override(Algorithm)
     def training_step(self) -> None:
         cfg = self.config
+        if cfg.random_warmup:
+            self._set_random_warmup(
+                self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
+            )
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
             episodes, env_runner_results = synchronous_parallel_sample(
                 worker_set=self.env_runner_group,

@@ -71,10 +71,35 @@ class DDPGCritic(nn.Module):
         return self.out(merged).squeeze(-1)
 
 
+class ConcatCritic(nn.Module):
+    """Fujimoto et al.'s (and SB3's) critic: [obs, action] --FC--ReLU-- ... --FC 1--> Q(s, a).
+
+    Unlike the two-stream critic, the action passes through every hidden layer."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int]):
+        super().__init__()
+        if not hiddens:
+            raise ValueError("critic_hiddens: need at least one layer, e.g. [400, 300]")
+        layers, last = [], obs_dim + act_dim
+        for h in hiddens:
+            layers += [nn.Linear(last, h), nn.ReLU()]
+            last = h
+        layers.append(nn.Linear(last, 1))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, obs, action):
+        return self.net(torch.cat([obs, action], dim=-1)).squeeze(-1)
+
+
+#: critic_layout -> critic class.
+CRITIC_LAYOUTS = {"two_stream": DDPGCritic, "concat": ConcatCritic}
+
+
 class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     """model_config keys: ``actor_hiddens`` (default [400, 300]), ``critic_hiddens``,
     ``twin_q`` (default False: a second critic ``critic2`` of the same layout, TD3's clipped
-    double Q; Fujimoto et al. 2018)."""
+    double Q; Fujimoto et al. 2018), ``critic_layout`` ("two_stream", the paper's Figure 5,
+    default; or "concat", Fujimoto's and SB3's)."""
 
     @override(TorchRLModule)
     def setup(self):
@@ -85,9 +110,10 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         self.twin_q = bool(cfg.get("twin_q", False))
         if not self.inference_only:
             critic_hiddens = list(cfg.get("critic_hiddens", [400, 300]))
-            self.critic = DDPGCritic(obs_dim, act_dim, critic_hiddens)
+            critic_class = CRITIC_LAYOUTS[cfg.get("critic_layout", "two_stream")]
+            self.critic = critic_class(obs_dim, act_dim, critic_hiddens)
             if self.twin_q:
-                self.critic2 = DDPGCritic(obs_dim, act_dim, critic_hiddens)
+                self.critic2 = critic_class(obs_dim, act_dim, critic_hiddens)
 
     # Inference and exploration both return the deterministic action; the OU noise is
     # added by the module-to-env connector (algos.ddpg.exploration), which knows each

@@ -66,6 +66,8 @@ class OUNoiseConnector(ConnectorV2):
             raise ValueError(f"exploration_noise: {kind!r} is not one of {list(EXPLORATION_NOISES)}")
         self.theta, self.sigma, self.dt = float(theta), float(sigma), float(dt)
         self.kind = kind
+        #: Warm-up: actions uniform in [-1, 1] instead of actor + noise (set_uniform_actions).
+        self.uniform = False
         # Fallback stream for episodes the callback did not seed (no DDPG callback).
         self._fallback_rng = np.random.default_rng(seed)
 
@@ -85,6 +87,8 @@ class OUNoiseConnector(ConnectorV2):
             data = episode.custom_data
             sigma = data.get(OU_SIGMA_KEY, self.sigma)
             rng = data.get(OU_RNG_KEY) or self._fallback_rng
+            if self.uniform:
+                return rng.uniform(-1.0, 1.0, np.shape(action)).astype(np.float32)
             if self.kind == "gaussian":
                 noise = sigma * rng.standard_normal(np.shape(action))
             else:
@@ -100,6 +104,14 @@ class OUNoiseConnector(ConnectorV2):
         if metrics is not None and sigmas:
             metrics.log_value(EXPLORATION_SIGMA, float(np.mean(sigmas)), window=1000)
         return batch
+
+
+def set_uniform_actions(env_runner, on: bool) -> None:
+    """Switch an EnvRunner's noise connector(s) to uniform random actions (warm-up) or back."""
+    pipeline = getattr(env_runner, "_module_to_env", None)
+    for connector in getattr(pipeline, "connectors", []) or []:
+        if isinstance(connector, OUNoiseConnector):
+            connector.uniform = bool(on)
 
 
 class AdaptiveExplorationCallback(RLlibCallback):

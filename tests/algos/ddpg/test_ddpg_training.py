@@ -74,3 +74,34 @@ def test_checkpoint_restore_continues_training(ray_local, tmp_path):
         assert "her_relabeled_transitions" in result
     finally:
         restored.stop()
+
+
+def test_td3_switches_and_random_warmup_train_end_to_end(ray_local):
+    # TD3 (twin critics, smoothing, delay, concat critic) with a uniform random warm-up:
+    # the first 300 stored actions are uniform in [-1, 1], independent from step to step;
+    # the ones after come from the actor (plus small noise) and follow the state.
+    config = _pendulum(seed=2, num_steps_sampled_before_learning_starts=300, train_batch_size=32,
+                       actor_hiddens=[16], critic_hiddens=[16], twin_q=True,
+                       target_policy_noise=0.2, policy_delay=2, critic_layout="concat",
+                       random_warmup=True, exploration_noise="gaussian", gaussian_sigma=0.05)
+    algo = config.reporting(min_sample_timesteps_per_iteration=300).env_runners(
+        rollout_fragment_length=300).build_algo()
+    try:
+        first = algo.train()
+        second = algo.train()
+        module = algo.learner_group._learner.module["default_policy"].unwrapped()
+        assert type(module.critic).__name__ == "ConcatCritic" and hasattr(module, "critic2")
+        buf = algo.replay_buffer
+        actions = buf.get_state()["arrays"]["actions"]
+    finally:
+        algo.stop()
+    assert len(actions) >= 600
+    warm, after = actions[:300, 0], actions[300:600, 0]
+    # The buffer holds normalised actions: uniform on [-1, 1] has std 1 / sqrt(3).
+    assert np.abs(warm).max() <= 1.0
+    assert np.std(warm) == pytest.approx(1 / np.sqrt(3), rel=0.15)
+    lag1 = lambda x: np.corrcoef(x[:-1], x[1:])[0, 1]  # noqa: E731
+    assert abs(lag1(warm)) < 0.2  # independent draws
+    assert lag1(after) > 0.5  # the actor's action follows the smooth pendulum state
+    learner = second["learners"]["default_policy"]
+    assert np.isfinite(learner["qf_loss"]) and first["learners"]["__all_modules__"]["num_updates_lifetime"] >= 0
