@@ -3,7 +3,7 @@
 Two sources of schemas, both on disk, no API server:
 
 - KubeRay kinds (RayCluster, RayJob, RayService): the CRDs' ``openAPIV3Schema`` from
-  ``../shared/kuberay/crds/``. The API server *prunes* unknown fields of a CRD object
+  ``tests/cluster/data/kuberay-crds/`` (vendored). The API server *prunes* unknown fields of a CRD object
   (silently drops them) unless a schema node says ``x-kubernetes-preserve-unknown-fields``;
   a misspelled key would therefore vanish instead of failing. To make it fail here we inject
   ``additionalProperties: false`` into every object node that sets neither that flag nor
@@ -26,7 +26,8 @@ import yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 K8S_DIR = REPO_ROOT / "k8s"
-CRD_DIR = REPO_ROOT.parent / "shared" / "kuberay" / "crds"
+#: The vendored KubeRay CRDs (data/kuberay-crds/README.md: version and licence).
+CRD_DIR = Path(__file__).resolve().parent / "data" / "kuberay-crds"
 
 #: Kubernetes minor version whose core schemas the manifests are checked against.
 KUBERNETES_VERSION = "1.37"

@@ -1,6 +1,7 @@
 """k8s/ manifests and cluster/ launcher configs: strict schemas and deployment policy (fast).
 
-KubeRay kinds are validated against ../shared/kuberay/crds/ (made strict, see gw_k8s_schemas),
+KubeRay kinds are validated against the vendored CRDs in tests/cluster/data/kuberay-crds/
+(made strict, see gw_k8s_schemas),
 core kinds against kubernetes-validate's strict Kubernetes schemas, and the launcher configs
 with Ray's own `ray up` validation (prepare_config + validate_config, offline).
 """
@@ -19,10 +20,10 @@ import gw_k8s_schemas as k8s
 REPO = k8s.REPO_ROOT
 CLUSTER_CONFIGS = sorted((REPO / "cluster").glob("*.yaml"))
 
-needs_crds = pytest.mark.skipif(
-    not k8s.CRD_DIR.is_dir(),
-    reason=f"KubeRay CRDs not found at {k8s.CRD_DIR} (../shared relative to the repo root is absent)",
-)
+
+def test_the_kuberay_crds_are_vendored():
+    for name in k8s.CRD_FILES.values():
+        assert (k8s.CRD_DIR / name).is_file(), f"{k8s.CRD_DIR / name} is missing"
 
 
 def _docs_of_kind(kind: str) -> list[dict]:
@@ -52,8 +53,6 @@ def test_k8s_dir_has_the_required_kinds():
 def test_manifest_validates_strictly(path_and_index):
     path, index = path_and_index
     doc = k8s.load_documents(path)[index]
-    if doc["kind"] in k8s.CRD_FILES and not k8s.CRD_DIR.is_dir():
-        pytest.skip(f"KubeRay CRDs not found at {k8s.CRD_DIR} (../shared is absent)")
     pytest.importorskip(
         "kubernetes_validate",
         reason="core Kubernetes schemas come from PyPI's kubernetes-validate: pip install kubernetes-validate",
@@ -71,7 +70,6 @@ def _set(doc: dict, dotted: str, key: str, value) -> dict:
     return doc
 
 
-@needs_crds
 @pytest.mark.parametrize(
     "kind,where,key",
     [
@@ -100,7 +98,6 @@ def test_misspelled_key_in_core_kind_fails(where, key):
     assert any(f"'{key}' was unexpected" in e for e in errors), errors
 
 
-@needs_crds
 def test_wrong_type_and_enum_in_kuberay_kind_fail():
     assert k8s.validation_errors(_set(_one("RayCluster"), "spec.workerGroupSpecs.0", "maxReplicas", "eight"))
     assert k8s.validation_errors(_set(_one("RayCluster"), "spec.authOptions", "mode", "password"))
@@ -207,7 +204,6 @@ def test_no_secrets_inline():
     assert "redisPassword" not in text
 
 
-@needs_crds
 def test_raycluster_shape():
     rc = _one("RayCluster")
     spec = rc["spec"]
