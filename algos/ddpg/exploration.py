@@ -125,11 +125,16 @@ class AdaptiveExplorationCallback(RLlibCallback):
         cfg = env_runner.config if env_runner is not None else None
         seed = getattr(cfg, "seed", None)
         worker = getattr(env_runner, "worker_index", 0) or 0
+        # The runner's lifetime env steps (restored with its state) tell a resumed run or a
+        # restarted runner, whose episode counter starts at 0 again, from the run's start:
+        # without them it would replay the noise streams of the first episodes.
+        lifetime = int(getattr(env_runner, "num_env_steps_sampled_lifetime", 0) or 0)
         if seed is None:
             rng = np.random.default_rng()
         else:
             ss = np.random.SeedSequence(
-                entropy=int(seed), spawn_key=(worker, int(env_index), self._episodes_created)
+                entropy=int(seed),
+                spawn_key=(worker, int(env_index), self._episodes_created, lifetime),
             )
             rng = np.random.default_rng(ss)
         self._episodes_created += 1

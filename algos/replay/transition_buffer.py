@@ -70,6 +70,10 @@ class HERTransitionReplayBuffer:
         #: Transitions whose reward got the HER bonus, lifetime.
         self.num_relabeled = 0
         self._open: dict[str, _OpenEpisode] = {}
+        #: Ids of open episodes that stopped arriving (expired, see add_episodes), lifetime
+        #: count and the recent ids themselves.
+        self.num_expired_episodes = 0
+        self._expired: dict[str, None] = {}
 
     # ------------------------------------------------------------------------- storage
     def __len__(self) -> int:
@@ -86,14 +90,16 @@ class HERTransitionReplayBuffer:
         }
 
     def add_transitions(self, obs, actions, rewards, next_obs, terminateds) -> int:
-        """Store a block of transitions; returns the global counter of the first one."""
+        """Store a block of transitions; returns the global counter of the block's first one
+        (even when the block is longer than the buffer and its oldest ones are dropped at
+        once: they count as written and overwritten, so HER's counters stay aligned)."""
         obs = np.asarray(obs, dtype=np.float32)
         n = len(obs)
         if self._arrays is None:
             self._allocate(obs.shape[1:], obs.dtype, np.shape(actions)[1:])
-        start = self.total_added
+        first = start = self.total_added
         if n == 0:
-            return start
+            return first
         if n > self.capacity:  # only the newest `capacity` survive anyway
             skip = n - self.capacity
             self.total_added += skip
@@ -109,7 +115,7 @@ class HERTransitionReplayBuffer:
         a["rewards"][slots] = rewards
         a["terminateds"][slots] = terminateds
         self.total_added += n
-        return start
+        return first
 
     def add_episodes(self, episodes) -> int:
         """Store the transitions of RLlib SingleAgentEpisode chunks; returns how many."""
@@ -128,10 +134,32 @@ class HERTransitionReplayBuffer:
             added += n
             if self.her:
                 self._track(ep.id_, start, n, ep.is_done, episode_fell(ep, self.fall_info_key))
+        if self.her and episodes:
+            self._expire({ep.id_ for ep in episodes})
         return added
+
+    def _expire(self, arrived: set) -> None:
+        """Drop the records of open episodes that sent no chunk in this call.
+
+        An env runner's sample() returns a chunk of every episode it is running, so an open
+        episode missing from a call has ended without its last chunk: its env runner was
+        restarted, or the run resumed from a checkpoint (new episodes). Its record would
+        never close (a leak); it is dropped, and its stored transitions keep their rewards.
+        Should it arrive after all (a sample that timed out), it is stored without HER."""
+        stale = [k for k in self._open if k not in arrived]
+        for k in stale:
+            del self._open[k]
+            self._expired[k] = None
+        self.num_expired_episodes += len(stale)
+        while len(self._expired) > 10_000:
+            self._expired.pop(next(iter(self._expired)))
 
     # ------------------------------------------------------------------------- HER
     def _track(self, episode_id, start: int, n: int, done: bool, fell: bool) -> None:
+        if episode_id in self._expired:  # its start is unknown: no HER for it
+            if done:
+                del self._expired[episode_id]
+            return
         rec = self._open.get(episode_id)
         if rec is None:
             rec = self._open[episode_id] = _OpenEpisode()
@@ -188,6 +216,8 @@ class HERTransitionReplayBuffer:
     def set_state(self, state: dict) -> None:
         self.total_added = state["total_added"]
         self.num_relabeled = state["num_relabeled"]
+        # Open episodes come back: a live restore may continue them. After a resume the env
+        # runners start new ones instead; add_episodes then expires the stale records.
         self._open = {k: _OpenEpisode(list(s), n) for k, (s, n) in state["open"].items()}
         self.rng.bit_generator.state = state["rng"]
         arrays = state["arrays"]

@@ -197,3 +197,22 @@ def test_no_adaptive_exploration_keeps_sigma_base(ray_local):
     low, high = _noise_by_half(episodes)
     assert 0.6 < np.std(high) / np.std(low) < 1.6
     assert float(metrics[EXPLORATION_SIGMA]) == pytest.approx(0.05)
+
+
+def test_a_restarted_or_resumed_env_runner_draws_new_noise_streams():
+    # The episode counter of a new callback (restarted runner, resumed run) starts at 0
+    # again; the runner's restored lifetime env steps keep its streams apart from the run's
+    # first episodes, while a fresh run with the same seed repeats its own streams.
+    from types import SimpleNamespace
+
+    from algos.ddpg.exploration import AdaptiveExplorationCallback
+
+    def first_draw(lifetime):
+        runner = SimpleNamespace(config=SimpleNamespace(seed=7, ou_sigma=0.1, base_exploration_sigma=0.1),
+                                 worker_index=1, num_env_steps_sampled_lifetime=lifetime)
+        episode = SingleAgentEpisode()
+        AdaptiveExplorationCallback().on_episode_created(episode=episode, env_runner=runner, env_index=0)
+        return episode.custom_data[OU_RNG_KEY].standard_normal()
+
+    assert first_draw(0) == first_draw(0)
+    assert first_draw(0) != first_draw(12_345)

@@ -129,6 +129,47 @@ def test_state_round_trip():
     assert clone.num_open_episodes == 1
 
 
+def test_a_chunk_longer_than_the_buffer_gets_no_misplaced_bonus():
+    # Capacity 5, a fallen 30-step episode in one chunk: HER owes the bonus to its first 10
+    # transitions, all overwritten; the 5 kept are inside the 20-step window and keep theirs.
+    buf = HERTransitionReplayBuffer(5, rng=np.random.default_rng(0), her=True, her_window=20,
+                                    her_bonus=10.0, fall_info_key=FALL)
+    buf.add_episodes([make_episode(30, fell=True)])
+    np.testing.assert_allclose(stored_rewards(buf)[np.argsort(buf._arrays["obs"][:, 0])],
+                               1.0 + np.arange(25, 30))
+    assert buf.num_relabeled == 0
+
+
+def test_open_episodes_that_stop_arriving_expire_after_a_resume():
+    # A checkpoint taken with an episode open; after the resume the env runners start new
+    # episodes, so the old record would stay open for ever (a leak). It expires at the first
+    # add, and its stored transitions keep their rewards.
+    buf = buffer()
+    first, _ = chunks_of(100, 60, fell=True)
+    buf.add_episodes([first])
+    resumed = buffer()
+    resumed.set_state(buf.get_state())
+    assert resumed.num_open_episodes == 1
+    new_first, new_second = chunks_of(50, 30, fell=True)
+    resumed.add_episodes([new_first])
+    assert resumed.num_open_episodes == 1 and resumed.num_expired_episodes == 1
+    resumed.add_episodes([new_second])
+    assert resumed.num_open_episodes == 0
+    np.testing.assert_allclose(stored_rewards(resumed)[:60], 1.0 + np.arange(60))
+    assert resumed.num_relabeled == 30  # the new 50-step fall only
+
+
+def test_live_restore_continues_an_open_episode():
+    # Restored in the same process, the env runner continues the episode: HER still applies.
+    buf = buffer()
+    first, second = chunks_of(100, 60, fell=True)
+    buf.add_episodes([first])
+    restored = buffer()
+    restored.set_state(buf.get_state())
+    restored.add_episodes([second])
+    assert restored.num_relabeled == 80 and restored.num_open_episodes == 0
+
+
 # --- the same rule on RLlib's episode buffers (SAC) --------------------------------------
 @pytest.mark.parametrize("cls", [HEREpisodeReplayBuffer, HERPrioritizedEpisodeReplayBuffer])
 def test_episode_buffers_relabel_split_episode(cls):
