@@ -51,6 +51,7 @@ FACT_LENGTH = "length"
 
 _DISTANCE_KEY = K.DISTANCE_M if K else "distance_m"
 _FELL_KEY = K.FELL if K else "fell"
+_NON_FINITE_KEY = K.NON_FINITE if K else "non_finite"
 _FLIGHT_KEY = K.EPISODE_FLIGHT_FRACTION if K else "episode_flight_fraction"
 _ALTERNATING_KEY = K.EPISODE_ALTERNATING_STEPS if K else "episode_alternating_steps"
 _SPEED_KEY = K.EPISODE_MEAN_FORWARD_SPEED_MPS if K else "episode_mean_forward_speed_mps"
@@ -106,6 +107,8 @@ class EpisodeMetricsCallback(RLlibCallback):
                 facts[metric] = float(last[info_key])
         if _FELL_KEY in last:
             metrics_logger.log_value(M.EPISODE_FELL, fell, reduce="mean", window=100)
+        if last.get(_NON_FINITE_KEY):
+            facts[M.EPISODE_NON_FINITE] = 1.0
         winds = [float(i[_WIND_KEY]) for i in infos if _WIND_KEY in i]
         if winds:
             facts[M.EPISODE_WIND_FORCE_N] = float(np.mean(winds))

@@ -18,6 +18,8 @@ HER_RELABELED_TRANSITIONS = "her_relabeled_transitions"
 # In result["env_runners"], each a mean over the episodes completed in the iteration's window.
 EPISODE_DISTANCE_M = "episode_distance_m"
 EPISODE_FELL = "episode_fell"
+#: 1.0 where the episode ended on a NaN / infinite state, reward or wind (env info NON_FINITE).
+EPISODE_NON_FINITE = "episode_non_finite"
 EPISODE_FLIGHT_FRACTION = "episode_flight_fraction"
 EPISODE_ALTERNATING_STEPS = "episode_alternating_steps"
 EPISODE_MEAN_FORWARD_SPEED_MPS = "episode_mean_forward_speed_mps"

@@ -32,6 +32,20 @@ DEFAULT_STORAGE = "runs"
 LOCAL_SUFFIX = "-local"
 
 
+def _error_line(trial) -> str:
+    """The last line of a failed trial's error that says what went wrong (the exception)."""
+    path = os.path.join(str(trial.path), "error.txt")
+    try:
+        with open(path) as fh:
+            lines = [ln.strip() for ln in fh if ln.strip()]
+    except OSError:
+        return "see error.txt"
+    for line in reversed(lines):
+        if "Error" in line.split(":")[0] or "Exception" in line.split(":")[0]:
+            return line[:400]
+    return lines[-1][:400] if lines else "see error.txt"
+
+
 class RunError(RuntimeError):
     """A run cannot start or continue; the message says why and what to do."""
 
@@ -125,7 +139,13 @@ class ProgressCallback(tune.Callback):
               f"trials)", flush=True)
 
     def on_trial_error(self, iteration, trials, trial, **info):
-        print(f"[{trial.config['trial']['trial']}] FAILED: see {trial.path}/error.txt", flush=True)
+        name = trial.config['trial']['trial']
+        print(f"[{name}] FAILED: {_error_line(trial)}", flush=True)
+        checkpoint = getattr(getattr(trial, "checkpoint", None), "path", None)
+        if checkpoint:
+            print(f"[{name}] last good checkpoint: {checkpoint} (continue with "
+                  "`gustwind train FILE --resume`)", flush=True)
+        print(f"[{name}] details: {trial.path}/error.txt", flush=True)
 
 
 def run_experiment(

@@ -180,6 +180,7 @@ class GustTrial(tune.Trainable):
         self.algo = build_rllib_config(self.spec).build_algo()
         self.episodes = 0
         self.falls = 0
+        self.non_finite = 0
         self.env_steps = 0
         self.returns: deque[float] = deque(maxlen=RETURN_WINDOW)
         self.best = -math.inf
@@ -195,6 +196,7 @@ class GustTrial(tune.Trainable):
         first = self.episodes + 1
         self.episodes += len(facts)
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
+        self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series["episode/return"])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
         self.env_steps += int(_finite(runners.get("num_env_steps_sampled")) or 0)
@@ -205,6 +207,7 @@ class GustTrial(tune.Trainable):
             "train/episodes": self.episodes,
             "train/env_steps": self.env_steps,
             "train/falls": self.falls,
+            "train/non_finite_episodes": self.non_finite,
         }
         if facts:
             tracked["train/episode_return_iter_mean"] = _mean(series["episode/return"])
@@ -253,6 +256,7 @@ class GustTrial(tune.Trainable):
         self.algo.save_to_path(checkpoint_dir)
         state = {
             "episodes": self.episodes, "falls": self.falls, "env_steps": self.env_steps,
+            "non_finite": self.non_finite,
             "returns": list(self.returns), "best": self.best if math.isfinite(self.best) else None,
             "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
@@ -279,6 +283,7 @@ class GustTrial(tune.Trainable):
             raise RuntimeError(f"no complete checkpoint to restore near {checkpoint_dir}") from error
         self.episodes = int(state["episodes"])
         self.falls = int(state["falls"])
+        self.non_finite = int(state.get("non_finite", 0))
         self.env_steps = int(state["env_steps"])
         self.returns = deque(state["returns"], maxlen=RETURN_WINDOW)
         self.best = state["best"] if state["best"] is not None else -math.inf

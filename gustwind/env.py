@@ -354,6 +354,13 @@ class GustyBipedEnv(gym.Env):
                         for name, weight in self._terms}
         reward = float(sum(reward_terms.values()))
         self._terminated_reason = self._termination()
+        if not self._state_is_finite(reward):
+            # A blown-up state must not flow on into a learner (np.clip keeps NaN): the
+            # episode ends here, the reward and the observation are zeroed, and info says
+            # why. It is not a fall (HER leaves it alone).
+            self._terminated_reason = K.TERMINATION_NON_FINITE
+            reward = 0.0
+            reward_terms = {name: 0.0 for name in reward_terms}
         terminated = self._terminated_reason != K.TERMINATION_NONE
         truncated = (not terminated) and self._step >= self.max_episode_steps
         if truncated:
@@ -408,6 +415,12 @@ class GustyBipedEnv(gym.Env):
         links = {pt[3] for pt in points}
         return self._feet[0] in links, self._feet[1] in links
 
+    def _state_is_finite(self, reward: float) -> bool:
+        return bool(math.isfinite(reward) and np.all(np.isfinite(self._pos))
+                    and np.all(np.isfinite(self._vel)) and np.all(np.isfinite(self._ang_vel))
+                    and np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._qd))
+                    and np.all(np.isfinite(self._wind.force_vec_n)))
+
     def _termination(self) -> str:
         e = self.config.episode
         if self._pos[2] < e.min_com_height_m:
@@ -425,6 +438,8 @@ class GustyBipedEnv(gym.Env):
             wind = wind + noise * self.np_random.standard_normal(3)
         obs = np.concatenate((self._pos[1:3], self._vel, self._rpy, self._ang_vel, self._q,
                                self._qd, self._action, wind)).astype(np.float32)
+        if self._terminated_reason == K.TERMINATION_NON_FINITE:
+            return np.zeros_like(obs)
         return np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
 
     def _info(self, reward_terms: dict) -> dict:
@@ -442,7 +457,9 @@ class GustyBipedEnv(gym.Env):
             K.EPISODE_MEAN_FORWARD_SPEED_MPS: distance / elapsed if elapsed > 0 else 0.0,
             K.COM_HEIGHT_M: float(self._pos[2]),
             K.FELL: self._terminated_reason not in (K.TERMINATION_NONE,
-                                                    K.TERMINATION_TIME_LIMIT),
+                                                    K.TERMINATION_TIME_LIMIT,
+                                                    K.TERMINATION_NON_FINITE),
+            K.NON_FINITE: self._terminated_reason == K.TERMINATION_NON_FINITE,
             K.TERMINATION_REASON: self._terminated_reason,
             K.STEP: self._step,
             K.LEFT_FOOT_CONTACT: bool(self._contacts[0]),

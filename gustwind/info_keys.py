@@ -43,6 +43,9 @@ TERMINATION_JOINT_ANGLE = "joint_angle"     # a hip, knee or ankle angle beyond 
 TERMINATION_COM_LOW = "com_low"             # centre of mass below the height limit
 TERMINATION_OFF_PATH = "off_path"           # more than the allowed distance off the path
 TERMINATION_TIME_LIMIT = "time_limit"       # 10 s elapsed (truncation, not a fall)
+TERMINATION_NON_FINITE = "non_finite"       # the physics, the reward or the wind gave NaN/inf
+#: True when the episode ended because a state, reward or wind value was NaN or infinite (bool).
+NON_FINITE = "non_finite"
 #: The control step index within the episode (0-based count of steps taken so far, int).
 STEP = "step"
 
@@ -63,7 +66,7 @@ REWARD_TERM_PREFIX = "reward/"
 
 ALL_STEP_KEYS = (
     WIND_FORCE_N, WIND_FORCE_VEC_N, WIND_SPEED_MPS, WIND_DIRECTION_RAD, WIND_LEVEL, DISTANCE_M, LATERAL_DEVIATION_M,
-    FORWARD_SPEED_MPS, EPISODE_MEAN_FORWARD_SPEED_MPS, COM_HEIGHT_M, FELL, TERMINATION_REASON,
+    FORWARD_SPEED_MPS, EPISODE_MEAN_FORWARD_SPEED_MPS, COM_HEIGHT_M, FELL, NON_FINITE, TERMINATION_REASON,
     STEP, LEFT_FOOT_CONTACT, RIGHT_FOOT_CONTACT, EPISODE_FLIGHT_FRACTION,
     EPISODE_ALTERNATING_STEPS,
 )

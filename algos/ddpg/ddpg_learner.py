@@ -89,6 +89,8 @@ class DDPGTorchLearner(TorchLearner):
         )
         #: Critic updates so far: the actor and the targets step every ``policy_delay``-th.
         self._num_critic_updates = 0
+        #: The last update chunk's finite losses (for the error message of a non-finite one).
+        self._last_finite: Dict[str, float] = {}
         seed = getattr(self.config, "seed", None)
         self._noise_generator = torch.Generator(device=self._device)
         self._noise_generator.manual_seed(
@@ -180,13 +182,22 @@ class DDPGTorchLearner(TorchLearner):
             for online, target in pairs:
                 soft_update(online, target, tau)
         n = max(n_updates, 1)
-        return {
+        if not (torch.isfinite(sum_q_loss) and torch.isfinite(sum_mu_loss) and torch.isfinite(sum_q)):
+            raise FloatingPointError(
+                f"DDPG update {self._num_critic_updates - n_updates + 1}-{self._num_critic_updates}: "
+                f"non-finite loss (critic loss sum {float(sum_q_loss)}, actor loss sum "
+                f"{float(sum_mu_loss)}); last finite losses {self._last_finite}; the weights "
+                "are no longer trusted: resume from the last checkpoint (gustwind train --resume) "
+                "with a lower actor_lr / critic_lr or grad_clip set")
+        out = {
             QF_LOSS_KEY: float(sum_q_loss) / n,
             POLICY_LOSS_KEY: float(sum_mu_loss) / max(n_actor, 1),
             QF_MEAN_KEY: float(sum_q) / n,
             "num_updates": n_updates,
             "num_actor_updates": n_actor,
         }
+        self._last_finite = {k: round(out[k], 6) for k in (QF_LOSS_KEY, POLICY_LOSS_KEY, QF_MEAN_KEY)}
+        return out
 
     # RLlib's generic Learner.update(batch=...) path: abstract in TorchLearner, not used here.
     @override(TorchLearner)

@@ -386,3 +386,21 @@ def test_importing_gustwind_does_not_import_pybullet():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
     assert gustwind.ENV_ID in gym.registry
+
+
+def test_a_non_finite_state_ends_the_episode_with_a_reason_and_a_clean_observation(env):
+    # A blown-up physics state (here: a NaN joint speed) must not reach a learner: the
+    # episode ends, the observation and reward are zeros, and info says why (not a fall).
+    env.reset(seed=0)
+    env._qd = np.full(10, np.nan)  # as if PyBullet had returned NaN
+
+    def nan_read_state(orig=env._read_state):
+        orig()
+        env._qd = np.full(10, np.nan)
+
+    env._read_state = nan_read_state
+    obs, reward, terminated, truncated, info = env.step(np.zeros(10, np.float32))
+    assert terminated and not truncated
+    assert info[K.TERMINATION_REASON] == K.TERMINATION_NON_FINITE and info[K.NON_FINITE]
+    assert not info[K.FELL]
+    assert reward == 0.0 and np.all(obs == 0.0) and np.all(np.isfinite(obs))

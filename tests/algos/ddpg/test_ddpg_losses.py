@@ -214,3 +214,12 @@ def test_target_policy_noise_is_clipped_and_changes_the_target():
         make_config(target_policy_noise=-0.1).validate()
     with pytest.raises(ValueError, match="exploration_noise"):
         make_config(exploration_noise="pink").validate()
+
+
+def test_a_non_finite_loss_stops_with_one_line_naming_the_update_and_the_last_good_losses():
+    learner, module = _td3_learner()
+    learner.update_from_arrays(_batch(2))  # finite: remembered
+    bad = _batch(1)
+    bad["rewards"][0, 0] = np.nan
+    with pytest.raises(FloatingPointError, match=r"DDPG update 3-3: non-finite loss .*last finite losses \{'qf_loss'"):
+        learner.update_from_arrays(bad)
