@@ -25,8 +25,10 @@ Validation happens before Ray is touched: the file's own fields here, the env se
 from __future__ import annotations
 
 import copy
+import difflib
 import dataclasses
 import os
+import re
 import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal, Optional
@@ -325,6 +327,7 @@ def _convert(value, tp, where: str, err):
         if not isinstance(value, dict):
             err(where, f"expected a mapping of {sorted(f.name for f in dataclasses.fields(tp))}, "
                        f"got {value!r}")
+            return tp()
         return _build(tp, value, where, err)
     ok = True
     if tp is bool:
@@ -362,7 +365,9 @@ def _build(cls, data: dict, prefix: str, err):
     for key in data:
         if key not in names:
             where = f"{prefix}.{key}" if prefix else str(key)
-            err(where, f"unknown field; allowed here: {', '.join(names)}")
+            close = difflib.get_close_matches(str(key), names, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            err(where, f"unknown field; {hint}allowed here: {', '.join(names)}")
     kwargs = {}
     for name in names:
         if name in data:
@@ -382,6 +387,52 @@ def _deep_merge(base: dict, override: dict) -> dict:
 
 
 # ---------------------------------------------------------------------- loading --
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, plus: numbers the way YAML 1.2 (and people) write them, so
+    ``1e-3`` and ``1e6`` are floats, not strings (YAML 1.1 wants ``1.0e-3``); and a key that
+    appears twice in one mapping is an error instead of silently keeping the last."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)
+                |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                |[-+]?[0-9][0-9_]*\.[0-9_]*
+                |[-+]?\.(?:inf|Inf|INF)
+                |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."),
+)
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    def __init__(self, key, mark):
+        self.problem = f"duplicate key {key!r} (each key may appear once; remove one)"
+        self.problem_mark = mark
+
+    def __str__(self):
+        return self.problem
+
+
+def _construct_mapping(loader, node, deep=False):
+    loader.flatten_mapping(node)
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise DuplicateKeyError(key, key_node.start_mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: str):
+    """The YAML document in ``path`` read with :class:`_Loader` (raises yaml.YAMLError)."""
+    with open(path) as f:
+        return yaml.load(f, Loader=_Loader)
+
+
 def load_experiment(path: str, *, local: bool = False, check_settings: bool = True) -> Experiment:
     """Read, validate and return the experiment in ``path``.
 
@@ -391,18 +442,31 @@ def load_experiment(path: str, *, local: bool = False, check_settings: bool = Tr
     """
     shown = os.path.relpath(path) if not os.path.isabs(path) or path.startswith(os.getcwd()) else path
 
+    errors: list[str] = []
+
     def err(where: str, message: str):
-        raise ExperimentError(f"{shown}: {where}: {message}")
+        line = f"{shown}: {where}: {message}"
+        if line not in errors:  # one fault seen by several grid cells is reported once
+            errors.append(line)
+
+    def flush():
+        """Raise every error found so far, one line each."""
+        if errors:
+            if len(errors) == 1:
+                raise ExperimentError(errors[0])
+            raise ExperimentError(f"{len(errors)} errors:\n" + "\n".join(errors))
 
     if not os.path.isfile(path):
         raise ExperimentError(f"{shown}: no such experiment file")
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
+        data = read_yaml(path)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         line = f"line {mark.line + 1}" if mark else "YAML"
         raise ExperimentError(f"{shown}: {line}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    if data is None:
+        raise ExperimentError(f"{shown}: the file is empty; an experiment needs at least "
+                              "algorithms and budget (see experiments/smoke.yaml)")
     if not isinstance(data, dict):
         raise ExperimentError(f"{shown}: the file must be a mapping of {_top_fields()}, got {data!r}")
     if local and isinstance(data.get("local"), dict):
@@ -417,9 +481,15 @@ def load_experiment(path: str, *, local: bool = False, check_settings: bool = Tr
         exp.name = os.path.splitext(os.path.basename(path))[0]
     if isinstance(exp.local, dict):  # the overrides must be valid fields too
         _build(Experiment, {k: v for k, v in exp.local.items() if k != "local"}, "local", err)
-    _check_semantics(exp, err)
+    try:
+        _check_semantics(exp, err)
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError):
+        if not errors:  # a check tripped over an error it should have reported: a bug
+            raise
+    flush()
     if check_settings:
         check_component_settings(exp, err)
+        flush()
     return exp
 
 
@@ -550,10 +620,11 @@ def check_component_settings(exp: Experiment, err=None) -> None:
             continue
         seen.add(key)
         try:
-            build_algorithm_config(m.algorithm, m.settings)
+            # validate(): the same checks train runs, before anything starts.
+            build_algorithm_config(m.algorithm, m.settings).validate()
         except (ValueError, TypeError) as e:
-            msg = str(e)
-            if msg.startswith("algorithm.settings: "):
-                msg = msg[len("algorithm.settings: "):]
-            err(f"{m.where}.settings", msg)
+            for msg in str(e).splitlines():
+                if msg.startswith("algorithm.settings: "):
+                    msg = msg[len("algorithm.settings: "):]
+                err(f"{m.where}.settings", msg)
 

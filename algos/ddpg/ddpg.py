@@ -294,6 +294,7 @@ class DDPGConfig(AlgorithmConfig):
             _check.fail("lr", self.lr, "None; DDPG uses actor_lr and critic_lr")
         if (self.num_learners or 0) > 1:
             _check.fail("num_learners", self.num_learners, "0 (local learner) or 1")
+        _check.done()
         if self.is_multi_agent:
             raise ValueError("multi_agent: DDPG here is single-agent; remove the multi_agent() settings")
 
@@ -341,11 +342,18 @@ class DDPGConfig(AlgorithmConfig):
 
 
 class _SettingChecker:
-    """validate() helpers: one-line errors that name the setting and the fix."""
+    """validate() helpers: one line per bad setting, naming it and the fix; ``done()`` raises
+    them all at once (so a file with several bad settings lists every one)."""
 
-    @staticmethod
-    def fail(name, value, want):
-        raise ValueError(f"DDPG setting `{name}` = {value!r} is invalid: set it to {want}")
+    def __init__(self):
+        self.errors = []
+
+    def fail(self, name, value, want):
+        self.errors.append(f"DDPG setting `{name}` = {value!r} is invalid: set it to {want}")
+
+    def done(self):
+        if self.errors:
+            raise ValueError("\n".join(self.errors))
 
     def positive(self, name, v):
         if not (isinstance(v, (int, float)) and v > 0):

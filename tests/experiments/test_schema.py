@@ -1,5 +1,6 @@
 """Experiment files: malformed ones are rejected naming file and field; grids expand right."""
 import pathlib
+import re
 import subprocess
 import sys
 import textwrap
@@ -183,3 +184,37 @@ def test_a_spec_stored_before_newer_fields_existed_still_builds(tmp_path):
     config = build_rllib_config(spec)
     assert config.restart_failed_env_runners is True and config.num_learners == 0
     assert config.num_cpus_for_main_process == 0.5
+
+
+def test_check_lists_every_error_of_a_file_one_line_each(tmp_path):
+    text = GOOD.replace("budget: {episodes: 5}", "budgte: {episodes: 5}").replace("[3, 4]", "[3, 99]")
+    path = write(tmp_path, text, name="bad.yaml")
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(path)
+    lines = str(info.value).splitlines()
+    assert lines[0].endswith("errors:")
+    assert any("budgte: unknown field; did you mean 'budget'?" in ln for ln in lines)
+    assert any("env.wind_levels[1]" in ln and "0..12" in ln for ln in lines)
+
+
+@pytest.mark.parametrize("settings,words", [
+    ("{gamma: 1.5}", "`gamma` = 1.5"),
+    ("{train_batch_size: '64'}", "train_batch_size)` = '64'"),
+    ("{actor_hiddens: '400,300'}", "`actor_hiddens` = '400,300'"),
+    ("{ou_sigma: -0.1}", "`ou_sigma` = -0.1"),
+])
+def test_check_runs_the_algorithm_validation_train_would(tmp_path, settings, words):
+    text = ("algorithms:\n  - name: ddpg\n    settings: " + settings + "\nbudget: {env_steps: 100}\n")
+    with pytest.raises(ExperimentError, match=re.escape(words)):
+        load_experiment(write(tmp_path, text, name="bad.yaml"))
+
+
+def test_numbers_in_e_notation_are_numbers_duplicates_and_empty_files_are_errors(tmp_path):
+    text = "algorithms:\n  - name: ddpg\n    settings: {actor_lr: 1e-3, replay_buffer_capacity: 100000}\nbudget: {env_steps: 100}\n"
+    exp = load_experiment(write(tmp_path, text, name="ok.yaml"))
+    assert exp.algorithms[0].settings["actor_lr"] == 1e-3
+    dup = text + "budget: {env_steps: 200}\n"
+    with pytest.raises(ExperimentError, match=r"line 5: .*duplicate key 'budget'"):
+        load_experiment(write(tmp_path, dup, name="dup.yaml"))
+    with pytest.raises(ExperimentError, match="the file is empty"):
+        load_experiment(write(tmp_path, "", name="empty.yaml"))
