@@ -1,0 +1,150 @@
+"""Training throughput against Stable-Baselines3, side by side in one process (not a test).
+
+    nice -n 19 .venv/bin/python benchmarks/peer_throughput.py [--batches 64 256] \
+        [--warmup 600] [--steps 1500] [--algos ddpg td3 sac] [--profile geared]
+
+Needs the ``bench`` extra (stable-baselines3). Every row trains on GustyBiped at wind level
+3 (reshaped reward, the chosen ``--profile``) with 400-300 nets, one gradient update per
+env step, the same batch size, after ``--warmup`` env steps, and times ``--steps`` more env
+steps (env steps / wall seconds, one torch thread):
+
+- ``sb3 ddpg`` / ``gustwind ddpg``: OU noise (theta 1, sigma 0.1, dt 0.025, MathWorks');
+- ``sb3 td3`` / ``gustwind td3``: the same plus twin critics, target smoothing 0.2 / 0.5,
+  policy delay 2 (gustwind: ``twin_q``, ``target_policy_noise``, ``policy_delay``);
+- ``sb3 sac`` / ``gustwind sac``: SAC with automatic entropy tuning.
+
+gustwind rows run ``Algorithm.train()`` through RLlib with the sampling env runner in the
+driver (``num_env_runners=0``): sampling, connectors, the flat replay buffer, the learner
+update and weight sync, i.e. the bare algorithm without Tune, MLflow or checkpoints (for
+those see ``benchmarks/trial_overhead.py``). After each batch size it prints
+``ratio gustwind/sb3 <algo> batch=B: R``.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+OU = dict(theta=1.0, sigma=0.1, dt=0.025)
+
+
+def _env_kwargs(profile: str) -> dict:
+    return {"wind_level": 3, "reward": "reshaped", "profile": profile}
+
+
+# ------------------------------------------------------------------------------ SB3
+def sb3_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str) -> float:
+    from stable_baselines3 import DDPG, SAC, TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
+
+    from gustwind.env import GustyBipedEnv
+
+    env = GustyBipedEnv(**_env_kwargs(profile))
+    n = env.action_space.shape[0]
+    common = dict(learning_starts=warmup, batch_size=batch, train_freq=1, gradient_steps=1,
+                  policy_kwargs={"net_arch": [400, 300]}, seed=seed, verbose=0, device="cpu",
+                  buffer_size=200_000)
+    if algo == "sac":
+        model = SAC("MlpPolicy", env, **common)
+    else:
+        noise = OrnsteinUhlenbeckActionNoise(np.zeros(n), OU["sigma"] * np.ones(n),
+                                             theta=OU["theta"], dt=OU["dt"])
+        cls = DDPG if algo == "ddpg" else TD3
+        model = cls("MlpPolicy", env, action_noise=noise, **common)
+
+    class Clock(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.t0 = None
+
+        def _on_step(self):
+            if self.num_timesteps == warmup + 100:
+                self.t0 = time.perf_counter()
+            return True
+
+    clock = Clock()
+    model.learn(total_timesteps=warmup + 100 + steps, callback=clock)
+    rate = steps / (time.perf_counter() - clock.t0)
+    env.close()
+    return rate
+
+
+# ------------------------------------------------------------------------------ gustwind
+def gustwind_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str) -> float:
+    from ray import tune
+
+    from gustwind.env import GustyBipedEnv
+
+    tune.register_env("gustwind_peer_biped", lambda cfg: GustyBipedEnv(**cfg))
+    if algo == "sac":
+        from algos.sac import make_config
+
+        config = make_config(num_steps_sampled_before_learning_starts=warmup,
+                             train_batch_size=batch)
+    else:
+        from algos.ddpg import make_config
+
+        td3 = dict(twin_q=True, target_policy_noise=0.2, target_noise_clip=0.5, policy_delay=2)
+        config = make_config(num_steps_sampled_before_learning_starts=warmup,
+                             train_batch_size=batch, ou_theta=OU["theta"], ou_sigma=OU["sigma"],
+                             ou_dt=OU["dt"], **(td3 if algo == "td3" else {}))
+    config.env_runners(num_env_runners=0)
+    config.environment("gustwind_peer_biped", env_config=_env_kwargs(profile)).debugging(seed=seed)
+    config.reporting(min_sample_timesteps_per_iteration=256)
+    algorithm = config.build_algo()
+    try:
+        result = algorithm.train()
+        while result["env_runners"]["num_env_steps_sampled_lifetime"] <= warmup + 100:
+            result = algorithm.train()
+        start = result["env_runners"]["num_env_steps_sampled_lifetime"]
+        t0 = time.perf_counter()
+        while result["env_runners"]["num_env_steps_sampled_lifetime"] - start < steps:
+            result = algorithm.train()
+        sampled = result["env_runners"]["num_env_steps_sampled_lifetime"] - start
+        return sampled / (time.perf_counter() - t0)
+    finally:
+        algorithm.stop()
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--batches", type=int, nargs="+", default=[64, 256])
+    ap.add_argument("--algos", nargs="+", default=["ddpg", "td3", "sac"],
+                    choices=["ddpg", "td3", "sac"])
+    ap.add_argument("--warmup", type=int, default=600)
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--profile", default="geared")
+    args = ap.parse_args(argv)
+
+    import ray
+    import torch
+
+    torch.set_num_threads(1)
+    ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False,
+             logging_level="ERROR")
+    print(f"peer throughput | {platform.processor() or platform.machine()} | 1 torch thread | "
+          f"GustyBiped level 3, profile {args.profile}, 400-300 nets, 1 update per env step, "
+          f"warm-up {args.warmup}, {args.steps} timed env steps", flush=True)
+    print(f"{'library':9s} {'algo':5s} {'batch':>5s} {'env steps/s':>12s}", flush=True)
+    out = {}
+    try:
+        for batch in args.batches:
+            for algo in args.algos:
+                for lib, fn in (("sb3", sb3_rate), ("gustwind", gustwind_rate)):
+                    rate = fn(algo, batch, args.warmup, args.steps, args.seed, args.profile)
+                    out[(lib, algo, batch)] = rate
+                    print(f"{lib:9s} {algo:5s} {batch:>5d} {rate:12.1f}", flush=True)
+            for algo in args.algos:
+                ratio = out[("gustwind", algo, batch)] / out[("sb3", algo, batch)]
+                print(f"ratio gustwind/sb3 {algo} batch={batch}: {ratio:.2f}", flush=True)
+    finally:
+        ray.shutdown()
+    return out
+
+
+if __name__ == "__main__":
+    main()
