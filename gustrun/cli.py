@@ -1,7 +1,8 @@
 """The ``gustwind`` command line: train, evaluate, report (and check a file without running).
 
     gustwind train FILE [--local] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
-    gustwind evaluate CHECKPOINT --wind-level L [L ...] [--episodes N] [--video out.mp4] [--seed S]
+    gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
+    gustwind export CHECKPOINT --out POLICY.pt
     gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
     gustwind check FILE [--local]
 
@@ -32,10 +33,13 @@ def _parser() -> argparse.ArgumentParser:
                                      "shared storage on a multi-node cluster)")
     t.add_argument("--address", help="Ray cluster address (default: $RAY_ADDRESS; none: a local Ray)")
 
-    e = sub.add_parser("evaluate", help="test a checkpoint: distance in 10 s, survival rate")
-    e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
-    e.add_argument("--wind-level", type=int, nargs="+", required=True,
-                   help="Beaufort level(s) 0..12; several give Figure 12's row for this checkpoint")
+    e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
+                                        "10 s, survival, stable walking")
+    e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its "
+                                      "best), or an exported policy file (.pt)")
+    e.add_argument("--wind-level", type=int, nargs="+",
+                   help="Beaufort level(s) 0..12; several give Figure 12's row for this "
+                        "checkpoint (default: the level it was trained at)")
     e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
     e.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     e.add_argument("--video", help="write one episode as mp4 to this path")
@@ -51,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--window", type=int, default=None,
                    help="episodes in the smoothed return the threshold applies to (default 100)")
     r.add_argument("--no-mlflow", action="store_true", help="do not log the report to MLflow")
+
+    x = sub.add_parser("export", help="write a DDPG checkpoint's actor as a small policy file")
+    x.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
+    x.add_argument("--out", required=True, help="policy file to write (.pt)")
+    x.add_argument("--note", default="", help="a line of text stored in the file")
 
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
@@ -87,10 +96,27 @@ def main(argv=None) -> int:
                                       resume=args.resume, storage=args.storage, address=args.address)
             except (RunError, TrackingError) as e:
                 return _fail(str(e))
+        if args.command == "export":
+            from gustrun.evaluate import CheckpointError, export_policy
+
+            try:
+                path = export_policy(args.checkpoint, args.out, note=args.note)
+            except CheckpointError as e:
+                return _fail(str(e))
+            print(f"{path}: {os.path.getsize(path) / 1e6:.2f} MB")
+            return 0
         if args.command == "evaluate":
-            from gustrun.evaluate import CheckpointError, evaluate_checkpoint
+            import json
+
+            from gustrun.evaluate import CheckpointError, default_wind_level, evaluate_checkpoint
 
             levels = args.wind_level
+            if not levels:
+                level = default_wind_level(args.checkpoint)
+                if level is None:
+                    return _fail(f"{args.checkpoint}: its training wind level is unknown; give "
+                                 "--wind-level L")
+                levels = [int(level)]
             for level in levels:
                 video = args.video
                 if video and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
@@ -105,6 +131,7 @@ def main(argv=None) -> int:
                 print("\n".join(summary.lines()))
                 if video:
                     print(f"video: {video}")
+                print(json.dumps(summary.verdict()))
             return 0
         if args.command == "report":
             from gustrun.report import ReportError, make_report

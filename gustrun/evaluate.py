@@ -27,7 +27,8 @@ from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evalua
 
 __all__ = [
     "WALKING", "CheckpointError", "EvaluationSummary", "WalkingCriteria", "evaluate_checkpoint",
-    "evaluate_policy", "find_checkpoint", "load_policy", "walks",
+    "evaluate_policy", "export_policy", "find_checkpoint", "load_policy", "load_policy_file",
+    "walks",
 ]
 
 #: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
@@ -95,6 +96,85 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
     return policy, _read_state(checkpoint).get("spec", {})
 
 
+#: Name of the JSON an exported policy file carries (TorchScript extra file).
+POLICY_META = "gustwind_policy.json"
+POLICY_SUFFIX = ".pt"
+
+
+def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
+    """Write the deterministic actor of a DDPG checkpoint as one small TorchScript file that
+    carries the env settings it was trained on (``gustwind evaluate FILE`` runs it with no
+    training checkpoint, Ray or RLlib). Returns the path written."""
+    import torch
+
+    checkpoint = find_checkpoint(checkpoint_path)
+    import algos.registry  # noqa: F401  (module classes for unpickling)
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
+    actor = getattr(module, "actor", None)
+    if actor is None:
+        raise CheckpointError(f"checkpoint {checkpoint}: no deterministic actor to export "
+                              "(export works for DDPG checkpoints)")
+    actor.eval()
+    state = _read_state(checkpoint)
+    spec = state.get("spec", {})
+    obs_dim = int(module.observation_space.shape[0])
+    scripted = torch.jit.trace(actor, torch.zeros(1, obs_dim))
+    meta = {
+        "format": 1,
+        "env": {"reward": spec.get("env", {}).get("reward", "reshaped"),
+                "settings": spec.get("env", {}).get("settings", {})},
+        "wind_level": spec.get("wind_level"),
+        "trial": spec.get("trial"),
+        "algorithm_settings": spec.get("algorithm_settings", {}),
+        "env_steps": state.get("env_steps"),
+        "episodes": state.get("episodes"),
+        "checkpoint": os.path.abspath(checkpoint),
+        "note": note,
+    }
+    if not out.endswith(POLICY_SUFFIX):
+        out += POLICY_SUFFIX
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    torch.jit.save(scripted, out, _extra_files={POLICY_META: json.dumps(meta, indent=1)})
+    return out
+
+
+def load_policy_file(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
+    """(obs -> action, its metadata) from an exported policy file."""
+    import torch
+
+    extra = {POLICY_META: ""}
+    try:
+        actor = torch.jit.load(path, map_location="cpu", _extra_files=extra)
+    except (RuntimeError, ValueError) as e:
+        raise CheckpointError(f"policy {path}: not an exported gustwind policy ({e})"[:300]) from None
+    if not extra[POLICY_META]:
+        raise CheckpointError(f"policy {path}: no {POLICY_META} inside; export it with "
+                              "`gustwind export CHECKPOINT --out FILE`")
+    meta = json.loads(extra[POLICY_META])
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            action = actor(torch.as_tensor(obs[None], dtype=torch.float32))
+        return np.clip(action[0].numpy().astype(np.float32), -1.0, 1.0)
+
+    return policy, meta
+
+
+def default_wind_level(path: str) -> Optional[int]:
+    """The wind level a checkpoint's trial (or an exported policy) was trained at, if known."""
+    if os.path.isfile(path) and path.endswith(POLICY_SUFFIX):
+        try:
+            return load_policy_file(path)[1].get("wind_level")
+        except CheckpointError:
+            return None
+    try:
+        return _read_state(find_checkpoint(path)).get("spec", {}).get("wind_level")
+    except CheckpointError:
+        return None
+
+
 def evaluate_checkpoint(
     path: str,
     *,
@@ -113,9 +193,12 @@ def evaluate_checkpoint(
         raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
     if episodes < 1:
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
-    checkpoint = find_checkpoint(path)
+    if os.path.isfile(path) and path.endswith(POLICY_SUFFIX):
+        policy, spec = load_policy_file(path)
+    else:
+        checkpoint = find_checkpoint(path)
+        policy, spec = load_policy(checkpoint)
     from gustwind.env import GustyBipedEnv
-    policy, spec = load_policy(checkpoint)
     env_kwargs = dict(spec.get("env", {}).get("settings", {}))
     env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,

@@ -121,6 +121,32 @@ def test_evaluate_a_checkpoint_through_the_cli(smoke_run, tmp_path):
     assert all("stable walking" in ln for ln in summaries)
 
 
+def test_export_a_policy_and_evaluate_it_without_the_checkpoint(smoke_run, tmp_path):
+    import json
+
+    cwd = smoke_run[0]
+    trial_dir = next((cwd / "runs" / "smoke").glob("*/ddpg-D_wind3_seed0_*"))
+    policy = tmp_path / "policies" / "d_smoke.pt"
+    out = gustwind("export", str(trial_dir), "--out", str(policy), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert policy.is_file() and policy.stat().st_size < 5e6
+    # Evaluated from the file alone: the trial's wind level (3) is the default, and the last
+    # line is the JSON verdict; the same episodes as from the checkpoint.
+    from_file = gustwind("evaluate", str(policy), "--episodes", "2", cwd=tmp_path)
+    assert from_file.returncode == 0, from_file.stderr[-2000:]
+    verdict = json.loads(from_file.stdout.strip().splitlines()[-1])
+    for key in ("walked_fraction", "survived_fraction", "distance_m_mean", "speed_mps_mean"):
+        assert key in verdict
+    assert verdict["wind_level"] == 3 and verdict["episodes"] == 2
+    from_ckpt = gustwind("evaluate", str(trial_dir), "--episodes", "2", cwd=tmp_path)
+    again = json.loads(from_ckpt.stdout.strip().splitlines()[-1])
+    assert again["distance_m_mean"] == pytest.approx(verdict["distance_m_mean"], abs=1e-6)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a policy")
+    out = gustwind("evaluate", str(bad), "--wind-level", "3", cwd=tmp_path)
+    assert out.returncode == 2 and "not an exported gustwind policy" in out.stderr
+
+
 def test_evaluate_missing_checkpoint_is_one_line(tmp_path):
     out = gustwind("evaluate", str(tmp_path / "nope"), "--wind-level", "3", cwd=tmp_path)
     assert out.returncode == 2
