@@ -5,6 +5,7 @@
     gustwind export CHECKPOINT --out POLICY.pt
     gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
     gustwind check FILE [--local]
+    (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
 
 Errors in the user's input (a malformed file, a missing checkpoint, an unreachable tracking
 store, a trial too big for the cluster) end the command with one line on stderr and exit
@@ -32,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--storage", help="where Tune keeps trial state and checkpoints (default ./runs; "
                                      "shared storage on a multi-node cluster)")
     t.add_argument("--address", help="Ray cluster address (default: $RAY_ADDRESS; none: a local Ray)")
+    _grid_arguments(t)
 
     e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
                                         "10 s, survival, stable walking")
@@ -64,7 +66,26 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
     c.add_argument("--local", action="store_true", help="apply the file's `local:` overrides")
+    _grid_arguments(c)
     return p
+
+
+def _grid_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="change a field of the file, typed by the schema, e.g. "
+                        "--set algorithms[0].settings.ou_sigma=0.03 (repeatable)")
+    p.add_argument("--seed", action="append", type=int, default=[], metavar="N",
+                   help="run these seeds instead of the file's (repeatable)")
+    p.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
+                   help="run part of the grid: method=ddpg-D, level=3, seed=0 (repeatable; "
+                        "commas list several values)")
+
+
+def _load(args):
+    from gustrun.schema import load_experiment
+
+    return load_experiment(args.file, local=args.local, overrides=tuple(args.set),
+                           seeds=args.seed or None, only=tuple(args.only))
 
 
 def _fail(message: str) -> int:
@@ -74,24 +95,26 @@ def _fail(message: str) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    import logging
+
+    # RLlib's per-config notices ("You are running DDPG on the new API stack!") are not the
+    # user's business at check / evaluate / export time; warnings of other libraries still show.
+    logging.getLogger("ray.rllib").setLevel(logging.ERROR)
     from gustrun.schema import ExperimentError
 
     try:
         if args.command == "check":
-            from gustrun.schema import load_experiment
-
-            exp = load_experiment(args.file, local=args.local)
+            exp = _load(args)
             for trial in exp.trials():
                 print(trial.name)
             print(f"{args.file}: ok, {len(exp.trials())} trials")
             return 0
         if args.command == "train":
             from gustrun.runner import RunError, run_experiment
-            from gustrun.schema import load_experiment
             from gustrun.tracking import TrackingError
 
             try:
-                exp = load_experiment(args.file, local=args.local)
+                exp = _load(args)
                 return run_experiment(exp, local=args.local, tracking_uri=args.tracking_uri,
                                       resume=args.resume, storage=args.storage, address=args.address)
             except (RunError, TrackingError) as e:

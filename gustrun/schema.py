@@ -433,10 +433,97 @@ def read_yaml(path: str):
         return yaml.load(f, Loader=_Loader)
 
 
-def load_experiment(path: str, *, local: bool = False, check_settings: bool = True) -> Experiment:
+_PATH_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
+
+
+def apply_override(data: dict, assignment: str) -> None:
+    """Apply ``--set path.to.field=value`` to the file's data, in place.
+
+    The path is dotted field names with ``[i]`` list indexes
+    (``algorithms[0].settings.ou_sigma``); missing mappings on the way are created. The value
+    is read as YAML (``0.03``, ``true``, ``[3, 4]``, ``{a: 1}``), so the schema then checks
+    its type like any value in the file."""
+    path, sep, text = assignment.partition("=")
+    if not sep or not path.strip():
+        raise ExperimentError(f"--set {assignment!r}: expected path.to.field=value, e.g. "
+                              "algorithms[0].settings.ou_sigma=0.03")
+    tokens, pos = [], 0
+    path = path.strip()
+    while pos < len(path):
+        if path[pos] == ".":
+            pos += 1
+        m = _PATH_TOKEN.match(path, pos)
+        if not m:
+            raise ExperimentError(f"--set {assignment!r}: cannot read the path at {path[pos:]!r}")
+        tokens.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
+        pos = m.end()
+    try:
+        value = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as e:
+        raise ExperimentError(f"--set {assignment!r}: the value is not valid YAML ({e})") from None
+    node = data
+    for i, token in enumerate(tokens):
+        last = i == len(tokens) - 1
+        shown = path.split("=")[0]
+        if isinstance(token, int):
+            if not isinstance(node, list) or not -len(node) <= token < len(node):
+                raise ExperimentError(f"--set {shown}: no item [{token}] there "
+                                      f"({'a list of ' + str(len(node)) if isinstance(node, list) else 'not a list'})")
+        elif not isinstance(node, dict):
+            raise ExperimentError(f"--set {shown}: {token!r} is inside a value that is not a mapping")
+        if last:
+            node[token] = value
+        else:
+            if isinstance(token, str) and token not in node:
+                node[token] = {}
+            node = node[token]
+
+
+def _apply_only(exp: "Experiment", only: list[str], err) -> None:
+    """Keep the trials that match every ``--only key=value`` filter (method, level, seed)."""
+    wanted: dict[str, set[str]] = {}
+    for item in only:
+        key, sep, value = item.partition("=")
+        if not sep or key not in ("method", "level", "seed"):
+            err("--only", f"{item!r}: expected method=LABEL, level=L or seed=S")
+            return
+        wanted.setdefault(key, set()).update(v.strip() for v in value.split(","))
+    if "level" in wanted:
+        exp.env.wind_levels = [lv for lv in exp.env.wind_levels if str(lv) in wanted["level"]]
+        if not exp.env.wind_levels:
+            err("--only level", f"none of {sorted(wanted['level'])} is in env.wind_levels")
+    if "seed" in wanted:
+        exp.seeds = [sd for sd in exp.seeds if str(sd) in wanted["seed"]]
+        if not exp.seeds:
+            err("--only seed", f"none of {sorted(wanted['seed'])} is in seeds")
+    if "method" in wanted:
+        labels = [m.label for m in exp.methods()]
+        unknown = sorted(wanted["method"] - set(labels))
+        if unknown:
+            err("--only method", f"{unknown} not in this file's methods {labels}")
+            return
+        kept = []
+        for algo in exp.algorithms:
+            variants = algo.variants
+            if variants:
+                base = algo.label or algo.name
+                variants = [v for v in variants if f"{base}-{v}" in wanted["method"]]
+                if variants:
+                    kept.append(dataclasses.replace(algo, variants=variants))
+            elif (algo.label or algo.name) in wanted["method"]:
+                kept.append(algo)
+        exp.algorithms = kept
+
+
+def load_experiment(path: str, *, local: bool = False, check_settings: bool = True,
+                    overrides: tuple = (), seeds: Optional[list] = None,
+                    only: tuple = ()) -> Experiment:
     """Read, validate and return the experiment in ``path``.
 
     ``local`` applies the file's ``local:`` overrides (gustwind train --local).
+    ``overrides`` are ``--set path=value`` assignments applied to the file's data first,
+    ``seeds`` (``--seed``) replaces its seeds, ``only`` (``--only key=value``) keeps part of
+    the grid; all are validated like the file itself.
     ``check_settings`` also validates env settings and algorithm settings by building their
     configs (imports RLlib, starts nothing). Raises ExperimentError.
     """
@@ -469,6 +556,10 @@ def load_experiment(path: str, *, local: bool = False, check_settings: bool = Tr
                               "algorithms and budget (see experiments/smoke.yaml)")
     if not isinstance(data, dict):
         raise ExperimentError(f"{shown}: the file must be a mapping of {_top_fields()}, got {data!r}")
+    for assignment in overrides:
+        apply_override(data, assignment)
+    if seeds:
+        data["seeds"] = list(seeds)
     if local and isinstance(data.get("local"), dict):
         overrides = data["local"]
         if "local" in overrides:
@@ -483,6 +574,9 @@ def load_experiment(path: str, *, local: bool = False, check_settings: bool = Tr
         _build(Experiment, {k: v for k, v in exp.local.items() if k != "local"}, "local", err)
     try:
         _check_semantics(exp, err)
+        flush()
+        if only:
+            _apply_only(exp, list(only), err)
     except (KeyError, IndexError, TypeError, ValueError, AttributeError):
         if not errors:  # a check tripped over an error it should have reported: a bug
             raise

@@ -218,3 +218,21 @@ def test_numbers_in_e_notation_are_numbers_duplicates_and_empty_files_are_errors
         load_experiment(write(tmp_path, dup, name="dup.yaml"))
     with pytest.raises(ExperimentError, match="the file is empty"):
         load_experiment(write(tmp_path, "", name="empty.yaml"))
+
+
+def test_command_line_overrides_are_typed_by_the_schema_and_filter_the_grid(tmp_path):
+    path = write(tmp_path, GOOD)
+    exp = load_experiment(path, overrides=("algorithms[0].settings.ou_sigma=0.03",
+                                           "env.settings.max_torque_nm=3.0"),
+                          seeds=[7, 8], only=("method=ddpg-D", "level=4"))
+    assert [t.name for t in exp.trials()] == ["ddpg-D_wind4_seed7", "ddpg-D_wind4_seed8"]
+    assert exp.algorithms[0].settings["ou_sigma"] == 0.03
+    assert exp.env.settings["max_torque_nm"] == 3.0
+    with pytest.raises(ExperimentError, match=r"budget.episodes: expected an integer"):
+        load_experiment(path, overrides=("budget.episodes=many",))
+    with pytest.raises(ExperimentError, match=r"--set algorithms\[5\]"):
+        load_experiment(path, overrides=("algorithms[5].name=ddpg",))
+    with pytest.raises(ExperimentError, match=r"--only method: \['td3'\] not in"):
+        load_experiment(path, only=("method=td3",))
+    with pytest.raises(ExperimentError, match="gamma"):  # overrides go through validate() too
+        load_experiment(path, overrides=("algorithms[0].settings.gamma=2",))
