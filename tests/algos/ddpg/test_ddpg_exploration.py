@@ -13,14 +13,21 @@ from algos.ddpg.exploration import (
     adaptive_sigma,
 )
 from algos.metrics import EXPLORATION_SIGMA
-from algos.noise import OrnsteinUhlenbeckNoise
+from algos.noise import ou_step
+
+
+def _ou_series(n_steps, size, *, theta, sigma, dt, seed, start=0.0):
+    rng, x, out = np.random.default_rng(seed), np.full(size, start, np.float32), []
+    for _ in range(n_steps):
+        x = ou_step(x, theta=theta, sigma=sigma, dt=dt, mu=0.0, rng=rng)
+        out.append(x)
+    return np.array(out)
 
 
 # --- OU statistics ---------------------------------------------------------------------
 def test_ou_stationary_variance_and_autocorrelation():
     theta, sigma, dt = 0.5, 0.3, 0.1
-    noise = OrnsteinUhlenbeckNoise(1, theta=theta, sigma=sigma, dt=dt, rng=np.random.default_rng(1))
-    xs = np.array([noise()[0] for _ in range(200_000)])[1000:]
+    xs = _ou_series(200_000, 1, theta=theta, sigma=sigma, dt=dt, seed=1)[1000:, 0]
     phi = 1 - theta * dt
     var_exact = sigma**2 * dt / (1 - phi**2)  # discrete-time stationary variance
     assert abs(xs.mean()) < 0.03
@@ -32,21 +39,15 @@ def test_ou_stationary_variance_and_autocorrelation():
         assert acf == pytest.approx(phi**lag, abs=0.03)
 
 
-def test_ou_mean_reversion_and_reset():
-    noise = OrnsteinUhlenbeckNoise(20_000, theta=1.0, sigma=0.2, dt=0.05, rng=np.random.default_rng(2))
-    noise.state[:] = 5.0
-    for _ in range(10):
-        x = noise()
+def test_ou_mean_reversion():
+    x = _ou_series(10, 20_000, theta=1.0, sigma=0.2, dt=0.05, seed=2, start=5.0)[-1]
     assert x.mean() == pytest.approx(5.0 * 0.95**10, abs=0.01)
-    noise.reset()
-    assert np.all(noise.state == 0.0)
-    assert "theta=1.0" in repr(noise)
 
 
 def test_ou_same_seed_same_noise():
-    a = OrnsteinUhlenbeckNoise(3, theta=0.15, sigma=0.2, dt=1.0, rng=np.random.default_rng(7))
-    b = OrnsteinUhlenbeckNoise(3, theta=0.15, sigma=0.2, dt=1.0, rng=np.random.default_rng(7))
-    np.testing.assert_array_equal([a() for _ in range(5)], [b() for _ in range(5)])
+    a = _ou_series(5, 3, theta=0.15, sigma=0.2, dt=1.0, seed=7)
+    b = _ou_series(5, 3, theta=0.15, sigma=0.2, dt=1.0, seed=7)
+    np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize(
