@@ -31,10 +31,8 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 
 from algos import metrics as M
 
-try:  # pure constants: allowed in algos (tests/test_layering.py)
-    from gustwind import info_keys as K
-except ImportError:  # pragma: no cover - algos used without gustwind installed
-    K = None
+# Pure constants: the one gustwind import algos may make (tests/test_layering.py).
+from gustwind import info_keys as K
 
 #: Per-episode series in result["env_runners"]: lists, one value per completed episode.
 EPISODE_RETURNS = "episode_returns"
@@ -49,14 +47,14 @@ EPISODE_FACTS = "episode_facts"
 FACT_RETURN = "return"
 FACT_LENGTH = "length"
 
-_DISTANCE_KEY = K.DISTANCE_M if K else "distance_m"
-_FELL_KEY = K.FELL if K else "fell"
-_NON_FINITE_KEY = K.NON_FINITE if K else "non_finite"
-_FLIGHT_KEY = K.EPISODE_FLIGHT_FRACTION if K else "episode_flight_fraction"
-_ALTERNATING_KEY = K.EPISODE_ALTERNATING_STEPS if K else "episode_alternating_steps"
-_SPEED_KEY = K.EPISODE_MEAN_FORWARD_SPEED_MPS if K else "episode_mean_forward_speed_mps"
-_WIND_KEY = K.WIND_FORCE_N if K else "wind_force_n"
-_TERM_PREFIX = K.REWARD_TERM_PREFIX if K else "reward/"
+_DISTANCE_KEY = K.DISTANCE_M
+_FELL_KEY = K.FELL
+_NON_FINITE_KEY = K.NON_FINITE
+_FLIGHT_KEY = K.EPISODE_FLIGHT_FRACTION
+_ALTERNATING_KEY = K.EPISODE_ALTERNATING_STEPS
+_SPEED_KEY = K.EPISODE_MEAN_FORWARD_SPEED_MPS
+_WIND_KEY = K.WIND_FORCE_N
+_TERM_PREFIX = K.REWARD_TERM_PREFIX
 
 #: Last-info facts: the env's running EPISODE_* values at the last step are the episode's.
 _LAST_INFO_FACTS = (

@@ -83,7 +83,7 @@ def latest_grid_dir(experiment_root: str, *, local: Optional[bool] = None) -> Op
     return None
 
 
-def connect_ray(exp: Experiment, *, local: bool, address: Optional[str], echo: Callable) -> str:
+def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
     """Start or attach to Ray; returns a line saying which."""
     import ray
 
@@ -192,7 +192,7 @@ def run_experiment(
 
     from gustrun.trainable import SCORE, GustTrial
 
-    where = connect_ray(exp, local=local, address=address, echo=echo)
+    where = connect_ray(exp, local=local, address=address)
     echo("gustwind: " + where)
     if where.startswith("attached") and uri.startswith(("sqlite:", "file:")):
         echo(f"gustwind: warning: tracking to {uri} on the driver's disk; inside a `ray job "
