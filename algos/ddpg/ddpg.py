@@ -389,9 +389,39 @@ class DDPG(Algorithm):
     def get_default_config(cls) -> DDPGConfig:
         return DDPGConfig()
 
+    def _check_info_keys(self) -> None:
+        """A misspelled info key would silently turn HER off or freeze sigma: check that the
+        env emits the keys the switched-on features read, before any training."""
+        cfg = self.config
+        needed = {}
+        if cfg.her:
+            needed["fall_info_key"] = cfg.fall_info_key
+        if cfg.adaptive_exploration:
+            needed["wind_force_info_key"] = cfg.wind_force_info_key
+        creator = getattr(self, "env_creator", None)
+        if not needed or creator is None:
+            return
+        try:
+            env = creator(cfg.env_config)
+        except Exception:  # noqa: BLE001  (the env runners made it; their error is clearer)
+            return
+        try:
+            _, info = env.reset(seed=0)
+            keys = set(info)
+            *_, info = env.step(env.action_space.sample())
+            keys |= set(info)
+        finally:
+            env.close()
+        for setting, key in needed.items():
+            if key not in keys:
+                raise ValueError(
+                    f"DDPG setting `{setting}` = {key!r}: the env emits no such info key; it "
+                    f"emits {sorted(keys)}; set {setting} to one of them")
+
     @override(Algorithm)
     def setup(self, config: DDPGConfig) -> None:
         super().setup(config)
+        self._check_info_keys()
         seed = self.config.seed
         buffer_rng = np.random.default_rng(
             None if seed is None else np.random.SeedSequence(entropy=int(seed), spawn_key=(1_000_003,))

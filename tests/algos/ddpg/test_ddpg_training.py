@@ -105,3 +105,21 @@ def test_td3_switches_and_random_warmup_train_end_to_end(ray_local):
     assert lag1(after) > 0.5  # the actor's action follows the smooth pendulum state
     learner = second["learners"]["default_policy"]
     assert np.isfinite(learner["qf_loss"]) and first["learners"]["__all_modules__"]["num_updates_lifetime"] >= 0
+
+
+def test_a_misspelled_info_key_fails_at_build_naming_the_keys_the_env_emits(ray_local):
+    from gustwind import info_keys as K
+    from gustwind.env import GustyBipedEnv
+    from ray import tune
+
+    tune.register_env("gustwind_keys_biped", lambda cfg: GustyBipedEnv(**cfg))
+    config = (make_config(her=True, fall_info_key="fel", actor_hiddens=[8], critic_hiddens=[8])
+              .environment("gustwind_keys_biped", env_config={"wind_level": 0})
+              .env_runners(num_env_runners=0))
+    with pytest.raises(ValueError, match=r"`fall_info_key` = 'fel': the env emits no such info key; it emits \[.*'fell'"):
+        config.build_algo()
+    config = (make_config(adaptive_exploration=True, wind_force_info_key=K.WIND_FORCE_N,
+                          her=True, actor_hiddens=[8], critic_hiddens=[8])
+              .environment("gustwind_keys_biped", env_config={"wind_level": 0})
+              .env_runners(num_env_runners=0))
+    config.build_algo().stop()  # the right keys build
