@@ -117,6 +117,54 @@ def check_resources(exp: Experiment) -> None:
             raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}") from None
 
 
+def check_storage_shared(storage_root: str, timeout_s: float = 60.0) -> None:
+    """On a cluster of several nodes, every node must see the storage path, or the first
+    checkpoint a worker node saves fails (Ray 2.60's storage validation): check it before
+    any trial starts, by asking a task on each node for a file the driver just wrote there.
+
+    URIs (s3://, gs://, ...) are Tune's storage layer's business and pass unchecked.
+    """
+    if "://" in storage_root:
+        return
+    import socket
+    import uuid
+
+    import ray
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    nodes = [n for n in ray.nodes() if n.get("Alive")]
+    if len(nodes) <= 1:
+        return
+    os.makedirs(storage_root, exist_ok=True)
+    marker = os.path.join(storage_root, f".gustwind-storage-check-{uuid.uuid4().hex}")
+    with open(marker, "w") as fh:
+        fh.write("gustwind: every node must see this file\n")
+
+    def sees(path):  # defined here so Ray ships it by value
+        import os as _os
+        import socket as _socket
+
+        return _os.path.exists(path), _socket.gethostname()
+
+    task = ray.remote(num_cpus=0)(sees)
+    try:
+        refs = {n["NodeManagerAddress"] + " (" + n["NodeID"][:8] + ")": task.options(
+            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=n["NodeID"], soft=False)
+        ).remote(marker) for n in nodes}
+        blind = [name for name, ref in refs.items() if not ray.get(ref, timeout=timeout_s)[0]]
+    finally:
+        try:
+            os.remove(marker)
+        except OSError:
+            pass
+    if blind:
+        raise RunError(
+            f"--storage {storage_root}: {len(blind)} of the cluster's {len(nodes)} nodes cannot "
+            f"see it ({', '.join(blind)}; it is a path on {socket.gethostname()} only), so their "
+            "trials could not save checkpoints: give --storage a path every node mounts (NFS, a "
+            "ReadWriteMany volume) or a bucket URI, e.g. --storage s3://bucket/gustwind")
+
+
 class ProgressCallback(tune.Callback):
     """One line per trial result: what a person watches while it trains."""
 
@@ -194,6 +242,7 @@ def run_experiment(
 
     where = connect_ray(exp, local=local, address=address)
     echo("gustwind: " + where)
+    check_storage_shared(storage_root)
     if where.startswith("attached") and uri.startswith(("sqlite:", "file:")):
         echo(f"gustwind: warning: tracking to {uri} on the driver's disk; inside a `ray job "
              f"submit` job that directory goes away with the job: pass --tracking-uri http://...")

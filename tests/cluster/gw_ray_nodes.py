@@ -65,6 +65,10 @@ class LocalRayCluster:
     num_workers: int = 1
     cpus_per_node: int = 1
     extra_env: dict = field(default_factory=dict)
+    #: Folders the worker nodes must not see: each worker's `ray start` runs in its own
+    #: mount namespace (unshare --mount, root) with an empty private tmpfs over each, as a
+    #: worker on another machine would not see the head's local disk.
+    hidden_from_workers: list = field(default_factory=list)
 
     def __post_init__(self):
         self.temp_dir = Path(tempfile.mkdtemp(prefix="gwr", dir="/tmp"))
@@ -124,10 +128,18 @@ class LocalRayCluster:
     def _spawn(self, args: list[str], name: str) -> None:
         log = self.temp_dir / f"{name}.log"
         self.log_paths.append(log)
+        command = [RAY, "start", *args]
+        if name.startswith("worker") and self.hidden_from_workers:
+            import shlex
+
+            mounts = " && ".join(f"mkdir -p {shlex.quote(str(d))} && mount -t tmpfs tmpfs "
+                                 f"{shlex.quote(str(d))}" for d in self.hidden_from_workers)
+            command = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
+                       f"{mounts} && exec {shlex.join(command)}"]
         with open(log, "w") as out:
             self.procs.append(
                 subprocess.Popen(
-                    [RAY, "start", *args], env=self.env, stdout=out, stderr=subprocess.STDOUT,
+                    command, env=self.env, stdout=out, stderr=subprocess.STDOUT,
                     cwd=REPO_ROOT, start_new_session=True,
                 )
             )
