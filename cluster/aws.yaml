@@ -8,6 +8,11 @@
 #   gpu_worker  optional learners (num_gpus_per_learner > 0 in the experiment YAML); min 0,
 #               started by the autoscaler only when a trial asks for a GPU.
 #
+# Storage: trials run and checkpoint on the workers, so `gustwind train` needs --storage that
+# every node sees: an S3 bucket, e.g. `--storage s3://YOUR-BUCKET/gustwind`. Give the nodes
+# write access to it with an instance profile (node_config: IamInstanceProfile: {Arn: ...}
+# on head and workers; Ray's default profile ray-autoscaler-v1 has none for your bucket).
+# gustwind checks before any trial that every node sees the storage.
 # Auth: every Ray process of the cluster runs with RAY_AUTH_MODE=token (docker run_options
 # below put it in each container's environment, and every ray command sets it again), and
 # they all read one token, ~/.ray/auth_token, which file_mounts copies from the machine you

@@ -5,6 +5,9 @@
 # CPU architecture. Replace the example host names (the reserved .example domain) below with
 # your machines' addresses or host names.
 #
+# Storage: mount one NFS export at the same path on every machine (e.g. /mnt/gustwind-runs)
+# and pass `gustwind train ... --storage /mnt/gustwind-runs`: trials checkpoint on the
+# workers, and gustwind checks before any trial that every node sees the path.
 # Auth: RAY_AUTH_MODE=token on every ray command below (and in the venv's activate script,
 # so `ray job submit` on the head and the job's processes agree), one token file
 # ~/.ray/auth_token copied from the machine you run `ray up` on (create it once with

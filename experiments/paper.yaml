@@ -3,7 +3,7 @@
 # (the paper ran one run per cell; seeds give the spread). 6 methods x 4 levels x 3 seeds
 # = 72 trials of ~3 h each on the paper's hardware: meant for a cluster:
 #   ray job submit --working-dir . -- gustwind train experiments/paper.yaml \
-#       --tracking-uri http://<mlflow-server>:5000
+#       --tracking-uri http://<mlflow-server>:5000 --storage s3://<bucket>/gustwind
 # `gustwind train experiments/paper.yaml --local` runs the same grid on the `local:` budget.
 name: paper
 description: Zhang et al. 2024 - DDPG A-D, SAC, A3C at wind levels 3-6, 5000 episodes, 3 seeds.

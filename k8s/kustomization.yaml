@@ -9,6 +9,7 @@ resources:
   - namespace.yaml
   - config.yaml
   - mlflow.yaml
+  - storage.yaml
   - raycluster.yaml
   - rayjob.yaml
 # Point the manifests at the registry the image was pushed to, e.g.

@@ -7,6 +7,8 @@
 #   not fit and removes them after idleTimeoutSeconds.
 # - gpu workers (optional): learners with num_gpus_per_learner > 0 in the experiment YAML
 #   land here; replicas 0 and minReplicas 0 so nothing runs (or costs) until asked for.
+# Storage: every pod mounts the ReadWriteMany volume of storage.yaml at /mnt/gustwind-runs,
+# where `gustwind train --storage /mnt/gustwind-runs` keeps trial state and checkpoints.
 # Token authentication (authOptions.mode=token): KubeRay generates the token into a Secret
 # and sets RAY_AUTH_MODE=token plus the token on every Ray container, so all processes of the
 # cluster agree and nothing secret is written here.
@@ -88,9 +90,14 @@ spec:
                 mountPath: /tmp/ray
               - name: dshm
                 mountPath: /dev/shm
+              - name: runs
+                mountPath: /mnt/gustwind-runs
         volumes:
           - name: ray-tmp
             emptyDir: {}
+          - name: runs
+            persistentVolumeClaim:
+              claimName: gustwind-runs
           # Ray's object store lives in /dev/shm; the container default (64 MiB) is too small.
           - name: dshm
             emptyDir:
@@ -141,9 +148,14 @@ spec:
                   mountPath: /tmp/ray
                 - name: dshm
                   mountPath: /dev/shm
+                - name: runs
+                  mountPath: /mnt/gustwind-runs
           volumes:
             - name: ray-tmp
               emptyDir: {}
+            - name: runs
+              persistentVolumeClaim:
+                claimName: gustwind-runs
             - name: dshm
               emptyDir:
                 medium: Memory
@@ -199,9 +211,14 @@ spec:
                   mountPath: /tmp/ray
                 - name: dshm
                   mountPath: /dev/shm
+                - name: runs
+                  mountPath: /mnt/gustwind-runs
           volumes:
             - name: ray-tmp
               emptyDir: {}
+            - name: runs
+              persistentVolumeClaim:
+                claimName: gustwind-runs
             - name: dshm
               emptyDir:
                 medium: Memory

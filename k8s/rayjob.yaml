@@ -14,7 +14,8 @@ metadata:
     app.kubernetes.io/name: gustwind-job
     app.kubernetes.io/part-of: gustwind
 spec:
-  entrypoint: cd /home/ray/gustwind && gustwind train experiments/smoke.yaml
+  # --storage: the shared volume of storage.yaml, mounted on every pod (raycluster.yaml).
+  entrypoint: cd /home/ray/gustwind && gustwind train experiments/smoke.yaml --storage /mnt/gustwind-runs
   runtimeEnvYAML: |
     env_vars:
       MLFLOW_TRACKING_URI: "http://mlflow:5000"

@@ -244,8 +244,31 @@ def test_rayjob_runs_an_existing_experiment_on_the_cluster_and_logs_to_mlflow():
     assert _one("ConfigMap")["data"]["MLFLOW_TRACKING_URI"] == uri
 
 
+def test_every_ray_pod_mounts_the_shared_runs_volume_and_the_job_stores_there():
+    pvc = next(d for d in _docs_of_kind("PersistentVolumeClaim") if d["metadata"]["name"] == "gustwind-runs")
+    assert pvc["spec"]["accessModes"] == ["ReadWriteMany"], "trials on several pods share it"
+    cluster = _one("RayCluster")["spec"]
+    groups = [cluster["headGroupSpec"]] + cluster["workerGroupSpecs"]
+    mounts = set()
+    for group in groups:
+        pod = group["template"]["spec"]
+        volumes = {v["name"]: v for v in pod["volumes"]}
+        for container in pod["containers"]:
+            for m in container["volumeMounts"]:
+                claim = volumes[m["name"]].get("persistentVolumeClaim", {}).get("claimName")
+                if claim == "gustwind-runs":
+                    mounts.add(m["mountPath"])
+                    break
+            else:
+                raise AssertionError(f"{container['name']} does not mount the gustwind-runs volume")
+    assert len(mounts) == 1, f"one mount path on every pod, got {mounts}"
+    entrypoint = _one("RayJob")["spec"]["entrypoint"]
+    assert f"--storage {mounts.pop()}" in entrypoint
+
+
 def test_mlflow_service_deployment_and_volume_are_wired():
-    dep, svc, pvc = _one("Deployment"), _one("Service"), _one("PersistentVolumeClaim")
+    dep, svc = _one("Deployment"), _one("Service")
+    pvc = next(d for d in _docs_of_kind("PersistentVolumeClaim") if d["metadata"]["name"] == "mlflow-data")
     pod = dep["spec"]["template"]
     assert dep["spec"]["selector"]["matchLabels"].items() <= pod["metadata"]["labels"].items()
     assert svc["spec"]["selector"].items() <= pod["metadata"]["labels"].items()
