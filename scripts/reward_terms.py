@@ -1,0 +1,89 @@
+"""Probe (issue 11): each reshaped-reward term's mean size per step for standing, a gait and
+random actions, on each dynamics profile.
+
+    .venv/bin/python scripts/reward_terms.py [--profiles geared mathworks] [--episodes 3] \
+        [--gait docs/results/gaits/mathworks.json] [--set joint_accel_unit_rad_s2=300]
+
+Policies: ``stand`` holds the start crouch with joint PD (1 N m/rad, as tests/env does);
+``gait`` is the scripted gait of gustwind.sanity (or an optimised gait file, --gait);
+``random`` draws uniform actions in [-1, 1]. Prints, per profile and policy, the mean
+steps survived and each term's mean per step (weighted, as it enters the reward) and the
+mean return, as a markdown table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from gustwind import info_keys as K
+from gustwind.env import OBS_FIELDS, GustyBipedEnv
+from gustwind.sanity import GaitConfig, ScriptedGait
+
+
+def _policies(env, gait_config, rng):
+    nominal, max_torque = env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm
+
+    def stand(obs):
+        q = obs[OBS_FIELDS["joint_angles_rad"]]
+        return np.clip(1.0 * (nominal - q) / max_torque, -1, 1).astype(np.float32)
+
+    gait = ScriptedGait(nominal, max_torque, gait_config)
+    return {
+        "stand": (stand, lambda: None),
+        "gait": (gait, gait.reset),
+        "random": (lambda obs: rng.uniform(-1, 1, 10).astype(np.float32), lambda: None),
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--profiles", nargs="+", default=["geared", "mathworks"])
+    ap.add_argument("--episodes", type=int, default=3)
+    ap.add_argument("--level", type=int, default=3)
+    ap.add_argument("--gait", help="an optimised gait file (gustwind.gaits) for the gait row")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    args = ap.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        k, _, v = item.partition("=")
+        overrides[k] = json.loads(v)
+    gait_config = GaitConfig()
+    if args.gait:
+        from gustwind.gaits import load
+
+        gait_config = load(args.gait)[0]
+    rows = []
+    for profile in args.profiles:
+        env = GustyBipedEnv(wind_level=args.level, profile=profile, **overrides)
+        rng = np.random.default_rng(0)
+        for name, (policy, reset) in _policies(env, gait_config, rng).items():
+            terms, steps, returns = {}, 0, []
+            for ep in range(args.episodes):
+                obs, _ = env.reset(seed=ep)
+                reset()
+                done, total = False, 0.0
+                while not done:
+                    obs, r, term, trunc, info = env.step(policy(obs))
+                    total += r
+                    steps += 1
+                    for key, value in info.items():
+                        if key.startswith(K.REWARD_TERM_PREFIX):
+                            terms[key[len(K.REWARD_TERM_PREFIX):]] = terms.get(
+                                key[len(K.REWARD_TERM_PREFIX):], 0.0) + value
+                    done = term or trunc
+                returns.append(total)
+            rows.append((profile, name, steps / args.episodes,
+                         {k: v / steps for k, v in terms.items()}, float(np.mean(returns))))
+        env.close()
+    names = list(rows[0][3])
+    print("| profile | policy | steps survived | " + " | ".join(names) + " | return |")
+    print("|" + " --- |" * (len(names) + 4))
+    for profile, name, steps, terms, ret in rows:
+        print(f"| {profile} | {name} | {steps:.0f} | "
+              + " | ".join(f"{terms[n]:+.4f}" for n in names) + f" | {ret:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
