@@ -15,6 +15,7 @@ cluster give shared storage, e.g. ``--storage s3://bucket/gustwind`` or an NFS p
 """
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import math
 import os
@@ -115,6 +116,25 @@ def check_resources(exp: Experiment) -> None:
         except ValueError as e:
             where = trial.method.where
             raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}") from None
+
+
+def _budget_extended(grid_dir: str, exp: Experiment) -> str:
+    """How the file's budget exceeds the budget the grid's trials were started with (from
+    their params.json), e.g. "env_steps 150000 -> 400000"; "" if it does not."""
+    import glob
+    import json
+
+    new = dataclasses.asdict(exp.budget)
+    for params in glob.glob(os.path.join(grid_dir, "*", "params.json")):
+        try:
+            with open(params) as fh:
+                old = json.load(fh)["trial"]["budget"]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        for key in ("env_steps", "episodes"):
+            if new.get(key) and old.get(key) and new[key] > old[key]:
+                return f"{key} {old[key]} -> {new[key]}"
+    return ""
 
 
 def check_storage_shared(storage_root: str, timeout_s: float = 60.0) -> None:
@@ -251,9 +271,22 @@ def run_experiment(
         tracker = tracking.Tracker(uri, exp, grid_dir, resume=resume)
         tracking.set_active_tracker(tracker)
         param_space = {"trial": tune.grid_search([t.spec() for t in trials])}
+        from gustrun.trainable import publish_budget
+
+        publish_budget(exp.name, dataclasses.asdict(exp.budget))
+        extended = ""
         if resume:
-            tuner = tune.Tuner.restore(grid_dir, GustTrial, resume_unfinished=True,
-                                       resume_errored=True, param_space=param_space)
+            extended = _budget_extended(grid_dir, exp)
+            if extended:
+                echo(f"gustwind: the budget grew ({extended}): finished trials continue from "
+                     "their last checkpoint")
+            finished = (tune.ResumeConfig.ResumeType.RESUME if extended
+                        else tune.ResumeConfig.ResumeType.SKIP)
+            tuner = tune.Tuner.restore(
+                grid_dir, GustTrial, param_space=param_space,
+                _resume_config=tune.ResumeConfig(
+                    finished=finished, unfinished=tune.ResumeConfig.ResumeType.RESUME,
+                    errored=tune.ResumeConfig.ResumeType.RESUME))
         else:
             ck = exp.checkpoint
             tuner = tune.Tuner(
@@ -284,7 +317,8 @@ def run_experiment(
         started = time.time()
         results = tuner.fit()
         echo(f"gustwind: training took {time.time() - started:.1f} s")
-        failed, unfinished = _after_training(exp, results, tracker, echo)
+        failed, unfinished = _after_training(exp, results, tracker, echo,
+                                             retrained=bool(resume and extended))
         tracker.finish("FAILED" if failed else "KILLED" if unfinished else "FINISHED")
         experiment_id = tracker.experiment_id
     finally:
@@ -296,9 +330,10 @@ def run_experiment(
     return 1 if (failed or unfinished) else 0
 
 
-def _after_training(exp: Experiment, results, tracker, echo) -> int:
+def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = False) -> int:
     """Evaluate each finished trial's best checkpoint and log it; returns the number of trials
-    that failed or did not finish."""
+    that failed or did not finish. ``retrained``: the budget grew on this --resume, so
+    trials evaluated before are evaluated again (at their new episode count)."""
     from gustrun.evaluate import evaluate_checkpoint
     from gustrun.trainable import SCORE
 
@@ -328,7 +363,7 @@ def _after_training(exp: Experiment, results, tracker, echo) -> int:
         own_level = spec["wind_level"]
         other_levels = [lv for lv in (ev.wind_levels or []) if lv != own_level]
         # Evaluated already (an earlier run of this grid) unless levels were added since.
-        done = tracker.has_metric(trial_id, spec, "eval/distance_m_mean") and all(
+        done = not retrained and tracker.has_metric(trial_id, spec, "eval/distance_m_mean") and all(
             tracker.has_metric(trial_id, spec, f"eval/level{lv}/distance_m_mean")
             for lv in (ev.wind_levels or []))
         for checkpoint in candidates if (ev.episodes > 0 and not done) else []:

@@ -159,6 +159,31 @@ def _restore_candidates(checkpoint_dir: str) -> list[str]:
     return [first] + [c for c in siblings if c != first]
 
 
+#: Ray internal-KV namespace of the budgets the driver sets for a run (one key per experiment).
+_BUDGET_KV_NAMESPACE = "gustwind_budget"
+
+
+def publish_budget(experiment: str, budget: dict) -> None:
+    """Driver side: the budget this run's trials train to (the experiment file's, with
+    --set overrides), in Ray's cluster-wide key-value store."""
+    from ray.experimental import internal_kv
+
+    internal_kv._internal_kv_put(experiment.encode(), json.dumps(budget).encode(),
+                                 overwrite=True, namespace=_BUDGET_KV_NAMESPACE)
+
+
+def read_budget_override(experiment: str):
+    try:
+        from ray.experimental import internal_kv
+
+        if not internal_kv._internal_kv_initialized():
+            return None
+        raw = internal_kv._internal_kv_get(experiment.encode(), namespace=_BUDGET_KV_NAMESPACE)
+    except Exception:  # noqa: BLE001  (no Ray, an old cluster: the trial's own budget)
+        return None
+    return json.loads(raw) if raw else None
+
+
 class GustTrial(tune.Trainable):
     """A Tune trial: ``config = {"trial": <spec>}`` (see gustrun.schema.Trial.spec)."""
 
@@ -187,7 +212,30 @@ class GustTrial(tune.Trainable):
         self.started = time.time()
 
     # ------------------------------------------------------------------ training --
+    def _budget(self) -> dict:
+        """The budget: the experiment file's of this run (set by the driver, so that a
+        --resume with a larger budget continues finished trials), else the trial's own."""
+        override = read_budget_override(self.spec["experiment"])
+        return override if override is not None else self.spec["budget"]
+
+    def _mean_100(self) -> float:
+        return sum(self.returns) / len(self.returns) if self.returns else float("nan")
+
+    def _budget_met(self, budget: dict) -> bool:
+        return bool(
+            (budget.get("episodes") and self.episodes >= budget["episodes"])
+            or (budget.get("env_steps") and self.env_steps >= budget["env_steps"])
+        )
+
     def step(self):
+        budget = self._budget()
+        if self.env_steps and self._budget_met(budget):
+            # A finished trial restored by a --resume whose budget it already meets: done,
+            # without training one more iteration.
+            return {SCORE: self._mean_100(), "episodes_total": self.episodes,
+                    "env_steps_total": self.env_steps, "first_episode": self.episodes + 1,
+                    "tracked": {}, "per_episode": {}, "done": True,
+                    "should_checkpoint": False}
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}
         facts = _facts(runners.get(EPISODE_FACTS))
@@ -200,7 +248,7 @@ class GustTrial(tune.Trainable):
         self.returns.extend(series["episode/return"])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
         self.env_steps += int(_finite(runners.get("num_env_steps_sampled")) or 0)
-        mean_100 = sum(self.returns) / len(self.returns) if self.returns else float("nan")
+        mean_100 = self._mean_100()
 
         tracked: dict[str, Any] = {
             "train/episode_return_mean_100": mean_100,
@@ -232,11 +280,7 @@ class GustTrial(tune.Trainable):
                     tracked["loss/" + key] = v
         tracked["time/iteration_s"] = float(result.get("time_this_iter_s", 0.0) or 0.0)
 
-        budget = self.spec["budget"]
-        done = bool(
-            (budget.get("episodes") and self.episodes >= budget["episodes"])
-            or (budget.get("env_steps") and self.env_steps >= budget["env_steps"])
-        )
+        done = self._budget_met(budget)
         improved = self.spec["checkpoint"].get("best", True) and self.returns and mean_100 > self.best
         if improved:
             self.best = mean_100

@@ -106,3 +106,15 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
         for name in ("distance_m_mean", "survival_rate", "walking_rate", "ground_share_mean"):
             assert f"eval/level{level}/{name}" in run.data.metrics, (level, name)
     assert run.data.metrics["eval/level3/distance_m_mean"] == run.data.metrics["eval/distance_m_mean"]
+
+    # A larger budget on --resume (here from the command line) continues the finished trial
+    # from its last checkpoint, into the same run, with no gap, and evaluates it again.
+    out = gustwind("train", "resume.yaml", "--local", "--resume", "--set",
+                   f"budget.episodes={BUDGET + 20}", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert f"the budget grew (episodes {BUDGET} -> {BUDGET + 20})" in out.stdout
+    run, longer = _episode_steps(client, "resume")
+    assert longer["episode/return"][:len(episodes)] == episodes
+    assert longer["episode/return"] == list(range(1, len(longer["episode/return"]) + 1))
+    assert len(longer["episode/return"]) >= BUDGET + 20
+    assert max(longer["eval/distance_m_mean"]) > max(after["eval/distance_m_mean"])
