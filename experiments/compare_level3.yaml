@@ -20,7 +20,8 @@ description: DDPG A-D, SAC and A3C at wind level 3, 3 seeds, 12k env steps each.
 env:
   wind_levels: [3]
   reward: reshaped                # DDPG variants set their own (A, C standard; B, D reshaped)
-  settings: {}
+  settings:                      # pinned: these runs used the unit of the time (docs/results)
+    joint_accel_unit_rad_s2: 100.0
 
 algorithms:
   - name: ddpg

@@ -9,7 +9,8 @@ description: DDPG variant D at wind level 3, paper settings, env defaults (0.45 
 env:
   wind_levels: [3]
   reward: reshaped
-  settings: {}                    # env defaults (docs/env.md)
+  settings:                      # pinned: these runs used the unit of the time (docs/results)
+    joint_accel_unit_rad_s2: 100.0
 
 algorithms:
   - name: ddpg

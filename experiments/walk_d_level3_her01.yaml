@@ -13,7 +13,8 @@ description: DDPG variant D at wind level 3; HER bonus 0.1 instead of 10.
 env:
   wind_levels: [3]
   reward: reshaped
-  settings: {}
+  settings:                      # pinned: these runs used the unit of the time (docs/results)
+    joint_accel_unit_rad_s2: 100.0
 
 algorithms:
   - name: ddpg

@@ -213,9 +213,12 @@ class RewardConfig:
     """Weight of dy^2 (m^2), lateral offset from the path (paper 2.5.3)."""
     rs_joint_acceleration: float = -0.03
     """Weight of sum of (joint acceleration / joint_accel_unit)^2 (paper 2.5.6)."""
-    joint_accel_unit_rad_s2: float = 100.0
-    """Unit of joint acceleration in the reshaped penalty, rad/s^2: in rad/s^2 the 0.03 weight
-    would make the term ~1e4 a step while walking, so accelerations count in 100 rad/s^2."""
+    joint_accel_unit_rad_s2: float = 300.0
+    """Unit of joint acceleration in the reshaped penalty, rad/s^2 (the paper gives the 0.03
+    weight, not the unit). In rad/s^2 the term would be ~1e4 a step while walking; at 100
+    rad/s^2 every stepping gait earned less than standing (docs/results/README.md, section
+    2); at 300 a stepping gait out-earns standing, random actions still lose ~0.25 a step,
+    and the reference TD3 learned to walk with it (reference facts, Peers)."""
     rs_alive: float = 40.0
     """Weight of Ts/Tf (per-step bonus 40 x 0.025/10 = 0.1) in the reshaped reward (2.5.2)."""
 

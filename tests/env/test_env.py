@@ -257,7 +257,8 @@ def test_action_and_joint_acceleration_terms_use_the_step_just_taken():
         qd1 = np.array([s[1] for s in p.getJointStates(robot, range(10), physicsClientId=cid)])
         qdd = (qd1 - qd0) / TS
         assert np.abs(qdd).max() > 10  # the torques did accelerate the joints
-        expected = -0.03 * float(np.sum((qdd / 100.0) ** 2))
+        assert e.config.rewards.joint_accel_unit_rad_s2 == 300.0  # the default (issue 11)
+        expected = -0.03 * float(np.sum((qdd / e.config.rewards.joint_accel_unit_rad_s2) ** 2))
         assert info["reward/joint_acceleration"] == pytest.approx(expected, rel=1e-6)
     finally:
         e.close()
