@@ -188,15 +188,32 @@ def check_storage_shared(storage_root: str, timeout_s: float = 60.0) -> None:
 class ProgressCallback(tune.Callback):
     """One line per trial result: what a person watches while it trains."""
 
+    def __init__(self):
+        self._seen: dict = {}
+
     def on_trial_result(self, iteration, trials, trial, result, **info):
+        from gustrun.trainable import read_budget_override
+
         spec = trial.config["trial"]
-        b = spec["budget"]
-        goal = (f"{result.get('episodes_total', 0)}/{b['episodes']} episodes" if b.get("episodes")
-                else f"{result.get('env_steps_total', 0)}/{b['env_steps']} env steps")
-        print(f"[{spec['trial']}] iter {result.get('training_iteration', 0):>4}  {goal}  "
+        # The run's budget (the file's; a --resume may have raised the trials' own).
+        b = read_budget_override(spec["experiment"]) or spec["budget"]
+        if b.get("episodes"):
+            done, total, unit = result.get("episodes_total", 0), b["episodes"], "episodes"
+        else:
+            done, total, unit = result.get("env_steps_total", 0), b["env_steps"], "env steps"
+        # Rate and ETA over this session's iterations of the trial (a resume starts afresh).
+        now, steps = time.time(), result.get("env_steps_total", 0)
+        first = self._seen.setdefault(trial.trial_id, (now - result.get("time_this_iter_s", 0.0),
+                                                       steps - result.get("env_steps_this_iter", 0),
+                                                       done))
+        elapsed = max(now - first[0], 1e-9)
+        rate = (steps - first[1]) / elapsed
+        left = (total - done) * elapsed / max(done - first[2], 1e-9) if done > first[2] else float("nan")
+        eta = _duration(left) if math.isfinite(left) else "?"
+        print(f"[{spec['trial']}] iter {result.get('training_iteration', 0):>4}  "
+              f"{done}/{total} {unit} ({100 * done / max(total, 1):.0f}%)  "
               f"return(100) {_fmt(result.get('episode_return_mean_100')):>8}  "
-              f"env steps {result.get('env_steps_total', 0)}  "
-              f"({result.get('time_this_iter_s', 0.0):.1f} s)", flush=True)
+              f"{rate:.0f} env steps/s  ETA {eta}", flush=True)
 
     def on_trial_start(self, iteration, trials, trial, **info):
         print(f"[{trial.config['trial']['trial']}] started", flush=True)
@@ -254,6 +271,12 @@ def run_experiment(
     import logging
 
     logging.getLogger("ray.rllib").setLevel(logging.ERROR)  # "new API stack" notices per config
+    from gustrun.trainable import quiet_known_notices
+
+    quiet_known_notices()  # the same harmless notices in this driver process
+    if not os.environ.get("GUSTWIND_VERBOSE"):
+        # ray.init's "Token authentication is enabled ..." hint, on every run.
+        logging.getLogger("ray._private.authentication").setLevel(logging.ERROR)
     # Tiny trials checkpoint every iteration on purpose (resume); Tune's warning about it is noise.
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     import ray
@@ -402,6 +425,12 @@ def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = F
         echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: gustwind train "
              f"{exp.path} --resume")
     return failed, unfinished
+
+
+def _duration(seconds: float) -> str:
+    seconds = max(0, int(seconds))
+    h, rest = divmod(seconds, 3600)
+    return f"{h}h{rest // 60:02d}m" if h else f"{rest // 60}m{rest % 60:02d}s"
 
 
 def _fmt(v) -> str:

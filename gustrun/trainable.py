@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
 import os
 import time
@@ -184,6 +185,23 @@ def read_budget_override(experiment: str):
     return json.loads(raw) if raw else None
 
 
+#: Loggers whose INFO/WARNING lines in a trial process are known to be harmless here: a line
+#: per checkpoint, RLlib's per-config "new API stack" and RLModule(config=...) deprecation
+#: notices, Tune's "Install gputil". Errors from them still show.
+_QUIET_LOGGERS = {
+    "ray.train._internal.storage": logging.WARNING,
+    "ray.tune.utils.util": logging.ERROR,
+    "ray.rllib": logging.ERROR,
+}
+
+
+def quiet_known_notices() -> None:
+    if os.environ.get("GUSTWIND_VERBOSE"):
+        return
+    for name, level in _QUIET_LOGGERS.items():
+        logging.getLogger(name).setLevel(level)
+
+
 class GustTrial(tune.Trainable):
     """A Tune trial: ``config = {"trial": <spec>}`` (see gustrun.schema.Trial.spec)."""
 
@@ -201,6 +219,7 @@ class GustTrial(tune.Trainable):
         return PlacementGroupFactory(bundles, strategy=request.strategy)
 
     def setup(self, config):
+        quiet_known_notices()
         self.spec = config["trial"]
         self.algo = build_rllib_config(self.spec).build_algo()
         self.episodes = 0
@@ -247,7 +266,8 @@ class GustTrial(tune.Trainable):
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series["episode/return"])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
-        self.env_steps += int(_finite(runners.get("num_env_steps_sampled")) or 0)
+        new_steps = int(_finite(runners.get("num_env_steps_sampled")) or 0)
+        self.env_steps += new_steps
         mean_100 = self._mean_100()
 
         tracked: dict[str, Any] = {
@@ -288,6 +308,7 @@ class GustTrial(tune.Trainable):
             SCORE: mean_100,
             "episodes_total": self.episodes,
             "env_steps_total": self.env_steps,
+            "env_steps_this_iter": new_steps,
             "first_episode": first,
             "tracked": tracked,
             "per_episode": series,

@@ -18,7 +18,33 @@ import math
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
+
+
+def _import_pybullet_quietly():
+    """PyBullet's C module prints "pybullet build time: ..." to stderr on import; keep it off
+    the console (it says nothing a user needs). An import error still raises (after the
+    streams are back). Falls back to a plain import where stderr has no file descriptor."""
+    import os
+    import sys
+
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        import pybullet
+        return pybullet
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), fd)
+            import pybullet
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+    return pybullet
+
+
+p = _import_pybullet_quietly()
 from gymnasium.envs.registration import EnvSpec
 
 from gustwind import ENV_ID

@@ -23,6 +23,16 @@ def smoke_run(tmp_path_factory):
     return cwd, out, client, exp, {r.data.tags["algorithm"]: r for r in runs}
 
 
+def test_the_console_shows_gustwind_lines_not_known_library_noise(smoke_run):
+    out = smoke_run[1]
+    console = out.stdout + out.stderr
+    for noise in ("You are running", "Install gputil", "Checkpoint successfully created",
+                  "pybullet build time", "RLModule(config=", "Token authentication is enabled"):
+        assert noise not in console, noise
+    progress = [ln for ln in out.stdout.splitlines() if "] iter " in ln]
+    assert progress and all("env steps/s" in ln and "ETA" in ln for ln in progress)
+
+
 def test_one_run_per_trial_named_and_tagged(smoke_run):
     cwd, out, client, exp, runs = smoke_run
     assert (cwd / "mlflow.db").exists()  # the default store, in the working directory
