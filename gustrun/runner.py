@@ -203,7 +203,9 @@ class ProgressCallback(tune.Callback):
             done, total, unit = result.get("env_steps_total", 0), b["env_steps"], "env steps"
         # Rate and ETA over this session's iterations of the trial (a resume starts afresh).
         now, steps = time.time(), result.get("env_steps_total", 0)
-        first = self._seen.setdefault(trial.trial_id, (now - result.get("time_this_iter_s", 0.0),
+        # getattr: a callback pickled by an older gustwind (restored by --resume) has no _seen.
+        seen = self.__dict__.setdefault("_seen", {})
+        first = seen.setdefault(trial.trial_id, (now - result.get("time_this_iter_s", 0.0),
                                                        steps - result.get("env_steps_this_iter", 0),
                                                        done))
         elapsed = max(now - first[0], 1e-9)
