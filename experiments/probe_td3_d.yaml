@@ -4,7 +4,7 @@
 # batch 64), on MathWorks' joint regime (3 N m, 1 N m s/rad) with the joint-acceleration
 # unit at 300: the env on which SB3's TD3 walked (reference facts, Peers).
 #   nice -n 19 .venv/bin/gustwind train experiments/probe_td3_d.yaml --local \
-#       --storage /work/runs/ray --tracking-uri sqlite:////work/runs/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: probe_td3_d
 description: Variant D + twin_q, target_policy_noise 0.2, policy_delay 2; D's settings otherwise; MathWorks joint regime.
 

@@ -4,7 +4,7 @@
 # [obs, action] concat critic instead of the paper's two-stream one, and uniform random
 # actions during the warm-up. HER (bonus 0.1) and adaptive exploration stay on (variant D).
 #   nice -n 19 .venv/bin/gustwind train experiments/probe_td3_d_full.yaml --local \
-#       --storage /work/runs/ray --tracking-uri sqlite:////work/runs/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: probe_td3_d_full
 description: Variant D + TD3 switches + reference hyperparameters + concat critic + uniform random warm-up (SB3 TD3 replicated inside variant D); HER bonus 0.1.
 

@@ -4,7 +4,7 @@
 # gradient clip. HER (bonus 0.1) and adaptive exploration stay on (variant D). MathWorks'
 # joint regime (3 N m, 1 N m s/rad), joint-acceleration unit 300.
 #   nice -n 19 .venv/bin/gustwind train experiments/probe_td3_d_ref.yaml --local \
-#       --storage /work/runs/ray --tracking-uri sqlite:////work/runs/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: probe_td3_d_ref
 description: Variant D + TD3 switches + the reference TD3 hyperparameters (Gaussian 0.1, gamma 0.98, lr 7e-4, batch 100, 5000 warm-up, no L2, no clip); HER bonus 0.1.
 

@@ -10,7 +10,7 @@
 # - train_batch_size 64 (Lillicrap et al.'s DDPG) instead of 256: 1.8x the env steps an
 #   hour on this machine.
 #   nice -n 19 .venv/bin/gustwind train experiments/walk_d_level3_acc300.yaml --local \
-#       --storage /work/runs-learning/ray --tracking-uri sqlite:////work/runs-learning/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: walk_d_level3_acc300
 description: DDPG variant D at wind level 3; joint-acceleration unit 300 rad/s^2, HER bonus 0.1, batch 64.
 

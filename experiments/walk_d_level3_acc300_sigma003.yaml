@@ -13,7 +13,7 @@
 # - train_batch_size 64 (Lillicrap et al.'s DDPG) instead of 256: 1.8x the env steps an
 #   hour on this machine.
 #   nice -n 19 .venv/bin/gustwind train experiments/walk_d_level3_acc300_sigma003.yaml --local \
-#       --storage /work/runs-learning/ray --tracking-uri sqlite:////work/runs-learning/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: walk_d_level3_acc300_sigma003
 description: As walk_d_level3_acc300, with OU exploration sigma 0.03 instead of 0.1.
 

@@ -6,7 +6,7 @@
 # 6.8 (real) + 90 (HER), while standing 10 s is worth 40 and gets no bonus: the learner of
 # walk_d_level3.yaml dived. At 0.1 the bonus is the size of the survival reward it stands for.
 #   nice -n 19 .venv/bin/gustwind train experiments/walk_d_level3_her01.yaml --local \
-#       --storage /work/runs-learning/ray --tracking-uri sqlite:////work/runs-learning/mlflow.db
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: walk_d_level3_her01
 description: DDPG variant D at wind level 3; HER bonus 0.1 instead of 10.
 
