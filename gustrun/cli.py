@@ -19,7 +19,12 @@ import sys
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="gustwind", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="gustwind",
+        description="Train a biped to walk in gusty wind (Zhang et al. 2024) with RLlib, track "
+                    "it in MLflow, test and report it. Commands: train, evaluate, export, "
+                    "report, check; `gustwind COMMAND -h` for each.")
+    p.add_argument("--version", action="version", version=f"gustwind {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train the trials of an experiment file with Ray Tune")
@@ -86,6 +91,15 @@ def _load(args):
 
     return load_experiment(args.file, local=args.local, overrides=tuple(args.set),
                            seeds=args.seed or None, only=tuple(args.only))
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("gustwind")
+    except Exception:  # noqa: BLE001  (run from a source tree without an install)
+        return "unknown"
 
 
 def _fail(message: str) -> int:

@@ -449,6 +449,10 @@ def make_report(
 
         name = load_experiment(experiment, check_settings=False).experiment_name
     uri = resolve_tracking_uri(tracking_uri)
+    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
+        # Reading a store that is not there would create an empty one (MLflow makes the file).
+        raise ReportError(f"no tracking store at {uri[len('sqlite:///'):]}: nothing to report; "
+                          "give --tracking-uri of the store the runs were tracked in")
     check_reachable(uri)
     client = MlflowClient(uri)
     experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids)

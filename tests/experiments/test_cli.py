@@ -1,0 +1,19 @@
+"""The command line's small promises: --version, plain help, no store made by a report."""
+from gw_exp_helpers import gustwind
+
+
+def test_version_and_plain_top_level_help(tmp_path):
+    out = gustwind("--version", cwd=tmp_path)
+    assert out.returncode == 0 and out.stdout.startswith("gustwind ")
+    out = gustwind("--help", cwd=tmp_path)
+    assert out.returncode == 0
+    assert "``" not in out.stdout  # no raw reStructuredText in the help
+    for command in ("train", "evaluate", "export", "report", "check"):
+        assert command in out.stdout
+
+
+def test_report_of_a_missing_store_is_one_line_and_creates_nothing(tmp_path):
+    out = gustwind("report", "nosuch", cwd=tmp_path)
+    assert out.returncode == 2
+    assert "no tracking store at" in out.stderr and out.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "mlflow.db").exists()
