@@ -107,8 +107,20 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _missing_training_stack() -> str:
+    import importlib.util
+
+    missing = [m for m in ("ray", "torch", "mlflow", "yaml") if importlib.util.find_spec(m) is None]
+    return ", ".join(missing)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    missing = _missing_training_stack()
+    if missing:
+        return _fail(f"the training stack is not installed ({missing} missing): "
+                     "pip install 'gustwind[train]' (the env alone needs only numpy, "
+                     "gymnasium and pybullet)")
     import logging
 
     # RLlib's per-config notices ("You are running DDPG on the new API stack!") are not the

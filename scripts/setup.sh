@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-# torch is pinned to a CPU build range in pyproject.toml (torch>=2.4,<2.14).
-.venv/bin/python -m pip install -q -e '.[test]'
+# The env alone needs numpy, gymnasium, pybullet; `train` adds Ray, torch (pinned to a CPU
+# build range, torch>=2.4,<2.14) and MLflow; `test` the test tools.
+.venv/bin/python -m pip install -q -e '.[train,test]'
 echo "setup: done. Activate with: source .venv/bin/activate"

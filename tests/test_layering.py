@@ -53,3 +53,15 @@ def test_algos_never_import_gustwind_physics():
             if stripped.startswith(("import gustwind", "from gustwind")) and "info_keys" not in stripped:
                 offenders[path] = stripped
     assert offenders == {}
+
+
+def test_installing_the_env_alone_pulls_no_training_stack():
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    core = " ".join(project["dependencies"]).lower()
+    for heavy in ("ray", "torch", "mlflow"):
+        assert heavy not in core, heavy
+    train = " ".join(project["optional-dependencies"]["train"]).lower()
+    for heavy in ("ray", "torch", "mlflow"):
+        assert heavy in train, heavy
