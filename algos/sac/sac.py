@@ -16,7 +16,11 @@ What is RLlib's and what is ours:
   ``GustSAC.get_default_config`` returns ``GustSACConfig`` so that a config that went
   through ``to_dict()`` (``tune.Tuner(config.algo_class, param_space=config)``) comes back
   as the same class and keeps that relaxed check.
-- Networks, losses, target updates, the entropy temperature: RLlib's, untouched.
+- Networks, losses, target updates, the entropy temperature: RLlib's. On the flat-replay
+  path the update runs in ``algos.sac.fast_learner`` (the same losses and optimizers, many
+  updates per call, one backward per loss, fused Adam): one update equals RLlib's
+  ``Learner.update`` from the same state and seed (tests/baselines/test_sac_fast_learner.py),
+  at 0.5-0.8x its time (400-300, batch 64-256, one thread).
 - Replay (``flat_replay``, default on): the same flat numpy buffer as DDPG
   (``algos.replay.HERTransitionReplayBuffer``, uniform, with the same HER rule), whose
   ready batches go straight to RLlib's SAC Learner (``GustSAC._flat_replay_training_step``,
@@ -52,17 +56,17 @@ from ray.rllib.algorithms.sac import SAC, SACConfig
 from ray.rllib.core.columns import Columns
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.core import DEFAULT_MODULE_ID
-from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.metrics import (
     ENV_RUNNER_RESULTS,
     ENV_RUNNER_SAMPLING_TIMER,
     LEARNER_RESULTS,
     LEARNER_UPDATE_TIMER,
+    ALL_MODULES,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_TRAINED_LIFETIME,
     REPLAY_BUFFER_ADD_DATA_TIMER,
     REPLAY_BUFFER_SAMPLE_TIMER,
     SYNCH_WORKER_WEIGHTS_TIMER,
-    TD_ERROR_KEY,
     TIMERS,
 )
 
@@ -73,6 +77,9 @@ from gustwind.info_keys import FELL
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
 HER_BUFFER_TYPE = "algos.replay.her_episode_buffer.HEREpisodeReplayBuffer"
 HER_PRIORITIZED_BUFFER_TYPE = "algos.replay.her_episode_buffer.HERPrioritizedEpisodeReplayBuffer"
+
+#: Most updates sampled and handed to the learner at once (as DDPG's).
+_UPDATES_PER_CHUNK = 64
 
 _RLLIB_EPISODE_BUFFERS = (
     "EpisodeReplayBuffer",
@@ -192,6 +199,11 @@ class GustSACConfig(SACConfig):
         #: HER settings of the flat buffer: her, her_window, her_bonus, fall_info_key.
         self.flat_replay_her = {}
 
+    def get_default_learner_class(self):
+        from algos.sac.fast_learner import GustSACTorchLearner
+
+        return GustSACTorchLearner
+
     def validate(self) -> None:
         if self.updates_per_step is not None and not self.in_evaluation:
             samplers = max(self.num_env_runners, 1)
@@ -300,32 +312,27 @@ class GustSAC(SAC):
         num_updates = int(self._updates_owed)
         self._updates_owed -= num_updates
         batch_size = int(cfg.total_train_batch_size)
-        for _ in range(num_updates):
+        # Many updates per learner call on ready numpy batches (algos.sac.fast_learner):
+        # RLlib's SAC losses and optimizers, without its per-update batch machinery.
+        results = []
+        for start in range(0, num_updates, _UPDATES_PER_CHUNK):
+            n = min(_UPDATES_PER_CHUNK, num_updates - start)
             with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
-                arrays = self._flat_buffer.sample(batch_size)
-                sample = SampleBatch(
-                    {
-                        Columns.OBS: arrays["obs"],
-                        Columns.ACTIONS: arrays["actions"],
-                        Columns.REWARDS: arrays["rewards"],
-                        Columns.NEXT_OBS: arrays["next_obs"],
-                        Columns.TERMINATEDS: arrays["terminateds"],
-                        "n_step": np.ones(batch_size, np.float32),
-                        "weights": np.ones(batch_size, np.float32),
-                    }
-                )
-                # A MultiAgentBatch of numpy arrays is what the Learner turns into tensors.
-                batch = MultiAgentBatch({DEFAULT_MODULE_ID: sample}, env_steps=batch_size)
+                arrays = self._flat_buffer.sample(batch_size, num_batches=n)
             with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
-                learner_results = self.learner_group.update(
-                    batch=batch,
-                    timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
+                out = self.learner_group.foreach_learner(
+                    lambda learner, a=arrays, t=sampled_lifetime: learner.update_from_arrays(a, t)
                 )
-                for result in learner_results:
-                    for module_results in result.values():
-                        if isinstance(module_results, dict):
-                            module_results.pop(TD_ERROR_KEY, None)
-                self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
+                results.append(next(iter(out)).get())
+        if results:
+            total = sum(r["num_updates"] for r in results)
+            means = {k: sum(r[k] * r["num_updates"] for r in results) / total
+                     for k in results[0] if k != "num_updates"}
+            self.metrics.log_dict(means, key=(LEARNER_RESULTS, DEFAULT_MODULE_ID), window=1)
+            self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, "num_updates_lifetime"),
+                                   total, reduce="lifetime_sum")
+            self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME),
+                                   total * batch_size, reduce="lifetime_sum")
         if num_updates:
             with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
                 self.env_runner_group.sync_weights(
