@@ -52,6 +52,8 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--video", help="write one episode as mp4 to this path")
     e.add_argument("--reward", choices=["standard", "reshaped"],
                    help="env reward (default: the trial's own)")
+    e.add_argument("--json", action="store_true",
+                   help="print only one JSON summary line per wind level (machine-readable)")
 
     r = sub.add_parser("report", help="the paper's figures and Table 3 from the tracked runs")
     r.add_argument("experiment", help="MLflow experiment name, or the experiment YAML")
@@ -71,6 +73,8 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
     c.add_argument("--local", action="store_true", help="apply the file's `local:` overrides")
+    c.add_argument("--print", action="store_true", dest="print_resolved",
+                   help="print the resolved experiment (defaults filled in, overrides applied)")
     _grid_arguments(c)
     return p
 
@@ -125,12 +129,23 @@ def main(argv=None) -> int:
 
     # RLlib's per-config notices ("You are running DDPG on the new API stack!") are not the
     # user's business at check / evaluate / export time; warnings of other libraries still show.
-    logging.getLogger("ray.rllib").setLevel(logging.ERROR)
+    # (Importing ray.rllib sets its logger's level, so it is imported first.)
+    if args.command in ("check", "train", "export") and not os.environ.get("GUSTWIND_VERBOSE"):
+        import ray.rllib  # noqa: F401
+
+        logging.getLogger("ray.rllib").setLevel(logging.ERROR)
     from gustrun.schema import ExperimentError
 
     try:
         if args.command == "check":
             exp = _load(args)
+            if args.print_resolved:
+                import dataclasses
+
+                import yaml
+
+                resolved = {k: v for k, v in dataclasses.asdict(exp).items() if k != "path"}
+                print(yaml.safe_dump(resolved, sort_keys=False), end="")
             for trial in exp.trials():
                 print(trial.name)
             print(f"{args.file}: ok, {len(exp.trials())} trials")
@@ -157,7 +172,13 @@ def main(argv=None) -> int:
         if args.command == "evaluate":
             import json
 
-            from gustrun.evaluate import CheckpointError, default_wind_level, evaluate_checkpoint
+            from gustrun.evaluate import (
+                POLICY_SUFFIX,
+                CheckpointError,
+                default_wind_level,
+                evaluate_checkpoint,
+                find_checkpoint,
+            )
 
             levels = args.wind_level
             if not levels:
@@ -166,6 +187,13 @@ def main(argv=None) -> int:
                     return _fail(f"{args.checkpoint}: its training wind level is unknown; give "
                                  "--wind-level L")
                 levels = [int(level)]
+            if not args.json:
+                try:
+                    used = (args.checkpoint if args.checkpoint.endswith(POLICY_SUFFIX)
+                            else find_checkpoint(args.checkpoint))
+                except CheckpointError as e:
+                    return _fail(str(e))
+                print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}")
             for level in levels:
                 video = args.video
                 if video and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
@@ -177,9 +205,10 @@ def main(argv=None) -> int:
                                                   video=video, reward=args.reward)
                 except CheckpointError as e:
                     return _fail(str(e))
-                print("\n".join(summary.lines()))
-                if video:
-                    print(f"video: {video}")
+                if not args.json:
+                    print("\n".join(summary.lines()))
+                    if video:
+                        print(f"video: {video}")
                 print(json.dumps(summary.verdict()))
             return 0
         if args.command == "report":

@@ -65,3 +65,26 @@ def test_installing_the_env_alone_pulls_no_training_stack():
     train = " ".join(project["optional-dependencies"]["train"]).lower()
     for heavy in ("ray", "torch", "mlflow"):
         assert heavy in train, heavy
+
+
+def test_the_bare_package_installs_and_runs_the_env_in_a_fresh_venv(tmp_path):
+    """`pip install gustwind` (no extras) into a fresh venv: gym.make and a short rollout work,
+    and neither Ray, torch nor MLflow was installed."""
+    venv = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    py = str(venv / "bin" / "python")
+    out = subprocess.run([py, "-m", "pip", "install", "-q", str(ROOT)], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    code = (
+        "import gymnasium as gym, gustwind, importlib.util\n"
+        "env = gym.make('gustwind/GustyBiped-v0', wind_level=3)\n"
+        "obs, info = env.reset(seed=0)\n"
+        "for _ in range(20):\n"
+        "    obs, r, term, trunc, info = env.step(env.action_space.sample())\n"
+        "    if term or trunc: obs, info = env.reset()\n"
+        "print('ok', obs.shape, [m for m in ('ray', 'torch', 'mlflow') if importlib.util.find_spec(m)])\n"
+    )
+    run = subprocess.run([py, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "ok (44,) []"

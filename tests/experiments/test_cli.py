@@ -17,3 +17,18 @@ def test_report_of_a_missing_store_is_one_line_and_creates_nothing(tmp_path):
     assert out.returncode == 2
     assert "no tracking store at" in out.stderr and out.stderr.strip().count("\n") == 0
     assert not (tmp_path / "mlflow.db").exists()
+
+
+def test_check_prints_the_resolved_experiment_and_no_library_notices(tmp_path):
+    import yaml
+
+    from gw_exp_helpers import SMOKE
+
+    out = gustwind("check", SMOKE, "--print", "--set", "algorithms[0].settings.her_bonus=0.5",
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "You are running" not in out.stdout + out.stderr
+    text = out.stdout.split("\nddpg-")[0]
+    resolved = yaml.safe_load(text)
+    assert resolved["algorithms"][0]["settings"]["her_bonus"] == 0.5
+    assert resolved["budget"] and resolved["evaluation"]["episodes"] >= 0
