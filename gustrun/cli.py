@@ -38,6 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--storage", help="where Tune keeps trial state and checkpoints (default ./runs; "
                                      "shared storage on a multi-node cluster)")
     t.add_argument("--address", help="Ray cluster address (default: $RAY_ADDRESS; none: a local Ray)")
+    t.add_argument("--verbose", action="store_true",
+                   help="show every library notice (Ray, RLlib, Tune, PyBullet), not only gustwind's")
     _grid_arguments(t)
 
     e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
@@ -120,6 +122,8 @@ def _missing_training_stack() -> str:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "verbose", False):
+        os.environ["GUSTWIND_VERBOSE"] = "1"  # read by the runner and every trial process
     missing = _missing_training_stack()
     if missing:
         return _fail(f"the training stack is not installed ({missing} missing): "

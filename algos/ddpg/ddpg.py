@@ -94,6 +94,31 @@ DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
 _UPDATES_PER_CHUNK = 64
 
 
+def check_info_keys(algorithm, needed: Dict[str, str], algo_name: str) -> None:
+    """A misspelled info key would silently turn HER off or freeze sigma: check that the
+    env emits the keys (``needed``: setting name -> info key) that the switched-on features
+    read, before any training; raise a one-line error listing the keys it does emit."""
+    creator = getattr(algorithm, "env_creator", None)
+    if not needed or creator is None:
+        return
+    try:
+        env = creator(algorithm.config.env_config)
+    except Exception:  # noqa: BLE001  (the env runners made it; their error is clearer)
+        return
+    try:
+        _, info = env.reset(seed=0)
+        keys = set(info)
+        *_, info = env.step(env.action_space.sample())
+        keys |= set(info)
+    finally:
+        env.close()
+    for setting, key in needed.items():
+        if key not in keys:
+            raise ValueError(
+                f"{algo_name} setting `{setting}` = {key!r}: the env emits no such info key; "
+                f"it emits {sorted(keys)}; set {setting} to one of them")
+
+
 def with_ddpg_callbacks(callbacks_class) -> list:
     """``callbacks_class`` as a list with DDPG_CALLBACKS first (RLlib's no-op base dropped)."""
     given = [] if callbacks_class is None else (
@@ -390,33 +415,13 @@ class DDPG(Algorithm):
         return DDPGConfig()
 
     def _check_info_keys(self) -> None:
-        """A misspelled info key would silently turn HER off or freeze sigma: check that the
-        env emits the keys the switched-on features read, before any training."""
         cfg = self.config
         needed = {}
         if cfg.her:
             needed["fall_info_key"] = cfg.fall_info_key
         if cfg.adaptive_exploration:
             needed["wind_force_info_key"] = cfg.wind_force_info_key
-        creator = getattr(self, "env_creator", None)
-        if not needed or creator is None:
-            return
-        try:
-            env = creator(cfg.env_config)
-        except Exception:  # noqa: BLE001  (the env runners made it; their error is clearer)
-            return
-        try:
-            _, info = env.reset(seed=0)
-            keys = set(info)
-            *_, info = env.step(env.action_space.sample())
-            keys |= set(info)
-        finally:
-            env.close()
-        for setting, key in needed.items():
-            if key not in keys:
-                raise ValueError(
-                    f"DDPG setting `{setting}` = {key!r}: the env emits no such info key; it "
-                    f"emits {sorted(keys)}; set {setting} to one of them")
+        check_info_keys(self, needed, "DDPG")
 
     @override(Algorithm)
     def setup(self, config: DDPGConfig) -> None:

@@ -250,6 +250,11 @@ class GustSAC(SAC):
 
     def setup(self, config) -> None:
         super().setup(config)
+        from algos.ddpg.ddpg import check_info_keys
+
+        her = dict(self.config.flat_replay_her)
+        if her.get("her"):
+            check_info_keys(self, {"fall_info_key": her.get("fall_info_key", FELL)}, "SAC")
         self._flat_buffer = None
         if self.config.flat_replay:
             from algos.replay import HERTransitionReplayBuffer

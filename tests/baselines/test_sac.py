@@ -189,3 +189,9 @@ def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
     results = tuner.fit()
     assert not results.errors, results.errors
     assert results[0].metrics[HER_RELABELED_TRANSITIONS] > 0
+
+
+def test_sac_her_with_a_misspelled_fall_key_fails_at_build(ray_local):
+    config = _tiny(make_config(her=True, fall_info_key="fel", actor_hiddens=[8], critic_hiddens=[8]))
+    with pytest.raises(ValueError, match=r"SAC setting `fall_info_key` = 'fel': the env emits no such info key"):
+        config.build_algo()
