@@ -66,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--window", type=int, default=None,
                    help="episodes in the smoothed return the threshold applies to (default 100)")
     r.add_argument("--no-mlflow", action="store_true", help="do not log the report to MLflow")
+    r.add_argument("--all-grids", action="store_true",
+                   help="merge every grid (run) of the experiment, not only the newest")
 
     x = sub.add_parser("export", help="write a DDPG checkpoint's actor as a small policy file")
     x.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
@@ -222,7 +224,7 @@ def main(argv=None) -> int:
             try:
                 out = make_report(args.experiment, tracking_uri=args.tracking_uri, out_dir=args.out,
                                   threshold=args.threshold, window=args.window,
-                                  log_to_mlflow=not args.no_mlflow)
+                                  log_to_mlflow=not args.no_mlflow, all_grids=args.all_grids)
             except (ReportError, TrackingError) as e:
                 return _fail(str(e))
             for path in out:

@@ -230,7 +230,19 @@ def _methods(runs: list[RunData]) -> list[str]:
     return [m for m in _ORDER if m in found] + sorted(found - set(_ORDER))
 
 
-def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[str]:
+def _env_steps_of_episodes(r: RunData, episodes: np.ndarray) -> Optional[np.ndarray]:
+    """Env steps at the end of each episode, interpolated from the per-iteration counters."""
+    if r.iter_episodes.size == 0:
+        return None
+    xp = np.concatenate([[0.0], r.iter_episodes.astype(float)])
+    fp = np.concatenate([[0.0], r.iter_env_steps.astype(float)])
+    return np.interp(episodes, xp, fp)
+
+
+def plot_reward_curves(runs: list[RunData], out_dir: str, window: int,
+                       x_axis: str = "episodes") -> list[str]:
+    """Figures 6-11 against episodes (the paper's axis) or against env steps (``x_axis=
+    "env_steps"``: methods differ about 4x in steps per episode, so this is the fair one)."""
     plt = _pyplot()
     paths = []
     for method in _methods(runs):
@@ -243,11 +255,15 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[s
                 if r.returns.size == 0:
                     continue
                 x = np.arange(1, r.returns.size + 1)
+                if x_axis == "env_steps":
+                    x = _env_steps_of_episodes(r, x)
+                    if x is None:
+                        continue
                 line, = ax.plot(x, r.returns, alpha=0.2, lw=0.7)
                 ax.plot(x, running_mean(r.returns, window), color=line.get_color(), lw=1.8,
                         label=f"seed {r.seed}")
             ax.set_title(f"wind level {level}")
-            ax.set_xlabel("episode")
+            ax.set_xlabel("env steps" if x_axis == "env_steps" else "episode")
             ax.legend(loc="lower right", fontsize=7)
         axes[0][0].set_ylabel("episode return")
         title = METHOD_TITLES.get(method, method)
@@ -255,7 +271,8 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int) -> list[s
         # one narrow panel: two title lines, so the title fits the figure
         fig.suptitle(f"{title}: {what}" if len(levels) > 1 else f"{title}\n{what}", fontsize=10)
         fig.tight_layout()
-        path = os.path.join(out_dir, f"reward_curves_{method}.png")
+        suffix = "_env_steps" if x_axis == "env_steps" else ""
+        path = os.path.join(out_dir, f"reward_curves_{method}{suffix}.png")
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
@@ -460,6 +477,7 @@ def make_report(
     os.makedirs(out_dir, exist_ok=True)
 
     paths = plot_reward_curves(runs, out_dir, window)
+    paths += plot_reward_curves(runs, out_dir, window, x_axis="env_steps")
     dist = plot_distance(runs, out_dir)
     if dist:
         paths.append(dist)

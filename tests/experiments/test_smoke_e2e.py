@@ -170,6 +170,7 @@ def test_report_from_the_tracked_runs(smoke_run):
     assert out.returncode == 0, out.stderr[-2000:]
     report = cwd / "reports" / "smoke"
     for name in ("reward_curves_ddpg-D.png", "reward_curves_sac.png", "reward_curves_a3c.png",
+                 "reward_curves_ddpg-D_env_steps.png", "reward_curves_sac_env_steps.png",
                  "distance.png", "table3.md", "figure12.md"):
         assert (report / name).stat().st_size > 0, name
     fig12 = (report / "figure12.md").read_text()
