@@ -185,7 +185,6 @@ def evaluate_checkpoint(
     reward: Optional[str] = None,
 ) -> EvaluationSummary:
     """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
-    from gustwind import info_keys as K
     from gustwind.config import MAX_WIND_LEVEL
 
     # Input checks first: a bad path is one line, before PyBullet prints its banner.

@@ -10,15 +10,10 @@ Files, one role each (RLlib's SAC as the model):
 - ``exploration.py``: the OU noise connector and the adaptive-exploration callback.
 - ``algos/replay/``: the flat transition buffer with the modified HER rule.
 
-One training_step:
-  1. sample ``rollout_fragment_length`` steps per sub-env from the env runners (RLlib's
-     EnvRunnerGroup; actions = actor + OU noise from the connector);
-  2. append the episode chunks to the flat replay buffer as arrays (HER relabels episodes
-     that ended in a fall, including transitions stored in earlier iterations);
-  3. once ``num_steps_sampled_before_learning_starts`` env steps exist, run
-     ``updates_per_step`` x (new env steps) DDPG updates: batches drawn for many updates
-     at once, handed to the Learner's ``update_from_arrays`` in one call;
-  4. push the new actor weights to the env runners.
+One training_step is ``algos.off_policy.flat_replay_training_step`` (shared with SAC):
+sample (actions = actor + noise from the connector, or uniform during a random warm-up),
+store in the flat replay buffer (HER relabels falls), run ``updates_per_step`` x (new env
+steps) updates through the Learner's ``update_from_arrays``, sync the actor weights.
 
 Callbacks compose: RLlib 2.60's ``config.callbacks(callbacks_class=[A, B])`` stores the
 list and every EnvRunner instantiates each class and calls them in list order
@@ -48,23 +43,8 @@ import numpy as np
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.callbacks.callbacks import RLlibCallback
-from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
-from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.utils.annotations import override
-from ray.rllib.utils.metrics import (
-    ALL_MODULES,
-    ENV_RUNNER_RESULTS,
-    ENV_RUNNER_SAMPLING_TIMER,
-    LEARNER_RESULTS,
-    LEARNER_UPDATE_TIMER,
-    NUM_ENV_STEPS_SAMPLED_LIFETIME,
-    NUM_ENV_STEPS_TRAINED_LIFETIME,
-    REPLAY_BUFFER_ADD_DATA_TIMER,
-    REPLAY_BUFFER_SAMPLE_TIMER,
-    SYNCH_WORKER_WEIGHTS_TIMER,
-    TIMERS,
-)
 
 from algos.ddpg.exploration import (
     EXPLORATION_NOISES,
@@ -73,6 +53,7 @@ from algos.ddpg.exploration import (
     set_uniform_actions,
 )
 from algos.metrics import HER_RELABELED_TRANSITIONS
+from algos.off_policy import flat_replay_training_step, sampled_lifetime
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 
 # gustwind.info_keys is pure constants (no physics behind them): the one gustwind import
@@ -88,10 +69,6 @@ CRITIC_LAYOUT_NAMES = ("two_stream", "concat")
 
 #: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
 DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
-
-#: Most updates whose batches are sampled and converted to torch at once (memory bound:
-#: 64 x 256 x 2 obs x 44 floats ~ 11 MB).
-_UPDATES_PER_CHUNK = 64
 
 
 def check_info_keys(algorithm, needed: Dict[str, str], algo_name: str) -> None:
@@ -459,61 +436,10 @@ class DDPG(Algorithm):
     def training_step(self) -> None:
         cfg = self.config
         if cfg.random_warmup:
-            self._set_random_warmup(
-                self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
-            )
-        with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
-            episodes, env_runner_results = synchronous_parallel_sample(
-                worker_set=self.env_runner_group,
-                concat=True,
-                sample_timeout_s=cfg.sample_timeout_s,
-                _uses_new_env_runners=True,
-                _return_metrics=True,
-            )
-        self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
-
-        with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
-            num_new = self.replay_buffer.add_episodes(episodes)
+            self._set_random_warmup(sampled_lifetime(self))
+        flat_replay_training_step(self, self.replay_buffer, updates_per_step=cfg.updates_per_step,
+                                  batch_size=cfg.train_batch_size_per_learner)
         self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled, window=1)
-
-        sampled = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
-        if sampled < cfg.num_steps_sampled_before_learning_starts or len(self.replay_buffer) == 0:
-            return
-        self._update_credit += num_new * cfg.updates_per_step
-        num_updates = int(self._update_credit)
-        self._update_credit -= num_updates
-        if num_updates == 0:
-            return
-
-        results = []
-        for start in range(0, num_updates, _UPDATES_PER_CHUNK):
-            n = min(_UPDATES_PER_CHUNK, num_updates - start)
-            with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
-                arrays = self.replay_buffer.sample(cfg.train_batch_size_per_learner, num_batches=n)
-            with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
-                out = self.learner_group.foreach_learner(
-                    lambda learner, a=arrays: learner.update_from_arrays(a)
-                )
-                results.append(next(iter(out)).get())
-        total = sum(r["num_updates"] for r in results)
-        means = {
-            k: sum(r[k] * r["num_updates"] for r in results) / total
-            for k in results[0] if k != "num_updates"
-        }
-        self.metrics.log_dict(means, key=(LEARNER_RESULTS, DEFAULT_MODULE_ID), window=1)
-        self.metrics.log_value(
-            (LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME),
-            total * cfg.train_batch_size_per_learner,
-            reduce="lifetime_sum",
-        )
-        self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, "num_updates_lifetime"), total, reduce="lifetime_sum")
-
-        with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
-            self.env_runner_group.sync_weights(
-                from_worker_or_learner_group=self.learner_group,
-                policies=[DEFAULT_MODULE_ID],
-                inference_only=True,
-            )
 
     # --- checkpoints: optionally include the replay buffer ----------------------------
     @override(Algorithm)

@@ -114,7 +114,8 @@ class DDPGTorchLearner(TorchLearner):
             )
 
     # --- the update ----------------------------------------------------------------------
-    def update_from_arrays(self, arrays: Dict[str, np.ndarray], module_id: ModuleID = None) -> Dict[str, float]:
+    def update_from_arrays(self, arrays: Dict[str, np.ndarray], sampled_lifetime: int = 0,
+                           module_id: ModuleID = None) -> Dict[str, float]:
         """Run ``U`` sequential updates on arrays shaped (U, batch, ...).
 
         Keys: obs, actions, rewards, next_obs, terminateds. Returns the mean losses (the

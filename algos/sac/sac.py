@@ -53,33 +53,15 @@ from typing import Optional, Union
 import numpy as np
 
 from ray.rllib.algorithms.sac import SAC, SACConfig
-from ray.rllib.core.columns import Columns
-from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
-from ray.rllib.core import DEFAULT_MODULE_ID
-from ray.rllib.utils.metrics import (
-    ENV_RUNNER_RESULTS,
-    ENV_RUNNER_SAMPLING_TIMER,
-    LEARNER_RESULTS,
-    LEARNER_UPDATE_TIMER,
-    ALL_MODULES,
-    NUM_ENV_STEPS_SAMPLED_LIFETIME,
-    NUM_ENV_STEPS_TRAINED_LIFETIME,
-    REPLAY_BUFFER_ADD_DATA_TIMER,
-    REPLAY_BUFFER_SAMPLE_TIMER,
-    SYNCH_WORKER_WEIGHTS_TIMER,
-    TIMERS,
-)
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
+from algos.off_policy import flat_replay_training_step
 from gustwind.info_keys import FELL
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
 HER_BUFFER_TYPE = "algos.replay.her_episode_buffer.HEREpisodeReplayBuffer"
 HER_PRIORITIZED_BUFFER_TYPE = "algos.replay.her_episode_buffer.HERPrioritizedEpisodeReplayBuffer"
-
-#: Most updates sampled and handed to the learner at once (as DDPG's).
-_UPDATES_PER_CHUNK = 64
 
 _RLLIB_EPISODE_BUFFERS = (
     "EpisodeReplayBuffer",
@@ -270,7 +252,8 @@ class GustSAC(SAC):
                 her_bonus=float(her.get("her_bonus", 10.0)),
                 fall_info_key=her.get("fall_info_key", FELL),
             )
-            self._updates_owed = 0.0
+        # Fractional updates owed (algos.off_policy).
+        self._update_credit = 0.0
 
     def training_step(self) -> None:
         if self._flat_buffer is not None:
@@ -287,63 +270,13 @@ class GustSAC(SAC):
 
 
     def _flat_replay_training_step(self) -> None:
-        """DQN's new-stack training_step with the flat buffer: sample, store, update, sync.
-
-        The learner gets ready numpy batches (obs, actions, rewards, next obs,
-        terminateds, n_step = 1, weights = 1), so RLlib's SAC losses, networks and target
-        updates run unchanged while the episode-buffer sampling and the learner connector
-        over 256 one-step episodes per update (most of an RLlib SAC step's time here) are
-        skipped. Exactly ``updates_per_step`` updates per sampled env step on average.
-        """
+        """The shared off-policy step (algos.off_policy) on the flat buffer; the learner
+        (algos.sac.fast_learner) runs RLlib's SAC update on the ready numpy batches.
+        Exactly ``updates_per_step`` updates per sampled env step on average."""
         cfg = self.config
-        with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
-            episodes, env_runner_results = synchronous_parallel_sample(
-                worker_set=self.env_runner_group,
-                concat=True,
-                sample_timeout_s=cfg.sample_timeout_s,
-                _uses_new_env_runners=True,
-                _return_metrics=True,
-            )
-        self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
-        with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
-            added = self._flat_buffer.add_episodes(episodes)
-
-        sampled_lifetime = self.metrics.peek(
-            (ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0
-        )
-        if sampled_lifetime < cfg.num_steps_sampled_before_learning_starts:
-            return
-        self._updates_owed += added * float(cfg.updates_per_step or 1.0)
-        num_updates = int(self._updates_owed)
-        self._updates_owed -= num_updates
-        batch_size = int(cfg.total_train_batch_size)
-        # Many updates per learner call on ready numpy batches (algos.sac.fast_learner):
-        # RLlib's SAC losses and optimizers, without its per-update batch machinery.
-        results = []
-        for start in range(0, num_updates, _UPDATES_PER_CHUNK):
-            n = min(_UPDATES_PER_CHUNK, num_updates - start)
-            with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
-                arrays = self._flat_buffer.sample(batch_size, num_batches=n)
-            with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
-                out = self.learner_group.foreach_learner(
-                    lambda learner, a=arrays, t=sampled_lifetime: learner.update_from_arrays(a, t)
-                )
-                results.append(next(iter(out)).get())
-        if results:
-            total = sum(r["num_updates"] for r in results)
-            means = {k: sum(r[k] * r["num_updates"] for r in results) / total
-                     for k in results[0] if k != "num_updates"}
-            self.metrics.log_dict(means, key=(LEARNER_RESULTS, DEFAULT_MODULE_ID), window=1)
-            self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, "num_updates_lifetime"),
-                                   total, reduce="lifetime_sum")
-            self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME),
-                                   total * batch_size, reduce="lifetime_sum")
-        if num_updates:
-            with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
-                self.env_runner_group.sync_weights(
-                    from_worker_or_learner_group=self.learner_group,
-                    inference_only=True,
-                )
+        flat_replay_training_step(self, self._flat_buffer,
+                                  updates_per_step=float(cfg.updates_per_step or 1.0),
+                                  batch_size=int(cfg.total_train_batch_size))
 
 
 def her_buffer_type(prioritized: bool = False) -> str:

@@ -50,7 +50,7 @@ def test_checkpoint_restore_continues_training(ray_local, tmp_path):
 
     # the default stores the replay buffer in checkpoints: the restored run has it back
     config = _pendulum(seed=1, num_steps_sampled_before_learning_starts=100, train_batch_size=32,
-                       her=True, actor_hiddens=[16], critic_hiddens=[16])
+                       actor_hiddens=[16], critic_hiddens=[16])  # Pendulum emits no fall key: no HER
     algo = config.reporting(min_sample_timesteps_per_iteration=200).build_algo()
     try:
         algo.train()
