@@ -24,6 +24,7 @@ counted as "not reached", not averaged in. All of it is then logged to MLflow as
 of the grid's parent run (``report/``).
 """
 from __future__ import annotations
+from gustrun import metric_names as N
 
 import os
 from collections import defaultdict
@@ -94,8 +95,8 @@ def eval_metrics_by_level(metrics: dict) -> dict:
     """{level: {name: value}} from ``eval/level<L>/<name>`` metric keys."""
     out: dict = defaultdict(dict)
     for key, value in metrics.items():
-        if key.startswith("eval/level"):
-            level, _, name = key[len("eval/level"):].partition("/")
+        if key.startswith(N.EVAL_LEVEL_PREFIX):
+            level, _, name = key[len(N.EVAL_LEVEL_PREFIX):].partition("/")
             if level.isdigit() and name:
                 out[int(level)][name] = value
     return dict(out)
@@ -152,8 +153,8 @@ def _history(client, run_id: str, key: str) -> np.ndarray:
 
 def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
-    steps = sorted(client.get_metric_history(run_id, "train/env_steps"), key=lambda m: m.step)
-    secs = {m.step: m.value for m in client.get_metric_history(run_id, "time/total_s")}
+    steps = sorted(client.get_metric_history(run_id, N.TRAIN_ENV_STEPS), key=lambda m: m.step)
+    secs = {m.step: m.value for m in client.get_metric_history(run_id, N.TIME_TOTAL_S)}
     episodes = np.array([m.step for m in steps], dtype=float)
     return (episodes, np.array([m.value for m in steps], dtype=float),
             np.array([secs.get(m.step, np.nan) for m in steps], dtype=float))
@@ -161,7 +162,7 @@ def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.
 
 def plot_run_curve(client, run_id: str, path: str, *, title: str = "") -> bool:
     """One run's learning curve (raw pale, 100-episode mean dark) as a PNG; False if no data."""
-    returns = _history(client, run_id, "episode/return")
+    returns = _history(client, run_id, N.EPISODE_RETURN)
     if returns.size == 0:
         return False
     plt = _pyplot()
@@ -215,9 +216,9 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False):
         data.append(RunData(
             run_id=r.info.run_id, method=tags.get("method", "?"),
             wind_level=int(tags.get("wind_level", -1)), seed=int(tags.get("seed", -1)),
-            returns=_history(client, r.info.run_id, "episode/return"),
-            eval_distance_m=r.data.metrics.get("eval/distance_m_mean"),
-            eval_survival=r.data.metrics.get("eval/survival_rate"),
+            returns=_history(client, r.info.run_id, N.EPISODE_RETURN),
+            eval_distance_m=r.data.metrics.get(N.EVAL_DISTANCE_M_MEAN),
+            eval_survival=r.data.metrics.get(N.EVAL_SURVIVAL_RATE),
             eval_by_level=eval_metrics_by_level(r.data.metrics),
             **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
                        _iteration_history(client, r.info.run_id))),

@@ -25,6 +25,7 @@ from typing import Callable, Optional
 
 from ray import tune
 
+from gustrun import metric_names as N
 from gustrun.schema import Experiment
 
 #: Default directory for Tune's experiment state and checkpoints (relative to the cwd).
@@ -388,8 +389,8 @@ def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = F
         own_level = spec["wind_level"]
         other_levels = [lv for lv in (ev.wind_levels or []) if lv != own_level]
         # Evaluated already (an earlier run of this grid) unless levels were added since.
-        done = not retrained and tracker.has_metric(trial_id, spec, "eval/distance_m_mean") and all(
-            tracker.has_metric(trial_id, spec, f"eval/level{lv}/distance_m_mean")
+        done = not retrained and tracker.has_metric(trial_id, spec, N.EVAL_DISTANCE_M_MEAN) and all(
+            tracker.has_metric(trial_id, spec, N.eval_level_prefix(lv) + "distance_m_mean")
             for lv in (ev.wind_levels or []))
         for checkpoint in candidates if (ev.episodes > 0 and not done) else []:
             try:
@@ -400,11 +401,11 @@ def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = F
                     step = int(result.metrics.get("episodes_total", 0))
                     metrics = summary.metrics()
                     if ev.wind_levels and own_level in ev.wind_levels:
-                        metrics.update(summary.metrics(f"eval/level{own_level}/"))
+                        metrics.update(summary.metrics(N.eval_level_prefix(own_level)))
                     for level in other_levels:
                         at = evaluate_checkpoint(checkpoint.path, wind_level=level,
                                                  episodes=ev.episodes, seed=ev.seed)
-                        metrics.update(at.metrics(f"eval/level{level}/"))
+                        metrics.update(at.metrics(N.eval_level_prefix(level)))
                     tracker.log_metrics(trial_id, spec, metrics, step)
                     if video and os.path.exists(video):
                         tracker.log_artifacts(trial_id, spec, video, "evaluation")

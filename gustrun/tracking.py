@@ -32,6 +32,8 @@ from typing import Any, Optional
 
 from ray import tune
 
+from gustrun import metric_names as N
+
 #: MLflow 3's own default, spelled out: a sqlite store in the working directory.
 DEFAULT_TRACKING_URI = "sqlite:///mlflow.db"
 #: Most metrics (and params) MLflow accepts in one log_batch call.
@@ -260,8 +262,8 @@ class Tracker:
                     add(key, v, first + i)
         for key, value in (result.get("tracked") or {}).items():
             add(key, value, step)
-        add("time/total_s", result.get("time_total_s"), step)
-        add("train/iteration", result.get("training_iteration"), step)
+        add(N.TIME_TOTAL_S, result.get("time_total_s"), step)
+        add(N.TRAIN_ITERATION, result.get("training_iteration"), step)
         for i in range(0, len(metrics), _BATCH_METRICS):
             self.client.log_batch(tr.run_id, metrics=metrics[i:i + _BATCH_METRICS])
         for m in metrics:

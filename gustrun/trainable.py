@@ -25,6 +25,7 @@ from typing import Any
 from ray import tune
 
 from algos import metrics as M
+from gustrun import metric_names as N
 from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec
 from algos.episode_metrics import (
     EPISODE_FACTS,
@@ -44,20 +45,20 @@ STATE_FILE = "gustrun_trial.json"
 
 # The filtered metric set (step = episodes). Per-episode series: tracked name -> fact key.
 PER_EPISODE = {
-    "episode/return": FACT_RETURN,
-    "episode/length": FACT_LENGTH,
-    "episode/distance_m": M.EPISODE_DISTANCE_M,
+    N.EPISODE_RETURN: FACT_RETURN,
+    N.EPISODE_LENGTH: FACT_LENGTH,
+    N.EPISODE_DISTANCE_M: M.EPISODE_DISTANCE_M,
 }
 #: Per-episode facts (algos.metrics names), averaged over the iteration's episodes -> tracked
 #: name; exploration sigma is the env runners' own mean.
 ENV_FACTS = {
-    M.EPISODE_DISTANCE_M: "env/distance_m",
-    M.EPISODE_FELL: "env/fall_rate",
-    M.EPISODE_FLIGHT_FRACTION: "env/flight_fraction",
-    M.EPISODE_ALTERNATING_STEPS: "env/alternating_steps",
-    M.EPISODE_MEAN_FORWARD_SPEED_MPS: "env/forward_speed_mps",
-    M.EPISODE_WIND_FORCE_N: "env/wind_force_n",
-    M.EXPLORATION_SIGMA: "explore/sigma",
+    M.EPISODE_DISTANCE_M: N.ENV_DISTANCE_M,
+    M.EPISODE_FELL: N.ENV_FALL_RATE,
+    M.EPISODE_FLIGHT_FRACTION: N.ENV_FLIGHT_FRACTION,
+    M.EPISODE_ALTERNATING_STEPS: N.ENV_ALTERNATING_STEPS,
+    M.EPISODE_MEAN_FORWARD_SPEED_MPS: N.ENV_FORWARD_SPEED_MPS,
+    M.EPISODE_WIND_FORCE_N: N.ENV_WIND_FORCE_N,
+    M.EXPLORATION_SIGMA: N.EXPLORATION_SIGMA,
 }
 
 
@@ -264,22 +265,22 @@ class GustTrial(tune.Trainable):
         self.episodes += len(facts)
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
-        self.returns.extend(series["episode/return"])
+        self.returns.extend(series[N.EPISODE_RETURN])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
         new_steps = int(_finite(runners.get("num_env_steps_sampled")) or 0)
         self.env_steps += new_steps
         mean_100 = self._mean_100()
 
         tracked: dict[str, Any] = {
-            "train/episode_return_mean_100": mean_100,
-            "train/episodes": self.episodes,
-            "train/env_steps": self.env_steps,
-            "train/falls": self.falls,
-            "train/non_finite_episodes": self.non_finite,
+            N.TRAIN_RETURN_MEAN_100: mean_100,
+            N.TRAIN_EPISODES: self.episodes,
+            N.TRAIN_ENV_STEPS: self.env_steps,
+            N.TRAIN_FALLS: self.falls,
+            N.TRAIN_NON_FINITE_EPISODES: self.non_finite,
         }
         if facts:
-            tracked["train/episode_return_iter_mean"] = _mean(series["episode/return"])
-            tracked["train/episode_length_mean"] = _mean(series["episode/length"])
+            tracked[N.TRAIN_RETURN_ITER_MEAN] = _mean(series[N.EPISODE_RETURN])
+            tracked[N.TRAIN_LENGTH_MEAN] = _mean(series[N.EPISODE_LENGTH])
         for key, name in ENV_FACTS.items():
             v = _mean([f[key] for f in facts if key in f])
             if v is None and key == M.EXPLORATION_SIGMA:
@@ -288,17 +289,17 @@ class GustTrial(tune.Trainable):
                 tracked[name] = v
         terms = sorted({k for f in facts for k in f if k.startswith(M.EPISODE_REWARD_TERM_PREFIX)})
         for key in terms:
-            tracked["reward_term/" + key[len(M.EPISODE_REWARD_TERM_PREFIX):]] = _mean(
+            tracked[N.REWARD_TERM_PREFIX + key[len(M.EPISODE_REWARD_TERM_PREFIX):]] = _mean(
                 [f[key] for f in facts if key in f])
         her = _finite(result.get(M.HER_RELABELED_TRANSITIONS))
         if her is not None:
-            tracked["her/relabeled_transitions"] = her
+            tracked[N.HER_RELABELED] = her
         for key, value in (result.get("learners", {}).get("default_policy", {}) or {}).items():
             if isinstance(key, str) and "loss" in key:
                 v = _finite(value)
                 if v is not None:
-                    tracked["loss/" + key] = v
-        tracked["time/iteration_s"] = float(result.get("time_this_iter_s", 0.0) or 0.0)
+                    tracked[N.LOSS_PREFIX + key] = v
+        tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
 
         done = self._budget_met(budget)
         improved = self.spec["checkpoint"].get("best", True) and self.returns and mean_100 > self.best

@@ -1,0 +1,48 @@
+"""The MLflow metric names gustwind logs: one home, so the tracker, the trial, the runner's
+evaluation and the report agree (docs/experiments.md, "What is tracked").
+
+Per episode (step = episode number): EPISODE_*. Per training iteration (step = episodes so
+far): TRAIN_*, TIME_*, ENV_* (means over the iteration's episodes), REWARD_TERM_PREFIX +
+term, LOSS_PREFIX + learner key, HER_RELABELED, EXPLORATION_SIGMA. After training, the best
+checkpoint's test: EVAL_PREFIX + gustwind.rollout.EvaluationSummary.metrics() names, and
+``eval_level_prefix(L)`` + the same for each tested wind level.
+"""
+from __future__ import annotations
+
+# --- per episode ---
+EPISODE_RETURN = "episode/return"
+EPISODE_LENGTH = "episode/length"
+EPISODE_DISTANCE_M = "episode/distance_m"
+
+# --- per iteration ---
+TRAIN_RETURN_MEAN_100 = "train/episode_return_mean_100"
+TRAIN_RETURN_ITER_MEAN = "train/episode_return_iter_mean"
+TRAIN_LENGTH_MEAN = "train/episode_length_mean"
+TRAIN_EPISODES = "train/episodes"
+TRAIN_ENV_STEPS = "train/env_steps"
+TRAIN_FALLS = "train/falls"
+TRAIN_NON_FINITE_EPISODES = "train/non_finite_episodes"
+TRAIN_ITERATION = "train/iteration"
+TIME_ITERATION_S = "time/iteration_s"
+TIME_TOTAL_S = "time/total_s"
+ENV_DISTANCE_M = "env/distance_m"
+ENV_FALL_RATE = "env/fall_rate"
+ENV_FLIGHT_FRACTION = "env/flight_fraction"
+ENV_ALTERNATING_STEPS = "env/alternating_steps"
+ENV_FORWARD_SPEED_MPS = "env/forward_speed_mps"
+ENV_WIND_FORCE_N = "env/wind_force_n"
+EXPLORATION_SIGMA = "explore/sigma"
+HER_RELABELED = "her/relabeled_transitions"
+REWARD_TERM_PREFIX = "reward_term/"
+LOSS_PREFIX = "loss/"
+
+# --- evaluation of the best checkpoint ---
+EVAL_PREFIX = "eval/"
+EVAL_DISTANCE_M_MEAN = EVAL_PREFIX + "distance_m_mean"
+EVAL_SURVIVAL_RATE = EVAL_PREFIX + "survival_rate"
+EVAL_LEVEL_PREFIX = EVAL_PREFIX + "level"
+
+
+def eval_level_prefix(level: int) -> str:
+    """``eval/level<L>/``: the prefix of the test at wind level L."""
+    return f"{EVAL_LEVEL_PREFIX}{int(level)}/"
