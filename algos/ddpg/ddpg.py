@@ -28,8 +28,8 @@ Checkpoints: the learner (networks, targets, optimizers) and env-runner state ar
 by RLlib, and the filled part of the replay buffer too (``store_buffer_in_checkpoints``,
 default on: 100k transitions of the 44-dim obs are about 40 MB a checkpoint, 1e6 about
 0.4 GB). With it off a restored run refills an empty buffer and keeps learning
-(learning-start is counted in lifetime env steps), but its learning curve dips: the resumed
-runs of docs/results/PROGRESS.md section 4 lost ~100k transitions that way.
+(learning-start is counted in lifetime env steps), but its learning curve dips (measured:
+docs/results/README.md).
 
 Limits: 0 or 1 Learner (``num_learners``); env-to-module connectors that change
 observations are not seen by the buffer (it stores the env's raw observations).

@@ -20,14 +20,12 @@ What is RLlib's and what is ours:
   path the update runs in ``algos.sac.fast_learner`` (the same losses and optimizers, many
   updates per call, one backward per loss, fused Adam): one update equals RLlib's
   ``Learner.update`` from the same state and seed (tests/baselines/test_sac_fast_learner.py),
-  at 0.5-0.8x its time (400-300, batch 64-256, one thread).
+  in less time (figures: algos/ddpg/NOTES.md, benchmarks/peer_throughput.py).
 - Replay (``flat_replay``, default on): the same flat numpy buffer as DDPG
   (``algos.replay.HERTransitionReplayBuffer``, uniform, with the same HER rule), whose
-  ready batches go straight to RLlib's SAC Learner (``GustSAC._flat_replay_training_step``,
-  DQN's loop otherwise). Same buffer as DDPG = fairer comparison, and about 1.6x the env
-  steps/s of RLlib's episode-buffer path (biped, 400-300, batch 256, 1 update/step:
-  8.1 vs 5.0, DDPG 35.1, benchmarks/algo_throughput.py on a shared 2-core machine; most
-  of what is left is RLlib's SAC update itself). ``flat_replay:
+  ready batches go straight to the learner (``algos.off_policy``, the loop DDPG uses;
+  DQN's loop otherwise). Same buffer as DDPG = fairer comparison, and faster than RLlib's
+  episode-buffer path (``benchmarks/algo_throughput.py`` measures both). ``flat_replay:
   false`` runs RLlib's own buffers (with ``her``: algos.replay.her_episode_buffer, by
   dotted path; with ``prioritized_replay``: RLlib's prioritized one).
 
