@@ -295,6 +295,7 @@ def run_experiment(
     try:
         check_resources(exp)
         tracker = tracking.Tracker(uri, exp, grid_dir, resume=resume)
+        tracker.log_resolved_experiment()
         tracking.set_active_tracker(tracker)
         param_space = {"trial": tune.grid_search([t.spec() for t in trials])}
         from gustrun.trainable import publish_budget

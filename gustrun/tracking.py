@@ -290,6 +290,21 @@ class Tracker:
         else:
             self.client.log_artifact(tr.run_id, local_path, artifact_path)
 
+    def log_resolved_experiment(self) -> None:
+        """The experiment as it runs (defaults filled in, --set / --seed / --only applied), as
+        ``experiment.yaml`` on the grid run: what was trained, whatever the file says now."""
+        import dataclasses
+        import tempfile
+
+        import yaml
+
+        resolved = {k: v for k, v in dataclasses.asdict(self.experiment).items() if k != "path"}
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "experiment.yaml")
+            with open(path, "w") as fh:
+                yaml.safe_dump(resolved, fh, sort_keys=False)
+            self.client.log_artifact(self.parent_run_id, path)
+
     def end_trial(self, trial_id: str, spec: dict, status: str) -> None:
         tr = self.trial_run(trial_id, spec)
         self.client.set_terminated(tr.run_id, status=status)

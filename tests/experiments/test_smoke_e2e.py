@@ -33,6 +33,16 @@ def test_the_console_shows_gustwind_lines_not_known_library_noise(smoke_run):
     assert progress and all("env steps/s" in ln and "ETA" in ln for ln in progress)
 
 
+def test_the_grid_run_holds_the_resolved_experiment(smoke_run):
+    import yaml
+
+    cwd, _, client, exp, _ = smoke_run
+    grid = client.search_runs([exp.experiment_id], filter_string="tags.role = 'grid'")[0]
+    path = client.download_artifacts(grid.info.run_id, "experiment.yaml", str(cwd))
+    resolved = yaml.safe_load(open(path))
+    assert resolved["name"] == "smoke" and {a["name"] for a in resolved["algorithms"]} == {"ddpg", "sac", "a3c"}
+
+
 def test_one_run_per_trial_named_and_tagged(smoke_run):
     cwd, out, client, exp, runs = smoke_run
     assert (cwd / "mlflow.db").exists()  # the default store, in the working directory
