@@ -45,7 +45,9 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
                                         "10 s, survival, stable walking")
     e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its "
-                                      "best), or an exported policy file (.pt)")
+                                      "best), an exported policy file (.pt), or an MLflow trial "
+                                      "run, runs:/RUN_ID (its logged best checkpoint)")
+    e.add_argument("--tracking-uri", help="with runs:/RUN_ID: the store the run is in (as for train)")
     e.add_argument("--wind-level", type=int, nargs="+",
                    help="Beaufort level(s) 0..12; several give Figure 12's row for this "
                         "checkpoint (default: the level it was trained at)")
@@ -186,6 +188,18 @@ def main(argv=None) -> int:
                 find_checkpoint,
             )
 
+            import tempfile
+
+            tmp = None
+            if args.checkpoint.startswith("runs:/"):
+                from gustrun.evaluate import fetch_mlflow_checkpoint
+
+                tmp = tempfile.TemporaryDirectory()
+                try:
+                    args.checkpoint = fetch_mlflow_checkpoint(args.checkpoint, args.tracking_uri,
+                                                              tmp.name)
+                except CheckpointError as e:
+                    return _fail(str(e))
             levels = args.wind_level
             if not levels:
                 level = default_wind_level(args.checkpoint)

@@ -162,6 +162,32 @@ def load_policy_file(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dic
     return policy, meta
 
 
+def fetch_mlflow_checkpoint(uri: str, tracking_uri: Optional[str], dst: str) -> str:
+    """``runs:/<run_id>`` -> the trial run's logged checkpoint (``checkpoints/best``, else
+    ``checkpoints/last``), downloaded into ``dst``; returns its local path."""
+    from mlflow.tracking import MlflowClient
+
+    from gustrun.tracking import resolve_tracking_uri
+
+    run_id = uri[len("runs:/"):].strip("/").split("/")[0]
+    store = resolve_tracking_uri(tracking_uri)
+    if store.startswith("sqlite:///") and not os.path.exists(store[len("sqlite:///"):]):
+        raise CheckpointError(f"{uri}: no tracking store at {store[len('sqlite:///'):]}; give "
+                              "--tracking-uri of the store the run is in")
+    client = MlflowClient(store)
+    try:
+        client.get_run(run_id)
+    except Exception:  # noqa: BLE001  (MLflow raises its own for an unknown id)
+        raise CheckpointError(f"{uri}: no such run in {store}") from None
+    for name in ("checkpoints/best", "checkpoints/last"):
+        try:
+            if client.list_artifacts(run_id, name):
+                return client.download_artifacts(run_id, name, dst)
+        except Exception:  # noqa: BLE001
+            continue
+    raise CheckpointError(f"{uri}: the run has no logged checkpoint (checkpoints/best or /last)")
+
+
 def default_wind_level(path: str) -> Optional[int]:
     """The wind level a checkpoint's trial (or an exported policy) was trained at, if known."""
     if os.path.isfile(path) and path.endswith(POLICY_SUFFIX):

@@ -167,6 +167,20 @@ def test_export_a_policy_and_evaluate_it_without_the_checkpoint(smoke_run, tmp_p
     assert out.returncode == 2 and "not an exported gustwind policy" in out.stderr
 
 
+def test_evaluate_an_mlflow_trial_run_by_its_id(smoke_run, tmp_path):
+    import json
+
+    cwd, _, _, _, runs = smoke_run
+    run_id = runs["ddpg"].info.run_id
+    out = gustwind("evaluate", f"runs:/{run_id}", "--tracking-uri", f"sqlite:///{cwd}/mlflow.db",
+                   "--episodes", "1", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1])["wind_level"] == 3
+    bad = gustwind("evaluate", "runs:/nope", "--tracking-uri", f"sqlite:///{cwd}/mlflow.db",
+                   cwd=tmp_path)
+    assert bad.returncode == 2 and "no such run" in bad.stderr
+
+
 def test_evaluate_missing_checkpoint_is_one_line(tmp_path):
     out = gustwind("evaluate", str(tmp_path / "nope"), "--wind-level", "3", cwd=tmp_path)
     assert out.returncode == 2
