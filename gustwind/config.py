@@ -231,6 +231,10 @@ class EpisodeConfig:
     """Tf: the episode is truncated after this time, s (paper 3.1: 400 steps of 0.025 s)."""
     max_joint_angle_rad: float = math.radians(60.0)
     """Terminate when any hip, knee or ankle angle is beyond +-this, rad (paper 3.1: 60 deg)."""
+    joint_angle_limit_from_start: bool = False
+    """Measure that limit from the joint's start angle instead of from 0. The paper does not
+    say which; with MathWorks' pose the knees start at 51.7 deg, 8 deg from an absolute 60
+    (docs/results/README.md section 0: every fall of the reference learner there)."""
     min_com_height_m: float = 0.1
     """Terminate when the torso centre of mass is below this height, m (paper 3.1)."""
     max_lateral_deviation_m: float = 0.5

@@ -451,7 +451,8 @@ class GustyBipedEnv(gym.Env):
         e = self.config.episode
         if self._pos[2] < e.min_com_height_m:
             return K.TERMINATION_COM_LOW
-        if np.any(np.abs(self._q) > e.max_joint_angle_rad):
+        q = self._q - self._nominal_q if e.joint_angle_limit_from_start else self._q
+        if np.any(np.abs(q) > e.max_joint_angle_rad):
             return K.TERMINATION_JOINT_ANGLE
         if abs(self._pos[1]) > e.max_lateral_deviation_m:
             return K.TERMINATION_OFF_PATH

@@ -207,3 +207,20 @@ def test_mathworks_zero_action_episode_runs_and_reports_a_fall():
         assert terminated and info[K.FELL]
     finally:
         e.close()
+
+
+def test_the_joint_angle_limit_can_be_measured_from_the_start_pose():
+    # The mathworks knee starts at 51.7 deg: a 20 deg bend more is 71.7 deg absolute (ends
+    # the episode) but 20 deg from the start (goes on) with joint_angle_limit_from_start.
+    for relative, ends in ((False, True), (True, False)):
+        e = GustyBipedEnv(profile="mathworks", wind_level=0, joint_angle_limit_from_start=relative)
+        try:
+            e.reset(seed=1)
+            cid, robot = e.physics_client, e.robot_id
+            knee = e.nominal_joint_angles_rad[2] + math.radians(20)
+            p.resetJointState(robot, 2, knee, 0.0, physicsClientId=cid)
+            e.resync_state()
+            *_, terminated, _, info = e.step(np.zeros(10, np.float32))
+            assert (info[K.TERMINATION_REASON] == K.TERMINATION_JOINT_ANGLE) == ends, relative
+        finally:
+            e.close()
