@@ -30,6 +30,7 @@ import numpy as np
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 from algos import metrics as M
+from algos.console import quiet_known_notices
 
 # Pure constants: the one gustwind import algos may make (tests/test_layering.py).
 from gustwind import info_keys as K
@@ -79,6 +80,10 @@ def _step_infos(chunks: Iterable) -> list[dict]:
 
 class EpisodeMetricsCallback(RLlibCallback):
     """Logs the env's per-episode facts (see the module doc) when an episode ends."""
+
+    def __init__(self):
+        super().__init__()
+        quiet_known_notices()  # in every env-runner process (algos.console)
 
     def on_episode_end(self, *, episode, prev_episode_chunks=None, metrics_logger=None, **kwargs):
         if metrics_logger is None:

@@ -287,6 +287,8 @@ def run_experiment(
     from gustrun.trainable import SCORE, GustTrial
 
     where = connect_ray(exp, local=local, address=address)
+    # ray.init reconfigures Ray's loggers: quiet the known notices again, after it.
+    quiet_known_notices()
     echo("gustwind: " + where)
     check_storage_shared(storage_root)
     if where.startswith("attached") and uri.startswith(("sqlite:", "file:")):

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
 import math
 import os
 import time
@@ -186,21 +185,9 @@ def read_budget_override(experiment: str):
     return json.loads(raw) if raw else None
 
 
-#: Loggers whose INFO/WARNING lines in a trial process are known to be harmless here: a line
-#: per checkpoint, RLlib's per-config "new API stack" and RLModule(config=...) deprecation
-#: notices, Tune's "Install gputil". Errors from them still show.
-_QUIET_LOGGERS = {
-    "ray.train._internal.storage": logging.WARNING,
-    "ray.tune.utils.util": logging.ERROR,
-    "ray.rllib": logging.ERROR,
-}
-
-
-def quiet_known_notices() -> None:
-    if os.environ.get("GUSTWIND_VERBOSE"):
-        return
-    for name, level in _QUIET_LOGGERS.items():
-        logging.getLogger(name).setLevel(level)
+# The known-harmless notices' filter lives with the algorithms, whose env-runner callbacks
+# install it in every env-runner process as well (algos.console).
+from algos.console import quiet_known_notices  # noqa: E402
 
 
 class GustTrial(tune.Trainable):
