@@ -330,9 +330,8 @@ class GustyBipedEnv(gym.Env):
         fast = actuators.friction_nm == 0.0
         free_speeds = actuators.free_speeds(a)
         speeds = self._qd.tolist()
-        if self._angular_damping > 0.0:
-            self._step_physics_with_angular_damping(a, force_link if wind_on else None)
-        elif fast and update_every == 1:
+        damping = self._angular_damping
+        if fast and update_every == 1 and not damping:
             # The default hot loop: the motor's torque-speed curve at every substep's joint
             # speeds (gustwind.actuator), one wind push, one physics step.
             b = actuators.back_emf_damping_nms_per_rad
@@ -349,26 +348,31 @@ class GustyBipedEnv(gym.Env):
                                          physicsClientId=cid)
                 p.stepSimulation(physicsClientId=cid)
         else:
-            step = p.stepSimulation
-            for first in range(0, self.substeps, update_every):
-                if first:
-                    speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
-                if fast:
-                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
-                else:
-                    targets, forces = actuators.motor_settings(a, np.array(speeds))
-                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
-                                            targetVelocities=targets, forces=forces,
-                                            physicsClientId=cid)
-                n = min(update_every, self.substeps - first)
+            # The general loop: motor updates every `update_every` substeps, Coulomb friction,
+            # and the world's rotational damping on the torso, -c omega as an explicit torque
+            # at every substep (stable: c dt / I is ~0.4 on the torso box at 800 Hz).
+            omega = self._ang_vel
+            for k in range(self.substeps):
+                if k % update_every == 0:
+                    if k:
+                        speeds = [s[1] for s in p.getJointStates(robot, joints,
+                                                                 physicsClientId=cid)]
+                    if fast:
+                        targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
+                    else:
+                        targets, forces = actuators.motor_settings(a, np.array(speeds))
+                    p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
+                                                targetVelocities=targets, forces=forces,
+                                                physicsClientId=cid)
                 if wind_on:
-                    for _ in range(n):
-                        p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
-                                             physicsClientId=cid)
-                        step(physicsClientId=cid)
-                else:
-                    for _ in range(n):
-                        step(physicsClientId=cid)
+                    p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
+                                         physicsClientId=cid)
+                if damping:
+                    if k:
+                        omega = p.getBaseVelocity(robot, physicsClientId=cid)[1]
+                    p.applyExternalTorque(robot, -1, [-damping * w for w in omega],
+                                          p.WORLD_FRAME, physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
         self._step += 1
         self._action = a
         previous_qd = self._qd
@@ -393,36 +397,6 @@ class GustyBipedEnv(gym.Env):
             self._terminated_reason = K.TERMINATION_TIME_LIMIT
         info = self._info(reward_terms)
         return self._observation(), reward, terminated, truncated, info
-
-    def _step_physics_with_angular_damping(self, a, force_link) -> None:
-        """The control step's substeps with the world's rotational damping on the torso,
-        -c omega as an explicit torque at every substep (stable: c dt / I is ~0.4 on the
-        torso box at 800 Hz), plus the motor curve and the push of the default loop."""
-        cid, robot, joints = self._client, self._robot, self._joints
-        actuators = self._actuators
-        free_speeds = actuators.free_speeds(a)
-        fast = actuators.friction_nm == 0.0
-        c = self._angular_damping
-        speeds, omega = self._qd.tolist(), self._ang_vel
-        origin = (0.0, 0.0, 0.0)
-        for k in range(self.substeps):
-            if k:
-                speeds = [s[1] for s in p.getJointStates(robot, joints, physicsClientId=cid)]
-                omega = p.getBaseVelocity(robot, physicsClientId=cid)[1]
-            if k % self._update_every == 0:
-                if fast:
-                    targets, forces = free_speeds, actuators.force_limits(free_speeds, speeds)
-                else:
-                    targets, forces = actuators.motor_settings(a, np.array(speeds))
-                p.setJointMotorControlArray(robot, joints, p.VELOCITY_CONTROL,
-                                            targetVelocities=targets, forces=forces,
-                                            physicsClientId=cid)
-            if force_link is not None:
-                p.applyExternalForce(robot, -1, force_link, origin, p.LINK_FRAME,
-                                     physicsClientId=cid)
-            p.applyExternalTorque(robot, -1, [-c * w for w in omega], p.WORLD_FRAME,
-                                  physicsClientId=cid)
-            p.stepSimulation(physicsClientId=cid)
 
     # ------------------------------------------------------------------ state --
     def _read_state(self) -> None:
