@@ -26,19 +26,6 @@ import time
 import numpy as np
 
 
-def _parse_set(items):
-    out = {}
-    for item in items or []:
-        key, _, value = item.partition("=")
-        if not _:
-            raise SystemExit(f"--set {item!r}: expected name=value, e.g. joint_accel_unit_rad_s2=300")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
-
-
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--profile", default="mathworks")
@@ -63,7 +50,12 @@ def main(argv=None) -> dict:
     from gustwind.env import GustyBipedEnv
 
     torch.set_num_threads(1)
-    env_kwargs = {"profile": args.profile, "reward": args.reward, **_parse_set(args.set)}
+    from gustwind.config import parse_settings
+
+    try:
+        env_kwargs = {"profile": args.profile, "reward": args.reward, **parse_settings(args.set)}
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
     env = GustyBipedEnv(wind_level=args.level, **env_kwargs)
     max_steps = env.max_episode_steps
 

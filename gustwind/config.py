@@ -365,6 +365,24 @@ def _field_index() -> dict[str, str]:
 FIELD_GROUP = _field_index()
 
 
+def parse_settings(items) -> dict:
+    """Env settings from command-line ``NAME=VALUE`` strings (the tools' ``--set``): the value
+    is read as JSON where it parses (``300``, ``true``, ``0.5``), else kept as a string.
+    Raises ValueError for an item without ``=``; make_config then checks names and values."""
+    import json
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set {item!r}: expected NAME=VALUE, e.g. joint_accel_unit_rad_s2=300")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
 def make_config(**overrides) -> EnvConfig:
     """Build an EnvConfig from the defaults of ``profile`` (PROFILES) plus ``overrides`` given
     by field name.

@@ -142,19 +142,6 @@ def replay(path: str, *, wind_level: int, episodes: int, seed: int = 10_000):
     return evaluate_policy(gait, env_kwargs, wind_level=wind_level, episodes=episodes, seed=seed)
 
 
-def _settings(items) -> dict:
-    out = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set {item!r}: expected name=value, e.g. joint_accel_unit_rad_s2=300")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gustwind.gaits", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -176,7 +163,14 @@ def main(argv=None) -> int:
     r.add_argument("--seed", type=int, default=10_000)
     args = ap.parse_args(argv)
     if args.command == "optimise":
-        env_kwargs = {"profile": args.profile, "reward": args.reward, **_settings(args.set)}
+        from gustwind.config import parse_settings
+
+        try:
+            env_kwargs = {"profile": args.profile, "reward": args.reward,
+                          **parse_settings(args.set)}
+        except ValueError as e:
+            print(f"gaits optimise: {e}", file=sys.stderr)
+            return 2
         result = optimise(env_kwargs=env_kwargs, wind_level=args.wind_level,
                           episodes=args.episodes, generations=args.generations,
                           popsize=args.popsize, sigma0=args.sigma0, seed=args.seed,

@@ -13,11 +13,11 @@ mean return, as a markdown table.
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 
 from gustwind import info_keys as K
+from gustwind.config import parse_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import GaitConfig, ScriptedGait
 
@@ -45,10 +45,7 @@ def main(argv=None):
     ap.add_argument("--gait", help="an optimised gait file (gustwind.gaits) for the gait row")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = ap.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        k, _, v = item.partition("=")
-        overrides[k] = json.loads(v)
+    overrides = parse_settings(args.set)
     gait_config = GaitConfig()
     if args.gait:
         from gustwind.gaits import load

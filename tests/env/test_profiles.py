@@ -224,3 +224,13 @@ def test_the_joint_angle_limit_can_be_measured_from_the_start_pose():
             assert (info[K.TERMINATION_REASON] == K.TERMINATION_JOINT_ANGLE) == ends, relative
         finally:
             e.close()
+
+
+def test_command_line_settings_are_read_as_json_where_they_parse():
+    from gustwind.config import parse_settings
+
+    assert parse_settings(["joint_accel_unit_rad_s2=300", "profile=mathworks",
+                           "calibrate_to_table2=false"]) == {
+        "joint_accel_unit_rad_s2": 300, "profile": "mathworks", "calibrate_to_table2": False}
+    with pytest.raises(ValueError, match="expected NAME=VALUE"):
+        parse_settings(["joint_accel_unit_rad_s2"])
