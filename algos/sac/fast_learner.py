@@ -35,14 +35,9 @@ from ray.rllib.utils.torch_utils import clip_gradients
 
 torch, nn = try_import_torch()
 
-_HUBER = None
-
-
 def _huber(pred, target):
-    global _HUBER
-    if _HUBER is None:
-        _HUBER = torch.nn.HuberLoss(reduction="mean", delta=1.0)
-    return _HUBER(pred, target)
+    """RLlib's SAC critic loss (HuberLoss, delta 1, mean; its batch weights are all 1 here)."""
+    return torch.nn.functional.huber_loss(pred, target, reduction="mean", delta=1.0)
 
 
 def _fused_adam(params, eps):

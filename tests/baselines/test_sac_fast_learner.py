@@ -37,6 +37,7 @@ def _arrays(seed=0, n=8):
 def test_one_fast_update_equals_rllibs_learner_update(grad_clip):
     rllib, fast = _learner(grad_clip=grad_clip), _learner(grad_clip=grad_clip)
     fast.set_state(copy.deepcopy(rllib.get_state()))
+    start = copy.deepcopy(fast.module["default_policy"].state_dict())
     a = _arrays()
     batch = SampleBatch({Columns.OBS: a["obs"], Columns.ACTIONS: a["actions"],
                          Columns.REWARDS: a["rewards"], Columns.NEXT_OBS: a["next_obs"],
@@ -51,13 +52,13 @@ def test_one_fast_update_equals_rllibs_learner_update(grad_clip):
     ref = rllib.module["default_policy"].state_dict()
     got = fast.module["default_policy"].state_dict()
     assert ref.keys() == got.keys()
-    changed = 0
     for k in ref:
         np.testing.assert_allclose(got[k].numpy(), ref[k].numpy(), rtol=1e-5, atol=1e-6, err_msg=k)
-    before = _learner().module["default_policy"].state_dict()  # differs: a fresh init
     np.testing.assert_allclose(float(fast.curr_log_alpha["default_policy"]),
                                float(rllib.curr_log_alpha["default_policy"]), rtol=1e-6)
-    assert any(not torch.equal(before[k], got[k]) for k in got)
+    # The update moved the policy and both critics (equality above is not a no-op).
+    for prefix in ("pi", "qf.", "qf_twin."):
+        assert any(not torch.equal(start[k], got[k]) for k in got if k.startswith(prefix)), prefix
 
 
 def test_many_fast_updates_in_one_call_train_every_net():

@@ -104,7 +104,11 @@ def test_td3_switches_and_random_warmup_train_end_to_end(ray_local):
     assert abs(lag1(warm)) < 0.2  # independent draws
     assert lag1(after) > 0.5  # the actor's action follows the smooth pendulum state
     learner = second["learners"]["default_policy"]
-    assert np.isfinite(learner["qf_loss"]) and first["learners"]["__all_modules__"]["num_updates_lifetime"] >= 0
+    assert np.isfinite(learner["qf_loss"])
+    # one update per env step once learning started: the second iteration's 300 new steps
+    # brought 300 more updates
+    done = [r["learners"]["__all_modules__"]["num_updates_lifetime"] for r in (first, second)]
+    assert done[1] - done[0] == 300
 
 
 def test_a_misspelled_info_key_fails_at_build_naming_the_keys_the_env_emits(ray_local):
