@@ -181,11 +181,11 @@ def main(argv=None) -> int:
             import json
 
             from gustrun.evaluate import (
-                POLICY_SUFFIX,
                 CheckpointError,
                 default_wind_level,
                 evaluate_checkpoint,
                 find_checkpoint,
+                is_policy_file,
             )
 
             import tempfile
@@ -209,7 +209,7 @@ def main(argv=None) -> int:
                 levels = [int(level)]
             if not args.json:
                 try:
-                    used = (args.checkpoint if args.checkpoint.endswith(POLICY_SUFFIX)
+                    used = (args.checkpoint if is_policy_file(args.checkpoint)
                             else find_checkpoint(args.checkpoint))
                 except CheckpointError as e:
                     return _fail(str(e))

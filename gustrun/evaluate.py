@@ -27,8 +27,8 @@ from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evalua
 
 __all__ = [
     "WALKING", "CheckpointError", "EvaluationSummary", "WalkingCriteria", "evaluate_checkpoint",
-    "evaluate_policy", "export_policy", "find_checkpoint", "load_policy", "load_policy_file",
-    "walks",
+    "evaluate_policy", "export_policy", "find_checkpoint", "is_policy_file", "load_policy",
+    "load_policy_file", "walks",
 ]
 
 #: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
@@ -99,6 +99,11 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
 #: Name of the JSON an exported policy file carries (TorchScript extra file).
 POLICY_META = "gustwind_policy.json"
 POLICY_SUFFIX = ".pt"
+
+
+def is_policy_file(path: str) -> bool:
+    """An exported policy (``gustwind export``), as opposed to a checkpoint or trial folder."""
+    return os.path.isfile(path) and path.endswith(POLICY_SUFFIX)
 
 
 def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
@@ -190,7 +195,7 @@ def fetch_mlflow_checkpoint(uri: str, tracking_uri: Optional[str], dst: str) -> 
 
 def default_wind_level(path: str) -> Optional[int]:
     """The wind level a checkpoint's trial (or an exported policy) was trained at, if known."""
-    if os.path.isfile(path) and path.endswith(POLICY_SUFFIX):
+    if is_policy_file(path):
         try:
             return load_policy_file(path)[1].get("wind_level")
         except CheckpointError:
@@ -218,7 +223,7 @@ def evaluate_checkpoint(
         raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
     if episodes < 1:
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
-    if os.path.isfile(path) and path.endswith(POLICY_SUFFIX):
+    if is_policy_file(path):
         policy, spec = load_policy_file(path)
     else:
         checkpoint = find_checkpoint(path)

@@ -96,31 +96,29 @@ def test_constant_action_drives_a_joint_at_the_speed_the_damping_predicts():
     assert 0.0 < 0.75 - speeds[0] < 0.3
 
 
-def test_standing_robot_sinks_m_g_over_k_into_the_soft_ground(mathworks):
-    # 8 contact spheres share the weight: each sinks m g / (8 k) = 2.37 N / 4000 N/m = 0.6 mm.
-    mathworks.reset(seed=0)
-    cid, robot = mathworks.physics_client, mathworks.robot_id
+def _sink_when_held(env) -> tuple[int, float]:
+    """(contact points, mean penetration m) of the robot held in its start crouch by stiff
+    position motors for 2 s of physics."""
+    env.reset(seed=0)
+    cid, robot = env.physics_client, env.robot_id
     p.setJointMotorControlArray(robot, list(range(10)), p.POSITION_CONTROL,
-                                targetPositions=mathworks.nominal_joint_angles_rad.tolist(),
+                                targetPositions=env.nominal_joint_angles_rad.tolist(),
                                 forces=[5.0] * 10, physicsClientId=cid)
     for _ in range(1600):
         p.stepSimulation(physicsClientId=cid)
-    points = p.getContactPoints(robot, mathworks.ground_id, physicsClientId=cid)
-    assert len(points) == 8
-    sink = -np.mean([pt[8] for pt in points])
+    points = p.getContactPoints(robot, env.ground_id, physicsClientId=cid)
+    return len(points), -float(np.mean([pt[8] for pt in points]))
+
+
+def test_standing_robot_sinks_m_g_over_k_into_the_soft_ground(mathworks):
+    # 8 contact spheres share the weight: each sinks m g / (8 k) = 2.37 N / 4000 N/m = 0.6 mm.
+    n_points, sink = _sink_when_held(mathworks)
+    assert n_points == 8
     weight = mathworks.config.robot.total_mass_kg * GRAVITY_MPS2
     assert sink == pytest.approx(weight / (8 * 500.0), rel=0.25)
     rigid = GustyBipedEnv(profile="mathworks", wind_level=0, contact_stiffness_npm=0.0)
     try:
-        rigid.reset(seed=0)
-        c2, r2 = rigid.physics_client, rigid.robot_id
-        p.setJointMotorControlArray(r2, list(range(10)), p.POSITION_CONTROL,
-                                    targetPositions=rigid.nominal_joint_angles_rad.tolist(),
-                                    forces=[5.0] * 10, physicsClientId=c2)
-        for _ in range(1600):
-            p.stepSimulation(physicsClientId=c2)
-        rigid_sink = -np.mean([pt[8] for pt in p.getContactPoints(r2, rigid.ground_id,
-                                                                   physicsClientId=c2)])
+        _, rigid_sink = _sink_when_held(rigid)
     finally:
         rigid.close()
     assert rigid_sink < 0.1 * sink
