@@ -340,6 +340,9 @@ PROFILES: dict[str, dict] = {
         "init_velocity_probability": 0.5,
         "init_velocity_noise_mps": 0.05,
         "init_lateral_velocity_noise_mps": 0.025,
+        # The paper's 60 deg joint termination, measured from the start pose: MathWorks' knees
+        # start at 51.7 deg, and from 0 the reference TD3's walking policy fell 10/10 on it.
+        "joint_angle_limit_from_start": True,
     },
 }
 MAX_WIND_LEVEL = 12
