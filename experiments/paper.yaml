@@ -4,7 +4,8 @@
 # = 72 trials of ~3 h each on the paper's hardware: meant for a cluster:
 #   ray job submit --working-dir . -- gustwind train experiments/paper.yaml \
 #       --tracking-uri http://<mlflow-server>:5000 --storage s3://<bucket>/gustwind
-# `gustwind train experiments/paper.yaml --local` runs the same grid on the `local:` budget.
+# `gustwind train experiments/paper.yaml --local --smoke` runs the same grid shape on this
+# machine on the `smoke:` budget (--local alone would run the full grid here).
 name: paper
 description: Zhang et al. 2024 - DDPG A-D, SAC, A3C at wind levels 3-6, 5000 episodes, 3 seeds.
 
@@ -48,8 +49,8 @@ evaluation:
   episodes: 10
   video: true
 
-# `--local`: the same grid shape, small enough for a laptop in a few minutes.
-local:
+# `--smoke`: the same grid shape, small enough for a laptop in a few minutes.
+smoke:
   env:
     wind_levels: [3]
   seeds: [0]

@@ -1,10 +1,10 @@
 """The ``gustwind`` command line: train, evaluate, report (and check a file without running).
 
-    gustwind train FILE [--local] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
+    gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
     gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
-    gustwind check FILE [--local]
+    gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
 
 Errors in the user's input (a malformed file, a missing checkpoint, an unreachable tracking
@@ -30,7 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train the trials of an experiment file with Ray Tune")
     t.add_argument("file", help="experiment YAML, e.g. experiments/smoke.yaml")
     t.add_argument("--local", action="store_true",
-                   help="fresh single-node Ray on this machine, with the file's `local:` overrides")
+                   help="start a fresh single-node Ray on this machine (even if RAY_ADDRESS is set)")
+    t.add_argument("--smoke", action="store_true",
+                   help="apply the file's `smoke:` block: the same grid shape on a small budget")
     t.add_argument("--tracking-uri", help="MLflow tracking URI (default: $MLFLOW_TRACKING_URI, "
                                           "else sqlite:///mlflow.db in the working directory)")
     t.add_argument("--resume", action="store_true",
@@ -78,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
-    c.add_argument("--local", action="store_true", help="apply the file's `local:` overrides")
+    c.add_argument("--smoke", action="store_true", help="apply the file's `smoke:` block")
     c.add_argument("--print", action="store_true", dest="print_resolved",
                    help="print the resolved experiment (defaults filled in, overrides applied)")
     _grid_arguments(c)
@@ -99,7 +101,7 @@ def _grid_arguments(p: argparse.ArgumentParser) -> None:
 def _load(args):
     from gustrun.schema import load_experiment
 
-    return load_experiment(args.file, local=args.local, overrides=tuple(args.set),
+    return load_experiment(args.file, smoke=args.smoke, overrides=tuple(args.set),
                            seeds=args.seed or None, only=tuple(args.only))
 
 
@@ -164,7 +166,8 @@ def main(argv=None) -> int:
 
             try:
                 exp = _load(args)
-                return run_experiment(exp, local=args.local, tracking_uri=args.tracking_uri,
+                return run_experiment(exp, local=args.local, smoke=args.smoke,
+                                      tracking_uri=args.tracking_uri,
                                       resume=args.resume, storage=args.storage, address=args.address)
             except (RunError, TrackingError) as e:
                 return _fail(str(e))

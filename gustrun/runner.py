@@ -30,8 +30,11 @@ from gustrun.schema import Experiment
 
 #: Default directory for Tune's experiment state and checkpoints (relative to the cwd).
 DEFAULT_STORAGE = "runs"
-#: Suffix of the Tune directory of a --local run (its grid is the file's `local:` one).
+#: Suffix of the Tune directory of a run started with --local (where it ran; the same grid).
 LOCAL_SUFFIX = "-local"
+#: Suffix of the Tune directory of a --smoke run: its grid is the file's `smoke:` one, so
+#: --resume keeps smoke and full runs of one file apart.
+SMOKE_SUFFIX = "-smoke"
 
 
 def _error_line(trial) -> str:
@@ -60,7 +63,7 @@ def _trial_dirname(trial) -> str:
     return f"{trial.config['trial']['trial']}_{trial.trial_id}"
 
 
-def latest_grid_dir(experiment_root: str, *, local: Optional[bool] = None) -> Optional[str]:
+def latest_grid_dir(experiment_root: str, *, smoke: Optional[bool] = None) -> Optional[str]:
     """The newest Tune experiment directory under ``<storage>/<name>``, or None.
 
     Works for local paths and for URIs Tune's storage accepts (s3://, gs://, ...)."""
@@ -76,8 +79,8 @@ def latest_grid_dir(experiment_root: str, *, local: Optional[bool] = None) -> Op
         return None
     candidates = sorted((os.path.basename(i.path) for i in infos
                          if i.type == pyarrow.fs.FileType.Directory), reverse=True)
-    if local is not None:  # a --local run and a full run of one file are different grids
-        candidates = [d for d in candidates if d.endswith(LOCAL_SUFFIX) == local]
+    if smoke is not None:  # a --smoke run and a full run of one file are different grids
+        candidates = [d for d in candidates if d.endswith(SMOKE_SUFFIX) == smoke]
     for d in candidates:
         path = os.path.join(experiment_root, d)
         if tune.Tuner.can_restore(path):
@@ -240,13 +243,18 @@ def run_experiment(
     exp: Experiment,
     *,
     local: bool = False,
+    smoke: bool = False,
     tracking_uri: Optional[str] = None,
     resume: bool = False,
     storage: Optional[str] = None,
     address: Optional[str] = None,
     echo: Callable[[str], None] = print,
 ) -> int:
-    """Train every trial of ``exp``; returns the process exit code (0: all trials finished)."""
+    """Train every trial of ``exp``; returns the process exit code (0: all trials finished).
+
+    ``local``: start a fresh local Ray even where RAY_ADDRESS is set. ``smoke``: ``exp`` was
+    loaded with its ``smoke:`` block, a grid of its own (its directory ends in -smoke, and
+    --resume continues only smoke runs then, only full runs otherwise)."""
     from gustrun import tracking
 
     uri = tracking.resolve_tracking_uri(tracking_uri)
@@ -257,12 +265,13 @@ def run_experiment(
         storage_root = os.path.abspath(storage_root)
     experiment_root = os.path.join(storage_root, exp.name)
     if resume:
-        grid_dir = latest_grid_dir(experiment_root, local=local)
+        grid_dir = latest_grid_dir(experiment_root, smoke=smoke)
         if grid_dir is None:
-            raise RunError(f"--resume: no {'--local ' if local else ''}run of {exp.name} to resume "
+            raise RunError(f"--resume: no {'--smoke ' if smoke else ''}run of {exp.name} to resume "
                            f"under {experiment_root}; run without --resume to start one")
     else:
-        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + (LOCAL_SUFFIX if local else "")
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + (
+            SMOKE_SUFFIX if smoke else LOCAL_SUFFIX if local else "")
         grid_dir = os.path.join(experiment_root, stamp)
 
     trials = exp.trials()

@@ -16,7 +16,7 @@ The file is grouped by concern (TorchRL style)::
     checkpoint:  {every_iterations: 10, best: true}
     evaluation:  {episodes: 10, seed: 10000, video: true}
     tracking:    {log_per_episode: true}
-    local:       {budget: {episodes: 3}, seeds: [0]}   # applied with `gustwind train --local`
+    smoke:       {budget: {episodes: 3}, seeds: [0]}   # applied with `gustwind train --smoke`
 
 Validation happens before Ray is touched: the file's own fields here, the env settings with
 ``gustwind.config.make_config`` (no physics), the algorithm settings with each algorithm's
@@ -197,8 +197,9 @@ class Experiment:
     checkpoint: CheckpointSpec = field(default_factory=CheckpointSpec)
     evaluation: EvaluationSpec = field(default_factory=EvaluationSpec)
     tracking: TrackingSpec = field(default_factory=TrackingSpec)
-    local: Optional[dict[str, Any]] = None
-    """Overrides (any of the fields above, deep-merged) applied with --local."""
+    smoke: Optional[dict[str, Any]] = None
+    """Overrides (any of the fields above, deep-merged) applied with --smoke: the same grid
+    shape on a budget a laptop runs in minutes."""
     path: str = ""
     """The file it came from (set by load_experiment)."""
 
@@ -515,15 +516,15 @@ def _apply_only(exp: "Experiment", only: list[str], err) -> None:
         exp.algorithms = kept
 
 
-def load_experiment(path: str, *, local: bool = False, check_settings: bool = True,
+def load_experiment(path: str, *, smoke: bool = False, check_settings: bool = True,
                     overrides: tuple = (), seeds: Optional[list] = None,
                     only: tuple = ()) -> Experiment:
     """Read, validate and return the experiment in ``path``.
 
-    ``local`` applies the file's ``local:`` overrides (gustwind train --local).
-    ``overrides`` are ``--set path=value`` assignments applied to the file's data first,
-    ``seeds`` (``--seed``) replaces its seeds, ``only`` (``--only key=value``) keeps part of
-    the grid; all are validated like the file itself.
+    ``smoke`` applies the file's ``smoke:`` overrides first (gustwind train --smoke); then
+    ``overrides``, ``--set path=value`` assignments, change the data, ``seeds`` (``--seed``)
+    replaces its seeds and ``only`` (``--only key=value``) keeps part of the grid, so the
+    command line has the last word; all are validated like the file itself.
     ``check_settings`` also validates env settings and algorithm settings by building their
     configs (imports RLlib, starts nothing). Raises ExperimentError.
     """
@@ -556,22 +557,26 @@ def load_experiment(path: str, *, local: bool = False, check_settings: bool = Tr
                               "algorithms and budget (see experiments/smoke.yaml)")
     if not isinstance(data, dict):
         raise ExperimentError(f"{shown}: the file must be a mapping of {_top_fields()}, got {data!r}")
+    if "local" in data:
+        raise ExperimentError(f"{shown}: local: the small-budget block is now called smoke: "
+                              "(applied with gustwind train --smoke; --local only starts a "
+                              "fresh local Ray): rename it")
+    if smoke and isinstance(data.get("smoke"), dict):
+        block = data["smoke"]
+        if "smoke" in block:
+            err("smoke.smoke", "unknown field; smoke overrides cannot nest")
+        data = _deep_merge({k: v for k, v in data.items() if k != "smoke"}, block)
+        data["smoke"] = block
     for assignment in overrides:
         apply_override(data, assignment)
     if seeds:
         data["seeds"] = list(seeds)
-    if local and isinstance(data.get("local"), dict):
-        overrides = data["local"]
-        if "local" in overrides:
-            err("local.local", "unknown field; local overrides cannot nest")
-        data = _deep_merge({k: v for k, v in data.items() if k != "local"}, overrides)
-        data["local"] = overrides
     exp = _build(Experiment, data, "", err)
     exp.path = path
     if not exp.name:
         exp.name = os.path.splitext(os.path.basename(path))[0]
-    if isinstance(exp.local, dict):  # the overrides must be valid fields too
-        _build(Experiment, {k: v for k, v in exp.local.items() if k != "local"}, "local", err)
+    if isinstance(exp.smoke, dict):  # the overrides must be valid fields too
+        _build(Experiment, {k: v for k, v in exp.smoke.items() if k != "smoke"}, "smoke", err)
     try:
         _check_semantics(exp, err)
         flush()

@@ -32,3 +32,16 @@ def test_check_prints_the_resolved_experiment_and_no_library_notices(tmp_path):
     resolved = yaml.safe_load(text)
     assert resolved["algorithms"][0]["settings"]["her_bonus"] == 0.5
     assert resolved["budget"] and resolved["evaluation"]["episodes"] >= 0
+
+
+def test_check_smoke_applies_the_smoke_block_and_local_no_longer_does(tmp_path):
+    from gw_exp_helpers import ROOT
+
+    paper = str(ROOT / "experiments" / "paper.yaml")
+    full = gustwind("check", paper, cwd=tmp_path)
+    smoke = gustwind("check", paper, "--smoke", cwd=tmp_path)
+    assert full.returncode == 0 and smoke.returncode == 0, full.stderr + smoke.stderr
+    assert full.stdout.strip().endswith("ok, 72 trials")
+    assert smoke.stdout.strip().endswith("ok, 6 trials")
+    old = gustwind("check", paper, "--local", cwd=tmp_path)  # check has no --local any more
+    assert old.returncode == 2 and "--local" in old.stderr

@@ -82,10 +82,26 @@ def test_paper_grid_is_the_papers():
     assert len(exp.trials()) == 6 * 4 * len(exp.seeds)
 
 
-def test_local_overrides_shrink_the_grid():
-    exp = load_experiment(str(ROOT / "experiments" / "paper.yaml"), local=True)
+def test_smoke_block_shrinks_the_grid_and_the_command_line_wins():
+    paper = str(ROOT / "experiments" / "paper.yaml")
+    exp = load_experiment(paper, smoke=True)
     assert exp.budget.episodes < 50
     assert len(exp.trials()) == 6
+    # --set and --seed apply after the smoke block, so they are not undone by it
+    exp = load_experiment(paper, smoke=True, seeds=[4, 5], overrides=("budget.episodes=7",))
+    assert exp.seeds == [4, 5] and exp.budget.episodes == 7
+    assert len(exp.trials()) == 12
+    # without --smoke the block is validated but not applied
+    assert load_experiment(paper).budget.episodes == 5000
+
+
+def test_old_local_block_is_a_rename_error(tmp_path):
+    path = tmp_path / "old.yaml"
+    path.write_text(GOOD + "local: {seeds: [0]}\n")
+    with pytest.raises(ExperimentError) as e:
+        load_experiment(str(path), check_settings=False)
+    message = str(e.value)
+    assert "\n" not in message and "local:" in message and "smoke:" in message and "rename" in message
 
 
 def test_smoke_covers_every_algorithm():
