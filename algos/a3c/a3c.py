@@ -60,6 +60,8 @@ from algos.a3c.a3c_rl_module import (
     MODEL_INITIAL_ACTION_STD,
     A3CTorchRLModule,
 )
+from algos.replay.her import HER_SETTINGS
+from algos.settings import SettingChecker, set_provided
 
 # --- metric names (result["a3c"][...]) -------------------------------------------------------
 #: Group key of A3C's own metrics in the training result.
@@ -130,20 +132,10 @@ class A3CConfig(AlgorithmConfig):
             poll_timeout_s: How long one poll for ready runner fragments may wait, s.
         """
         super().training(**kwargs)
-        if actor_lr is not NotProvided:
-            self.actor_lr = actor_lr
-        if critic_lr is not NotProvided:
-            self.critic_lr = critic_lr
-        if n_step is not NotProvided:
-            self.n_step = n_step
-        if entropy_coeff is not NotProvided:
-            self.entropy_coeff = entropy_coeff
-        if vf_loss_coeff is not NotProvided:
-            self.vf_loss_coeff = vf_loss_coeff
-        if standardize_advantages is not NotProvided:
-            self.standardize_advantages = standardize_advantages
-        if poll_timeout_s is not NotProvided:
-            self.poll_timeout_s = poll_timeout_s
+        set_provided(self, actor_lr=actor_lr, critic_lr=critic_lr, n_step=n_step,
+                     entropy_coeff=entropy_coeff, vf_loss_coeff=vf_loss_coeff,
+                     standardize_advantages=standardize_advantages,
+                     poll_timeout_s=poll_timeout_s)
         return self
 
     def validate(self) -> None:
@@ -317,21 +309,26 @@ class A3CSettings:
     """Standardise advantages per batch (not in the 2016 A3C)."""
 
     def __post_init__(self):
-        for name in ("actor_hiddens", "critic_hiddens"):
-            widths = getattr(self, name)
-            if not widths or any(int(w) <= 0 for w in widths):
-                raise ValueError(f"{name}: give a non-empty list of positive widths")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma={self.gamma}: must lie in (0, 1]")
-        if self.initial_action_std <= 0:
-            raise ValueError(f"initial_action_std={self.initial_action_std}: must be > 0")
+        check = SettingChecker("A3C")
+        check.hiddens("actor_hiddens", self.actor_hiddens)
+        check.hiddens("critic_hiddens", self.critic_hiddens)
+        check.positive("actor_lr", self.actor_lr)
+        check.positive("critic_lr", self.critic_lr)
+        check.in_range("gamma", self.gamma, 0.0, 1.0, low_open=True)
+        check.grad_clip("grad_clip", self.grad_clip)
+        check.positive_int("n_step", self.n_step)
+        check.nonneg("entropy_coeff", self.entropy_coeff)
+        check.nonneg("vf_loss_coeff", self.vf_loss_coeff)
+        check.positive("initial_action_std", self.initial_action_std)
+        check.boolean("standardize_advantages", self.standardize_advantages)
+        check.done()
 
 
-#: Common DDPG settings that have no meaning for on-policy A3C (no replay, no targets).
+#: Off-policy settings (DDPG's and SAC's) that have no meaning for on-policy A3C: no replay,
+#: no target nets, no HER.
 _NOT_FOR_A3C = {
     "tau", "train_batch_size", "replay_buffer_capacity",
-    "num_steps_sampled_before_learning_starts", "her", "her_window", "her_bonus",
-    "fall_info_key", "wind_force_info_key",
+    "num_steps_sampled_before_learning_starts", "wind_force_info_key", *HER_SETTINGS,
 }
 
 

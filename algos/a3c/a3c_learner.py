@@ -63,22 +63,11 @@ class A3CTorchLearner(TorchLearner):
         # Policy and value net share no parameters, so each gets its own Adam and its
         # own learning rate (actor_lr, critic_lr, the common DDPG setting names).
         module = self._module[module_id].unwrapped()
-        policy_params = module.policy_parameters()
-        self.register_optimizer(
-            module_id=module_id,
-            optimizer_name=POLICY_OPTIMIZER,
-            optimizer=torch.optim.Adam(policy_params),
-            params=policy_params,
-            lr_or_lr_schedule=config.actor_lr,
-        )
-        value_params = module.value_parameters()
-        self.register_optimizer(
-            module_id=module_id,
-            optimizer_name=VALUE_OPTIMIZER,
-            optimizer=torch.optim.Adam(value_params),
-            params=value_params,
-            lr_or_lr_schedule=config.critic_lr,
-        )
+        for name, params, lr in ((POLICY_OPTIMIZER, module.policy_parameters(), config.actor_lr),
+                                 (VALUE_OPTIMIZER, module.value_parameters(), config.critic_lr)):
+            self.register_optimizer(module_id=module_id, optimizer_name=name,
+                                    optimizer=torch.optim.Adam(params), params=params,
+                                    lr_or_lr_schedule=lr)
 
     def compute_loss_for_module(
         self,

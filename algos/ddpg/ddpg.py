@@ -54,18 +54,35 @@ from algos.ddpg.exploration import (
 )
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.off_policy import flat_replay_training_step, sampled_lifetime
+from algos.replay.her import HERSettings, check_her
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
+from algos.settings import SettingChecker, set_provided
 
 # gustwind.info_keys is pure constants (no physics behind them): the one gustwind import
 # algos may make. It gives the default info keys of the wind force and the fall flag.
 from gustwind import info_keys as _info_keys
 
 _DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
-_DEFAULT_FALL_KEY = _info_keys.FELL
+#: The modified HER's defaults (the paper's: window 20, bonus 10; off): HERSettings' own.
+_HER_DEFAULTS = HERSettings()
 
 #: The critic layouts (algos.ddpg.ddpg_rl_module.CRITIC_LAYOUTS; named here so that the
 #: config validates without importing torch modules).
 CRITIC_LAYOUT_NAMES = ("two_stream", "concat")
+
+#: The bounds of DDPG's settings, by SettingChecker method (validate() adds the ranges,
+#: the choices, the HER settings and the RLlib ones).
+_BOUNDS = (
+    ("positive", ("actor_lr", "critic_lr", "updates_per_step", "ou_theta", "ou_dt")),
+    ("nonneg", ("num_steps_sampled_before_learning_starts", "actor_weight_decay",
+                "critic_weight_decay", "target_policy_noise", "target_noise_clip",
+                "gaussian_sigma", "ou_sigma", "ae_alpha", "ae_force_threshold_n")),
+    ("positive_int", ("replay_buffer_capacity", "policy_delay")),
+    ("boolean", ("twin_q", "random_warmup", "store_buffer_in_checkpoints",
+                 "adaptive_exploration")),
+    ("hiddens", ("actor_hiddens", "critic_hiddens")),
+    ("grad_clip", ("grad_clip",)),
+)
 
 #: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
 DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
@@ -135,11 +152,11 @@ class DDPGConfig(AlgorithmConfig):
         self.replay_buffer_capacity = 1_000_000
         self.num_steps_sampled_before_learning_starts = 1000
         self.store_buffer_in_checkpoints = True
-        # --- modified HER (paper 2.3, Algorithm 1) ---
-        self.her = False
-        self.her_window = 20
-        self.her_bonus = 10.0
-        self.fall_info_key = _DEFAULT_FALL_KEY
+        # --- modified HER (paper 2.3, Algorithm 1): algos.replay.her.HERSettings ---
+        self.her = _HER_DEFAULTS.her
+        self.her_window = _HER_DEFAULTS.her_window
+        self.her_bonus = _HER_DEFAULTS.her_bonus
+        self.fall_info_key = _HER_DEFAULTS.fall_info_key
         # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
         #     or independent Gaussian per step (TD3, SB3) ---
         self.exploration_noise = "ou"
@@ -220,10 +237,8 @@ class DDPGConfig(AlgorithmConfig):
             num_steps_sampled_before_learning_starts: Env steps before the first update.
             store_buffer_in_checkpoints: Save the replay buffer with checkpoints (default on,
                 so a --resume continues with the experience it had).
-            her: Modified HER on/off (paper 2.3).
-            her_window: Steps before a fall stored without the bonus (paper: 20).
-            her_bonus: Reward added to earlier steps of a fallen episode (paper: 10).
-            fall_info_key: Info key whose truthy value at termination marks a fall.
+            her, her_window, her_bonus, fall_info_key: the modified HER (paper 2.3);
+                their docs, defaults and bounds are algos.replay.her.HERSettings'.
             exploration_noise: "ou" (temporally correlated, the paper's and MathWorks') or
                 "gaussian" (independent per step, TD3's and SB3's).
             random_warmup: Until num_steps_sampled_before_learning_starts env steps exist,
@@ -240,10 +255,39 @@ class DDPGConfig(AlgorithmConfig):
             wind_force_info_key: Info key of the measured wind force (N, scalar or vector).
         """
         super().training(**kwargs)
-        for name, value in list(locals().items()):
-            if name in ("self", "kwargs", "__class__") or value is NotProvided:
-                continue
-            setattr(self, name, value)
+        set_provided(
+            self,
+            actor_hiddens=actor_hiddens,
+            critic_hiddens=critic_hiddens,
+            actor_lr=actor_lr,
+            critic_lr=critic_lr,
+            actor_weight_decay=actor_weight_decay,
+            critic_weight_decay=critic_weight_decay,
+            tau=tau,
+            updates_per_step=updates_per_step,
+            twin_q=twin_q,
+            critic_layout=critic_layout,
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            policy_delay=policy_delay,
+            replay_buffer_capacity=replay_buffer_capacity,
+            num_steps_sampled_before_learning_starts=num_steps_sampled_before_learning_starts,
+            store_buffer_in_checkpoints=store_buffer_in_checkpoints,
+            her=her,
+            her_window=her_window,
+            her_bonus=her_bonus,
+            fall_info_key=fall_info_key,
+            exploration_noise=exploration_noise,
+            random_warmup=random_warmup,
+            gaussian_sigma=gaussian_sigma,
+            ou_theta=ou_theta,
+            ou_sigma=ou_sigma,
+            ou_dt=ou_dt,
+            adaptive_exploration=adaptive_exploration,
+            ae_alpha=ae_alpha,
+            ae_force_threshold_n=ae_force_threshold_n,
+            wind_force_info_key=wind_force_info_key,
+        )
         return self
 
     @override(AlgorithmConfig)
@@ -256,42 +300,17 @@ class DDPGConfig(AlgorithmConfig):
     def validate(self) -> None:
         self.callbacks_class = with_ddpg_callbacks(self.callbacks_class)
         super().validate()
-        _check = _SettingChecker()
+        _check = SettingChecker("DDPG")
+        for kind, names in _BOUNDS:
+            for name in names:
+                getattr(_check, kind)(name, getattr(self, name))
         _check.positive_int("train_batch_size_per_learner (train_batch_size)", self.train_batch_size_per_learner)
-        _check.positive_int("replay_buffer_capacity", self.replay_buffer_capacity)
-        _check.nonneg("num_steps_sampled_before_learning_starts", self.num_steps_sampled_before_learning_starts)
-        _check.positive("actor_lr", self.actor_lr)
-        _check.positive("critic_lr", self.critic_lr)
-        _check.nonneg("actor_weight_decay", self.actor_weight_decay)
-        _check.nonneg("critic_weight_decay", self.critic_weight_decay)
         _check.in_range("gamma", self.gamma, 0.0, 1.0)
         _check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
-        _check.positive("updates_per_step", self.updates_per_step)
-        _check.boolean("twin_q", self.twin_q)
-        _check.boolean("random_warmup", self.random_warmup)
-        if self.critic_layout not in CRITIC_LAYOUT_NAMES:
-            _check.fail("critic_layout", self.critic_layout, f"one of {list(CRITIC_LAYOUT_NAMES)}")
-        _check.nonneg("target_policy_noise", self.target_policy_noise)
-        _check.nonneg("target_noise_clip", self.target_noise_clip)
-        _check.positive_int("policy_delay", self.policy_delay)
-        if self.exploration_noise not in EXPLORATION_NOISES:
-            _check.fail("exploration_noise", self.exploration_noise, f"one of {list(EXPLORATION_NOISES)}")
-        _check.nonneg("gaussian_sigma", self.gaussian_sigma)
-        _check.positive("ou_theta", self.ou_theta)
-        _check.nonneg("ou_sigma", self.ou_sigma)
-        _check.positive("ou_dt", self.ou_dt)
-        _check.nonneg("ae_alpha", self.ae_alpha)
-        _check.nonneg("ae_force_threshold_n", self.ae_force_threshold_n)
-        _check.nonneg_int("her_window", self.her_window)
-        if self.grad_clip is not None and self.grad_clip <= 0:
-            _check.fail("grad_clip", self.grad_clip, "a positive float, or None for no clipping")
-        for name in ("actor_hiddens", "critic_hiddens"):
-            v = getattr(self, name)
-            if not (isinstance(v, (list, tuple)) and v and all(isinstance(h, int) and h > 0 for h in v)):
-                _check.fail(name, v, "a non-empty list of positive ints, e.g. [400, 300]")
-        for name in ("fall_info_key", "wind_force_info_key"):
-            if not isinstance(getattr(self, name), str):
-                _check.fail(name, getattr(self, name), "a string (an env info key)")
+        _check.one_of("critic_layout", self.critic_layout, CRITIC_LAYOUT_NAMES)
+        _check.one_of("exploration_noise", self.exploration_noise, EXPLORATION_NOISES)
+        _check.string("wind_force_info_key", self.wind_force_info_key, "a string (an env info key)")
+        check_her(_check, self)
         if self.lr is not None:
             _check.fail("lr", self.lr, "None; DDPG uses actor_lr and critic_lr")
         if (self.num_learners or 0) > 1:
@@ -343,46 +362,6 @@ class DDPGConfig(AlgorithmConfig):
         return pipeline
 
 
-class _SettingChecker:
-    """validate() helpers: one line per bad setting, naming it and the fix; ``done()`` raises
-    them all at once (so a file with several bad settings lists every one)."""
-
-    def __init__(self):
-        self.errors = []
-
-    def fail(self, name, value, want):
-        self.errors.append(f"DDPG setting `{name}` = {value!r} is invalid: set it to {want}")
-
-    def done(self):
-        if self.errors:
-            raise ValueError("\n".join(self.errors))
-
-    def positive(self, name, v):
-        if not (isinstance(v, (int, float)) and v > 0):
-            self.fail(name, v, "a number > 0")
-
-    def nonneg(self, name, v):
-        if not (isinstance(v, (int, float)) and v >= 0):
-            self.fail(name, v, "a number >= 0")
-
-    def boolean(self, name, v):
-        if not isinstance(v, bool):
-            self.fail(name, v, "true or false")
-
-    def positive_int(self, name, v):
-        if not (isinstance(v, int) and v > 0):
-            self.fail(name, v, "an integer > 0")
-
-    def nonneg_int(self, name, v):
-        if not (isinstance(v, int) and v >= 0):
-            self.fail(name, v, "an integer >= 0")
-
-    def in_range(self, name, v, lo, hi, low_open=False):
-        ok = isinstance(v, (int, float)) and (lo < v if low_open else lo <= v) and v <= hi
-        if not ok:
-            self.fail(name, v, f"a number in {'(' if low_open else '['}{lo}, {hi}]")
-
-
 class DDPG(Algorithm):
     """Deep Deterministic Policy Gradient (Lillicrap et al. 2016; paper Algorithm 2)."""
 
@@ -411,10 +390,7 @@ class DDPG(Algorithm):
         self.replay_buffer = HERTransitionReplayBuffer(
             self.config.replay_buffer_capacity,
             rng=buffer_rng,
-            her=self.config.her,
-            her_window=self.config.her_window,
-            her_bonus=self.config.her_bonus,
-            fall_info_key=self.config.fall_info_key,
+            her=HERSettings.of(self.config),
         )
         # Fractional updates owed (updates_per_step x new steps need not be whole).
         self._update_credit = 0.0

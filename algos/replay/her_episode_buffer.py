@@ -32,22 +32,26 @@ from ray.rllib.utils.replay_buffers.prioritized_episode_buffer import (
     PrioritizedEpisodeReplayBuffer,
 )
 
-from algos.replay.her import episode_fell, her_relabel_count
+from algos.replay.her import HERSettings, episode_fell, her_relabel_count
+
+_DEFAULT = HERSettings()
 
 
 class _HERMixin:
-    def _her_init(self, her_window: int, her_bonus: float, fall_info_key: str) -> None:
-        if her_window < 0:
-            raise ValueError(f"replay_buffer_config.her_window must be >= 0, got {her_window}")
-        self.her_window = int(her_window)
-        self.her_bonus = float(her_bonus)
-        self.fall_info_key = fall_info_key
+    def __init__(self, capacity: int = 10000, *, her_window: int = _DEFAULT.her_window,
+                 her_bonus: float = _DEFAULT.her_bonus,
+                 fall_info_key: str = _DEFAULT.fall_info_key, **kwargs):
+        super().__init__(capacity, **kwargs)
+        # RLlib builds these buffers from replay_buffer_config's keywords; the settings
+        # (and their bounds) are HERSettings'.
+        self.her_settings = HERSettings(her=True, her_window=her_window, her_bonus=her_bonus,
+                                        fall_info_key=fall_info_key)
         self.num_relabeled = 0
 
     def add(self, episodes, **kwargs):
         episodes = episodes if isinstance(episodes, (list, tuple)) else [episodes]
         fallen = [
-            (eps.id_, eps.t) for eps in episodes if eps.is_done and episode_fell(eps, self.fall_info_key)
+            (eps.id_, eps.t) for eps in episodes if eps.is_done and episode_fell(eps, self.her_settings.fall_info_key)
         ]
         super().add(episodes, **kwargs)
         for eps_id, final_t in fallen:
@@ -60,7 +64,7 @@ class _HERMixin:
         stored = self.episodes[idx - self._num_episodes_evicted]
         # global step of the stored episode's first reward: t_started; the episode began
         # at step final_t - (whole length), which is 0 for episodes from env.reset().
-        count = her_relabel_count(final_t, self.her_window)
+        count = her_relabel_count(final_t, self.her_settings.her_window)
         first_global = stored.t_started
         n = min(len(stored), max(0, count - first_global))
         if n <= 0:
@@ -68,10 +72,10 @@ class _HERMixin:
         buf = stored.rewards
         lookback = buf.lookback
         if isinstance(buf.data, np.ndarray):
-            buf.data[lookback : lookback + n] += np.asarray(self.her_bonus, dtype=buf.data.dtype)
+            buf.data[lookback : lookback + n] += np.asarray(self.her_settings.her_bonus, dtype=buf.data.dtype)
         else:
             for i in range(lookback, lookback + n):
-                buf.data[i] = buf.data[i] + self.her_bonus
+                buf.data[i] = buf.data[i] + self.her_settings.her_bonus
         self.num_relabeled += n
 
     def get_state(self):
@@ -87,16 +91,6 @@ class _HERMixin:
 class HEREpisodeReplayBuffer(_HERMixin, EpisodeReplayBuffer):
     """RLlib's uniform EpisodeReplayBuffer with the paper's modified HER."""
 
-    def __init__(self, capacity: int = 10000, *, her_window: int = 20, her_bonus: float = 10.0,
-                 fall_info_key: str = "fell", **kwargs):
-        super().__init__(capacity, **kwargs)
-        self._her_init(her_window, her_bonus, fall_info_key)
-
 
 class HERPrioritizedEpisodeReplayBuffer(_HERMixin, PrioritizedEpisodeReplayBuffer):
     """RLlib's PrioritizedEpisodeReplayBuffer (SAC's default) with the modified HER."""
-
-    def __init__(self, capacity: int = 10000, *, her_window: int = 20, her_bonus: float = 10.0,
-                 fall_info_key: str = "fell", **kwargs):
-        super().__init__(capacity, **kwargs)
-        self._her_init(her_window, her_bonus, fall_info_key)

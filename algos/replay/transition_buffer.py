@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from algos.replay.her import episode_fell, her_relabel_count
+from algos.replay.her import HERSettings, episode_fell, her_relabel_count
 
 
 @dataclass
@@ -38,10 +38,7 @@ class HERTransitionReplayBuffer:
     Args:
         capacity: Maximum number of transitions kept (oldest overwritten first).
         rng: Generator for sampling (seed it for reproducible runs).
-        her: Apply the modified HER rule to episodes that end in a fall.
-        her_window: Transitions before the fall kept without the bonus (paper: 20).
-        her_bonus: Reward added to the earlier transitions of a fallen episode (paper: 10).
-        fall_info_key: Info key whose truthy value on the last step marks a fall.
+        her: The modified HER's settings (algos.replay.her.HERSettings; default: off).
     """
 
     def __init__(
@@ -49,21 +46,15 @@ class HERTransitionReplayBuffer:
         capacity: int,
         *,
         rng: np.random.Generator,
-        her: bool = False,
-        her_window: int = 20,
-        her_bonus: float = 10.0,
-        fall_info_key: str = "fell",
+        her: HERSettings = HERSettings(),
     ):
         if capacity < 1:
             raise ValueError(f"replay_buffer_capacity must be >= 1, got {capacity}")
-        if her_window < 0:
-            raise ValueError(f"her_window must be >= 0, got {her_window}")
+        if not isinstance(her, HERSettings):
+            raise TypeError(f"her: expected algos.replay.her.HERSettings, got {her!r}")
         self.capacity = int(capacity)
         self.rng = rng
-        self.her = bool(her)
-        self.her_window = int(her_window)
-        self.her_bonus = float(her_bonus)
-        self.fall_info_key = fall_info_key
+        self.her_settings = her
         self._arrays: dict[str, np.ndarray] | None = None
         #: Transitions ever added (the next write goes to slot total_added % capacity).
         self.total_added = 0
@@ -132,9 +123,10 @@ class HERTransitionReplayBuffer:
                 terminateds[-1] = 1.0
             start = self.add_transitions(obs[:-1], actions, rewards, obs[1:], terminateds)
             added += n
-            if self.her:
-                self._track(ep.id_, start, n, ep.is_done, episode_fell(ep, self.fall_info_key))
-        if self.her and episodes:
+            if self.her_settings.her:
+                self._track(ep.id_, start, n, ep.is_done,
+                            episode_fell(ep, self.her_settings.fall_info_key))
+        if self.her_settings.her and episodes:
             self._expire({ep.id_ for ep in episodes})
         return added
 
@@ -169,7 +161,7 @@ class HERTransitionReplayBuffer:
             return
         del self._open[episode_id]
         if fell:
-            self._relabel(rec.segments, her_relabel_count(rec.length, self.her_window))
+            self._relabel(rec.segments, her_relabel_count(rec.length, self.her_settings.her_window))
 
     def _relabel(self, segments, count: int) -> None:
         """Add the bonus to the first ``count`` transitions of an episode, where stored."""
@@ -186,7 +178,7 @@ class HERTransitionReplayBuffer:
                 break
         counters = np.concatenate(counters)
         counters = counters[counters >= oldest_alive]
-        self._arrays["rewards"][counters % self.capacity] += self.her_bonus
+        self._arrays["rewards"][counters % self.capacity] += self.her_settings.her_bonus
         self.num_relabeled += len(counters)
 
     @property

@@ -54,7 +54,11 @@ from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.off_policy import flat_replay_training_step
-from gustwind.info_keys import FELL
+from algos.replay.her import HERSettings, check_her
+from algos.settings import SettingChecker
+
+#: The modified HER's defaults (HERSettings' own).
+_HER = HERSettings()
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
@@ -94,14 +98,11 @@ class SACSettings:
     """Env steps collected before the first update (DDPG's default)."""
     grad_clip: Optional[float] = 1.0
     """Clip each optimizer's gradient global norm to this (MathWorks: 1); None = off."""
-    her: bool = False
-    """Use the modified HER buffer (paper Algorithm 1) instead of uniform replay."""
-    her_window: int = 20
-    """HER: the last this-many steps before a fall keep their reward."""
-    her_bonus: float = 10.0
-    """HER: reward added to the earlier transitions of an episode that ended in a fall."""
-    fall_info_key: str = FELL
-    """HER: info key that is True when the episode ended in a fall (gustwind.info_keys)."""
+    # The modified HER (paper Algorithm 1): docs, defaults and bounds are HERSettings'.
+    her: bool = _HER.her
+    her_window: int = _HER.her_window
+    her_bonus: float = _HER.her_bonus
+    fall_info_key: str = _HER.fall_info_key
 
     # --- SAC's own ---------------------------------------------------------------------------
     alpha_lr: float = 3e-4
@@ -125,39 +126,32 @@ class SACSettings:
     same HER rule) and hand the learner ready batches; false = RLlib's episode buffers."""
 
     def __post_init__(self):
+        check = SettingChecker("SAC")
+        check.hiddens("actor_hiddens", self.actor_hiddens)
         if list(self.actor_hiddens) != list(self.critic_hiddens):
-            raise ValueError(
-                f"actor_hiddens {list(self.actor_hiddens)} != critic_hiddens "
-                f"{list(self.critic_hiddens)}: RLlib's SAC builds actor and critics from one "
-                "model_config; set both to the same list"
-            )
-        if not self.actor_hiddens or any(int(w) <= 0 for w in self.actor_hiddens):
-            raise ValueError("actor_hiddens: give a non-empty list of positive widths")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma={self.gamma}: must lie in (0, 1]")
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"tau={self.tau}: must lie in (0, 1]")
-        if self.train_batch_size <= 0:
-            raise ValueError(f"train_batch_size={self.train_batch_size}: must be > 0")
-        if self.replay_buffer_capacity < self.train_batch_size:
-            raise ValueError(
-                f"replay_buffer_capacity={self.replay_buffer_capacity}: must be at least "
-                f"train_batch_size ({self.train_batch_size})"
-            )
-        if self.grad_clip is not None and self.grad_clip <= 0:
-            raise ValueError(f"grad_clip={self.grad_clip}: must be > 0 or null (off)")
-        if self.her_window < 0:
-            raise ValueError(f"her_window={self.her_window}: must be >= 0")
+            check.fail("critic_hiddens", self.critic_hiddens,
+                       f"actor_hiddens' {list(self.actor_hiddens)}: RLlib's SAC builds actor "
+                       "and critics from one model_config")
+        check.in_range("gamma", self.gamma, 0.0, 1.0, low_open=True)
+        check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
+        check.positive_int("train_batch_size", self.train_batch_size)
+        if not (isinstance(self.replay_buffer_capacity, int)
+                and self.replay_buffer_capacity >= self.train_batch_size):
+            check.fail("replay_buffer_capacity", self.replay_buffer_capacity,
+                       f"an integer >= train_batch_size ({self.train_batch_size})")
+        check.nonneg_int("num_steps_sampled_before_learning_starts",
+                         self.num_steps_sampled_before_learning_starts)
+        check.positive("actor_lr", self.actor_lr)
+        check.positive("critic_lr", self.critic_lr)
+        check.positive("alpha_lr", self.alpha_lr)
+        check.grad_clip("grad_clip", self.grad_clip)
+        check_her(check, self)
         if self.prioritized_replay and self.flat_replay:
-            raise ValueError(
-                "prioritized_replay=True needs flat_replay=False (the flat buffer is uniform)"
-            )
-        if self.updates_per_step <= 0:
-            raise ValueError(f"updates_per_step={self.updates_per_step}: must be > 0")
-        if self.rollout_fragment_length < 1:
-            raise ValueError(
-                f"rollout_fragment_length={self.rollout_fragment_length}: must be >= 1"
-            )
+            check.fail("flat_replay", self.flat_replay,
+                       "false with prioritized_replay: true (the flat buffer is uniform)")
+        check.positive("updates_per_step", self.updates_per_step)
+        check.positive_int("rollout_fragment_length", self.rollout_fragment_length)
+        check.done()
 
 
 class GustSACConfig(SACConfig):
@@ -176,7 +170,8 @@ class GustSACConfig(SACConfig):
         self.updates_per_step = None
         #: Replay from the flat numpy buffer (GustSAC.training_step's own loop).
         self.flat_replay = False
-        #: HER settings of the flat buffer: her, her_window, her_bonus, fall_info_key.
+        #: The flat buffer's HER settings (HERSettings.as_dict(); a dict survives Tune's
+        #: to_dict() round trip of the config).
         self.flat_replay_her = {}
 
     def get_default_learner_class(self):
@@ -232,23 +227,19 @@ class GustSAC(SAC):
         super().setup(config)
         from algos.ddpg.ddpg import check_info_keys
 
-        her = dict(self.config.flat_replay_her)
-        if her.get("her"):
-            check_info_keys(self, {"fall_info_key": her.get("fall_info_key", FELL)}, "SAC")
+        her = HERSettings.of(dict(self.config.flat_replay_her))
+        if her.her:
+            check_info_keys(self, {"fall_info_key": her.fall_info_key}, "SAC")
         self._flat_buffer = None
         if self.config.flat_replay:
             from algos.replay import HERTransitionReplayBuffer
 
-            her = dict(self.config.flat_replay_her)
             seed = self.config.seed
             self._flat_buffer = HERTransitionReplayBuffer(
                 int(self.config.replay_buffer_config["capacity"]),
                 # Its own stream, derived from the run's seed (None: fresh entropy).
                 rng=np.random.default_rng(None if seed is None else [int(seed), 0x5AC]),
-                her=bool(her.get("her", False)),
-                her_window=int(her.get("her_window", 20)),
-                her_bonus=float(her.get("her_bonus", 10.0)),
-                fall_info_key=her.get("fall_info_key", FELL),
+                her=her,
             )
         # Fractional updates owed (algos.off_policy).
         self._update_credit = 0.0
@@ -350,12 +341,7 @@ def make_config(**settings) -> GustSACConfig:
     )
     config.updates_per_step = float(s.updates_per_step)
     config.flat_replay = bool(s.flat_replay)
-    config.flat_replay_her = {
-        "her": bool(s.her),
-        "her_window": int(s.her_window),
-        "her_bonus": float(s.her_bonus),
-        "fall_info_key": s.fall_info_key,
-    }
+    config.flat_replay_her = HERSettings.of(s).as_dict()
     config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
     # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
     # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.

@@ -44,6 +44,8 @@ def test_registry_and_errors_name_the_setting():
         make_config(gamma=1.5)
     with pytest.raises(ValueError, match="flat_replay"):
         make_config(prioritized_replay=True)
+    with pytest.raises(ValueError, match="SAC setting `her_bonus`"):  # HERSettings' bounds
+        make_config(her=True, her_bonus=float("inf"))
     flat = make_config(her=True, her_window=5)
     assert flat.flat_replay and flat.flat_replay_her["her_window"] == 5
     # Tune's to_dict() round trip keeps the flat-replay settings.
@@ -151,7 +153,7 @@ def test_sac_with_her_trains_and_counts_relabels(ray_local, flat_replay):
             result = algo.train()
         if flat_replay:
             buffer = algo._flat_buffer
-            assert isinstance(buffer, HERTransitionReplayBuffer) and buffer.her
+            assert isinstance(buffer, HERTransitionReplayBuffer) and buffer.her_settings.her
         else:
             buffer = algo.local_replay_buffer
             assert isinstance(buffer, HEREpisodeReplayBuffer)

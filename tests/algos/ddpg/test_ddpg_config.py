@@ -42,7 +42,8 @@ def test_unknown_setting_is_named():
 @pytest.mark.parametrize(
     "setting, value",
     [("tau", 0.0), ("gamma", 1.5), ("her_window", -1), ("actor_hiddens", []),
-     ("ou_theta", 0.0), ("grad_clip", -1.0), ("train_batch_size", 0), ("critic_lr", -1e-3)],
+     ("ou_theta", 0.0), ("grad_clip", -1.0), ("train_batch_size", 0), ("critic_lr", -1e-3),
+     ("her_bonus", float("nan")), ("her_bonus", "10"), ("fall_info_key", "")],
 )
 def test_validate_names_the_setting(setting, value):
     c = make_config(**{setting: value}).environment("Pendulum-v1")

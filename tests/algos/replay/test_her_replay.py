@@ -6,6 +6,7 @@ import pytest
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from algos.replay import HERTransitionReplayBuffer, her_relabel_count, her_relabel_rewards
+from algos.replay.her import HERSettings
 from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer, HERPrioritizedEpisodeReplayBuffer
 
 FALL = "fell"
@@ -39,8 +40,8 @@ def chunks_of(length, split, **kw):
 
 
 def buffer(**kw):
-    return HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=True,
-                                     her_window=20, her_bonus=10.0, fall_info_key=FALL, **kw)
+    return HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=HERSettings(
+        her=True, her_window=20, her_bonus=10.0, fall_info_key=FALL), **kw)
 
 
 def stored_rewards(buf):
@@ -78,7 +79,7 @@ def test_no_fall_is_stored_unchanged():
 
 
 def test_her_off_stores_falls_unchanged():
-    buf = HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=False)
+    buf = HERTransitionReplayBuffer(1000, rng=np.random.default_rng(0), her=HERSettings(her=False))
     buf.add_episodes([make_episode(100, fell=True).to_numpy()])
     np.testing.assert_allclose(stored_rewards(buf), 1.0 + np.arange(100))
     assert buf.num_relabeled == 0
@@ -102,7 +103,8 @@ def test_episode_split_over_two_chunks_relabels_earlier_chunk():
 
 def test_relabel_skips_transitions_already_overwritten():
     first, second = chunks_of(100, 60, fell=True)
-    buf = HERTransitionReplayBuffer(70, rng=np.random.default_rng(0), her=True, fall_info_key=FALL)
+    buf = HERTransitionReplayBuffer(70, rng=np.random.default_rng(0),
+                                    her=HERSettings(her=True, fall_info_key=FALL))
     buf.add_episodes([first, second])  # 100 transitions into 70 slots: steps 0-29 are gone
     assert buf.num_relabeled == 50  # steps 30..79
     assert len(buf) == 70
@@ -132,8 +134,8 @@ def test_state_round_trip():
 def test_a_chunk_longer_than_the_buffer_gets_no_misplaced_bonus():
     # Capacity 5, a fallen 30-step episode in one chunk: HER owes the bonus to its first 10
     # transitions, all overwritten; the 5 kept are inside the 20-step window and keep theirs.
-    buf = HERTransitionReplayBuffer(5, rng=np.random.default_rng(0), her=True, her_window=20,
-                                    her_bonus=10.0, fall_info_key=FALL)
+    buf = HERTransitionReplayBuffer(5, rng=np.random.default_rng(0), her=HERSettings(
+        her=True, her_window=20, her_bonus=10.0, fall_info_key=FALL))
     buf.add_episodes([make_episode(30, fell=True)])
     np.testing.assert_allclose(stored_rewards(buf)[np.argsort(buf._arrays["obs"][:, 0])],
                                1.0 + np.arange(25, 30))
@@ -183,3 +185,27 @@ def test_episode_buffers_relabel_split_episode(cls):
         her_relabel_rewards(1.0 + np.arange(100), fell=True, window=20, bonus=10.0),
     )
     assert buf.num_relabeled == 80 + 10  # the 30-step fall relabels its first 10
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("her_window", -1, "an integer >= 0"),
+    ("her_window", 2.5, "an integer >= 0"),
+    ("her_bonus", float("nan"), "a finite number"),
+    ("her_bonus", "ten", "a finite number"),
+    ("her", "yes", "true or false"),
+    ("fall_info_key", "", "a string"),
+])
+def test_her_settings_are_checked_in_one_place_for_both_buffers(field, value, words):
+    with pytest.raises(ValueError, match=f"HER setting `{field}`.*{words}"):
+        HERSettings(**{field: value})
+    if field != "her":  # RLlib's episode buffers take the same settings as keywords
+        with pytest.raises(ValueError, match=f"`{field}`"):
+            HEREpisodeReplayBuffer(capacity=10, **{field: value})
+
+
+def test_her_settings_defaults_are_the_papers_and_read_from_any_settings():
+    s = HERSettings()
+    assert (s.her, s.her_window, s.her_bonus, s.fall_info_key) == (False, 20, 10.0, FALL)
+    assert HERSettings.of({"her": True, "her_bonus": 0.1, "ou_sigma": 0.3}) == HERSettings(
+        her=True, her_bonus=0.1)
+    assert HEREpisodeReplayBuffer(capacity=10).her_settings == HERSettings(her=True)
