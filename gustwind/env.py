@@ -245,6 +245,12 @@ class GustyBipedEnv(gym.Env):
         super().reset(seed=seed)
         cid, cfg, rng = self._client, self.config, self.np_random
         e = cfg.episode
+        # Flush the previous episode's contact manifolds first: restoreState keeps them, and
+        # with soft contact (mathworks) their warm-started impulses carried into the next
+        # episode, so one seed's episode depended on the episode before it.
+        p.resetBasePositionAndOrientation(self._robot, [0, 0, 100.0], [0, 0, 0, 1],
+                                          physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
         p.restoreState(self._initial_state, physicsClientId=cid)
         q = self._nominal_q.copy()
         base_velocity = np.zeros(3)

@@ -232,3 +232,26 @@ def test_command_line_settings_are_read_as_json_where_they_parse():
         "joint_accel_unit_rad_s2": 300, "profile": "mathworks", "calibrate_to_table2": False}
     with pytest.raises(ValueError, match="expected NAME=VALUE"):
         parse_settings(["joint_accel_unit_rad_s2"])
+
+
+
+@pytest.mark.parametrize("profile", sorted(PROFILES))
+def test_a_seeded_episode_does_not_depend_on_the_episode_before_it(profile):
+    # On soft ground restoreState kept the last episode's contact manifolds, and their
+    # warm-started impulses changed the next episode (found as a CMA-ES objective that a
+    # fresh env could not replay; these are two of that run's candidates); reset now
+    # flushes them.
+    from gustwind import gaits
+
+    first, second = (gaits.to_config(np.array(x), 0.025) for x in (
+        [0.945, 0.247, 0.535, 0.068, 0.716, 0.003, 0.736, 0.343, 0.33, 0.193],
+        [0.904, 0.021, 0.586, 0.015, 0.783, 0.225, 0.257, 0.314, 0.261, 0.401]))
+    fresh = GustyBipedEnv(profile=profile, wind_level=3)
+    used = GustyBipedEnv(profile=profile, wind_level=3)
+    try:
+        expected = gaits.episode_returns(second, fresh, [0])
+        gaits.episode_returns(first, used, [0])
+        assert gaits.episode_returns(second, used, [0]) == expected
+    finally:
+        fresh.close()
+        used.close()
