@@ -60,18 +60,10 @@ def make_gait(env, config: GaitConfig) -> ScriptedGait:
 
 def episode_returns(config: GaitConfig, env, seeds) -> list[float]:
     """Return of the gait in one episode per seed on ``env`` (reused across calls)."""
+    from gustwind.rollout import run_episode
+
     gait = make_gait(env, config)
-    out = []
-    for seed in seeds:
-        obs, _ = env.reset(seed=int(seed))
-        gait.reset()
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(gait(obs))
-            total += float(reward)
-            done = terminated or truncated
-        out.append(total)
-    return out
+    return [run_episode(env, gait, seed=int(seed)).total_return for seed in seeds]
 
 
 def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: int,

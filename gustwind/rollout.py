@@ -1,5 +1,7 @@
-"""One home for running a policy on the env and judging its episodes: the stable-walking
-verdict (:func:`walks`, :data:`WALKING`), the per-episode summary and the evaluation rollout.
+"""One home for running a policy on the env and judging its episodes: the one episode loop
+(:func:`run_episode`, used by evaluation, the scripted and optimised gaits and the video), the
+stable-walking verdict (:func:`walks`, :data:`WALKING`), the per-episode summary and the
+evaluation rollout.
 
 :func:`evaluate_policy` runs seeded deterministic episodes of any callable ``obs -> action``
 (with an optional ``reset()`` called at each episode start, as a scripted gait has) and
@@ -11,12 +13,58 @@ and the largest lateral offset. ``gustrun.evaluate`` (checkpoints, exported poli
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 
 from gustwind import info_keys as K
 from gustwind.config import GRAVITY_MPS2
+
+
+@dataclass
+class Episode:
+    """What one episode of :func:`run_episode` gave."""
+
+    seed: Optional[int]
+    steps: int = 0
+    """Control steps taken."""
+    total_return: float = 0.0
+    info: dict = field(default_factory=dict)
+    """The env's info at the last step (distance, fall, gait counters, termination reason)."""
+    max_abs_y_m: float = 0.0
+    """The largest lateral offset from the path over the episode, m."""
+    reward_terms: dict = field(default_factory=dict)
+    """Each weighted reward term summed over the episode (``reward/<name>`` infos)."""
+
+
+def run_episode(env, policy: Callable[[np.ndarray], np.ndarray], *, seed: Optional[int] = None,
+                max_steps: Optional[int] = None,
+                on_step: Optional[Callable[[np.ndarray, dict], None]] = None) -> Episode:
+    """One episode of ``policy`` (obs -> action; its ``reset()``, if it has one, is called
+    first, as a scripted gait's) on ``env`` from ``env.reset(seed=seed)``, until it
+    terminates, truncates or takes ``max_steps``. ``on_step(obs, info)`` is called after the
+    reset and after every step (a video writer's hook)."""
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    if on_step is not None:
+        on_step(obs, info)
+    out = Episode(seed=seed)
+    done = False
+    while not done and (max_steps is None or out.steps < max_steps):
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        out.total_return += float(reward)
+        out.steps += 1
+        out.max_abs_y_m = max(out.max_abs_y_m, abs(float(info.get(K.LATERAL_DEVIATION_M, 0.0))))
+        for key, value in info.items():
+            if key.startswith(K.REWARD_TERM_PREFIX):
+                name = key[len(K.REWARD_TERM_PREFIX):]
+                out.reward_terms[name] = out.reward_terms.get(name, 0.0) + float(value)
+        if on_step is not None:
+            on_step(obs, info)
+        done = terminated or truncated
+    out.info = info
+    return out
 
 
 @dataclass(frozen=True)
@@ -152,16 +200,9 @@ def evaluate_policy(
     summary = EvaluationSummary(wind_level=int(wind_level))
     try:
         for i in range(episodes):
-            obs, info = env.reset(seed=seed + i)
-            if hasattr(policy, "reset"):
-                policy.reset()
-            total, steps, done, max_y = 0.0, 0, False, 0.0
-            while not done:
-                obs, r, terminated, truncated, info = env.step(policy(obs))
-                total += float(r)
-                steps += 1
-                max_y = max(max_y, abs(float(info.get(K.LATERAL_DEVIATION_M, 0.0))))
-                done = terminated or truncated
+            episode = run_episode(env, policy, seed=seed + i)
+            info, steps, total, max_y = (episode.info, episode.steps, episode.total_return,
+                                         episode.max_abs_y_m)
             distance = float(info.get(K.DISTANCE_M, 0.0))
             fell = bool(info.get(K.FELL, False))
             speed = distance / (steps * env.config.physics.control_period_s)

@@ -113,23 +113,15 @@ def survival(level: int, episodes: int = 5, seed: int = 0, gait: GaitConfig = Ga
     """Run the scripted gait for ``episodes`` at wind ``level``; one summary dict each."""
     from gustwind import info_keys as K
     from gustwind.env import GustyBipedEnv
+    from gustwind.rollout import run_episode
 
     env = GustyBipedEnv(wind_level=level, **env_overrides)
     policy = ScriptedGait(env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm, gait)
     results = []
     try:
         for episode in range(episodes):
-            obs, _ = env.reset(seed=seed + episode)
-            policy.reset()
-            done, total, terms = False, 0.0, {}
-            while not done:
-                obs, reward, terminated, truncated, info = env.step(policy(obs))
-                total += float(reward)
-                for key, value in info.items():
-                    if key.startswith(K.REWARD_TERM_PREFIX):
-                        name = key[len(K.REWARD_TERM_PREFIX):]
-                        terms[name] = terms.get(name, 0.0) + float(value)
-                done = terminated or truncated
+            ep = run_episode(env, policy, seed=seed + episode)
+            info = ep.info
             results.append({
                 "level": level, "seed": seed + episode,
                 "survived_s": info[K.STEP] * env.control_period_s,
@@ -138,8 +130,8 @@ def survival(level: int, episodes: int = 5, seed: int = 0, gait: GaitConfig = Ga
                 "lateral_m": info[K.LATERAL_DEVIATION_M],
                 "alternating_steps": info[K.EPISODE_ALTERNATING_STEPS],
                 "flight_fraction": info[K.EPISODE_FLIGHT_FRACTION],
-                "return": total,
-                "reward_terms": terms,  # each weighted term summed over the episode
+                "return": ep.total_return,
+                "reward_terms": ep.reward_terms,  # each weighted term summed over the episode
             })
     finally:
         env.close()

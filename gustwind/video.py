@@ -24,15 +24,10 @@ def record_episode(env, policy: Callable[[np.ndarray], np.ndarray], path: str, *
     fps = fps or env.metadata.get("render_fps", 40)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    obs, info = env.reset(seed=seed)
-    total, steps = 0.0, 0
+    from gustwind.rollout import run_episode
+
     with imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=8) as writer:
-        writer.append_data(env.render())
-        done = False
-        while not done and (max_steps is None or steps < max_steps):
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
-            total += float(reward)
-            steps += 1
-            writer.append_data(env.render())
-            done = terminated or truncated
-    return {"steps": steps, "return": total, "info": info, "path": path}
+        episode = run_episode(env, policy, seed=seed, max_steps=max_steps,
+                              on_step=lambda obs, info: writer.append_data(env.render()))
+    return {"steps": episode.steps, "return": episode.total_return, "info": episode.info,
+            "path": path}

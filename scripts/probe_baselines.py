@@ -13,23 +13,17 @@ import numpy as np
 
 import gustwind
 from gustwind import info_keys as K
+from gustwind.rollout import run_episode
 
 
 def run(env, policy, episodes, seed):
     rows = []
     for i in range(episodes):
-        obs, info = env.reset(seed=seed + i)
-        ret, terms, n = 0.0, collections.Counter(), 0
-        done = False
-        while not done:
-            obs, r, term, trunc, info = env.step(policy(obs))
-            ret += r
-            n += 1
-            for k, v in info.items():
-                if k.startswith(K.REWARD_TERM_PREFIX):
-                    terms[k[len(K.REWARD_TERM_PREFIX):]] += v
-            done = term or trunc
-        rows.append(dict(steps=n, ret=ret, terms=terms, reason=info[K.TERMINATION_REASON],
+        episode = run_episode(env, policy, seed=seed + i)
+        info = episode.info
+        rows.append(dict(steps=episode.steps, ret=episode.total_return,
+                         terms=collections.Counter(episode.reward_terms),
+                         reason=info[K.TERMINATION_REASON],
                          dist=info[K.DISTANCE_M], flight=info[K.EPISODE_FLIGHT_FRACTION],
                          alt=info[K.EPISODE_ALTERNATING_STEPS]))
     return rows

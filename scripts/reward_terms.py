@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from gustwind import info_keys as K
+from gustwind.rollout import run_episode
 from gustwind.config import parse_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import GaitConfig, ScriptedGait
@@ -58,19 +58,12 @@ def main(argv=None):
         for name, (policy, reset) in _policies(env, gait_config, rng).items():
             terms, steps, returns = {}, 0, []
             for ep in range(args.episodes):
-                obs, _ = env.reset(seed=ep)
                 reset()
-                done, total = False, 0.0
-                while not done:
-                    obs, r, term, trunc, info = env.step(policy(obs))
-                    total += r
-                    steps += 1
-                    for key, value in info.items():
-                        if key.startswith(K.REWARD_TERM_PREFIX):
-                            terms[key[len(K.REWARD_TERM_PREFIX):]] = terms.get(
-                                key[len(K.REWARD_TERM_PREFIX):], 0.0) + value
-                    done = term or trunc
-                returns.append(total)
+                episode = run_episode(env, policy, seed=ep)
+                steps += episode.steps
+                for key, value in episode.reward_terms.items():
+                    terms[key] = terms.get(key, 0.0) + value
+                returns.append(episode.total_return)
             rows.append((profile, name, steps / args.episodes,
                          {k: v / steps for k, v in terms.items()}, float(np.mean(returns))))
         env.close()
