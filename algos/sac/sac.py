@@ -55,6 +55,7 @@ from ray.rllib.algorithms.sac import SAC, SACConfig
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.off_policy import flat_replay_training_step
 from algos.replay.her import HERSettings, check_her
+from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
 from algos.settings import SettingChecker
 
 #: The modified HER's defaults (HERSettings' own).
@@ -118,6 +119,10 @@ class SACSettings:
     training_intensity for the actual env-runner layout (see GustSACConfig.validate)."""
     rollout_fragment_length: int = 64
     """Env steps per sub-env an env runner samples per call (DDPG's default)."""
+    critic_layout: str = "concat"
+    """Each critic's encoder: "concat" ([obs, action] through the hidden sizes: SB3's SAC
+    critic and DDPG's concat one, 142k parameters for 400-300) or "multi_stream" (RLlib's:
+    an action MLP as wide as the obs one plus a fusion layer, 443k); algos/sac/catalog.py."""
     prioritized_replay: bool = False
     """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin);
     needs flat_replay: false."""
@@ -151,6 +156,7 @@ class SACSettings:
                        "false with prioritized_replay: true (the flat buffer is uniform)")
         check.positive("updates_per_step", self.updates_per_step)
         check.positive_int("rollout_fragment_length", self.rollout_fragment_length)
+        check.one_of("critic_layout", self.critic_layout, CRITIC_LAYOUTS)
         check.done()
 
 
@@ -178,6 +184,17 @@ class GustSACConfig(SACConfig):
         from algos.sac.fast_learner import GustSACTorchLearner
 
         return GustSACTorchLearner
+
+    def get_default_rl_module_spec(self):
+        """RLlib's SAC module with GustSACCatalog (the critic layout, algos/sac/catalog.py)."""
+        from ray.rllib.algorithms.sac.torch.default_sac_torch_rl_module import (
+            DefaultSACTorchRLModule,
+        )
+        from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+        from algos.sac.catalog import GustSACCatalog
+
+        return RLModuleSpec(module_class=DefaultSACTorchRLModule, catalog_class=GustSACCatalog)
 
     def validate(self) -> None:
         if self.updates_per_step is not None and not self.in_evaluation:
@@ -353,6 +370,7 @@ def make_config(**settings) -> GustSACConfig:
             # RLlib's default fuses the critic's obs and action streams through two
             # extra 256-wide dense layers; DDPG's critic has none, so neither has SAC's.
             "fusionnet_hiddens": [],
+            MODEL_CRITIC_LAYOUT: s.critic_layout,
         }
     )
     return config

@@ -4,6 +4,7 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from ray import cloudpickle
 
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
@@ -197,3 +198,23 @@ def test_sac_her_with_a_misspelled_fall_key_fails_at_build(ray_local):
     config = _tiny(make_config(her=True, fall_info_key="fel", actor_hiddens=[8], critic_hiddens=[8]))
     with pytest.raises(ValueError, match=r"SAC setting `fall_info_key` = 'fel': the env emits no such info key"):
         config.build_algo()
+
+
+@pytest.mark.parametrize("layout, per_critic", [("concat", (44 + 10) * 400 + 400 + 400 * 300 + 300 + 301),
+                                                 ("multi_stream", 443_300 + 301)])
+def test_sac_critic_layout_sets_each_critics_shape(layout, per_critic):
+    # concat (the default): DDPG's concat critic, [obs, action] -> 400 -> 300 -> Q, so a SAC
+    # update costs about 2x a DDPG one (benchmarks/update_cost.py); multi_stream: RLlib's.
+    spec = make_config(critic_layout=layout) if layout != "concat" else make_config()
+    spec = spec.get_rl_module_spec(env=None, spaces={
+        "default_policy": (gym.spaces.Box(-1, 1, (44,), np.float32),
+                           gym.spaces.Box(-1, 1, (10,), np.float32))})
+    module = spec.build()
+    for encoder, head in ((module.qf_encoder, module.qf), (module.qf_twin_encoder, module.qf_twin)):
+        assert sum(p.numel() for p in encoder.parameters()) + sum(
+            p.numel() for p in head.parameters()) == per_critic
+    q = module.compute_q_values({"obs": torch.zeros(5, 44), "actions": torch.zeros(5, 10)})
+    assert q.shape == (5,)
+    with pytest.raises(ValueError, match="SAC setting `critic_layout`"):
+        make_config(critic_layout="two_stream")
+
