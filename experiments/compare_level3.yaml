@@ -21,6 +21,7 @@ env:
   wind_levels: [3]
   reward: reshaped                # DDPG variants set their own (A, C standard; B, D reshaped)
   settings:                      # pinned: these runs used the unit of the time (docs/results)
+    profile: geared               # these runs were on geared, the default then (docs/results)
     joint_accel_unit_rad_s2: 100.0
 
 algorithms:

@@ -1,7 +1,8 @@
 # Issue 13 item 3: the paper's comparison at a budget where variant D walks. The six methods
-# at wind level 3, 3 seeds each, the same env-step budget (225k, 1.5x the 151k at which D's
-# seed 0 first walked 10/10, docs/results/README.md section 0), run in the order D, B, C, A,
-# SAC, A3C (--only method=...), resuming across sessions:
+# at wind level 3, 3 seeds each, on the default (mathworks) profile, the same env-step budget
+# (150k: over 2x the 59-70k at which D's seeds 0 and 1 first walked 8/10 or better on it,
+# docs/results/README.md section 0.6), run in the order D, B, C, A, SAC, A3C (--only
+# method=...), resuming across sessions:
 #   nice -n 19 .venv/bin/gustwind train experiments/compare_walking.yaml --local \
 #       --only method=ddpg-D --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 #   .venv/bin/gustwind report experiments/compare_walking.yaml --all-grids \
@@ -11,18 +12,17 @@
 # TD3's three changes, the concat critic, a uniform random warm-up, Gaussian exploration 0.1,
 # gamma 0.98, lr 7e-4, batch 100, 5,000 warm-up steps, no L2, no gradient clip, her_bonus 0.1.
 # Each is a departure from the paper, stated in docs/results/README.md section 0.3.
-# Core-hours (measured rates: DDPG-family 55-75 env steps/s a core, SAC ~15 with the fast
-# learner, A3C ~180): 12 DDPG trials x 225k / 60 = 12.5 h, 3 SAC 12.5 h, 3 A3C 1 h: about
-# 26 core-hours, 13 h on this 2-core machine (about 5 sessions), so D, B, C, A first.
+# Core-hours (measured rates: DDPG-family 55-85 env steps/s a core; SAC's update now costs
+# about 2x DDPG's, so about 35; A3C ~180): 12 DDPG trials x 150k / 65 = 7.7 h, 3 SAC 3.6 h,
+# 3 A3C 0.7 h: about 12 core-hours, 6 h on this 2-core machine (about 2-3 sessions).
 name: compare_walking
-description: DDPG A-D (with the TD3 recipe that walks), SAC and A3C at wind level 3, 3 seeds, 225k env steps each.
+description: DDPG A-D (with the TD3 recipe that walks), SAC and A3C at wind level 3 on the mathworks profile, 3 seeds, 150k env steps each.
 
 env:
   wind_levels: [3]
   reward: reshaped                # DDPG variants set their own (A, C standard; B, D reshaped)
   settings:
-    max_torque_nm: 3.0            # MathWorks' joint regime, as in section 0
-    no_load_speed_rad_s: 3.0
+    profile: mathworks            # the default, named so the grid means the same robot later
 
 algorithms:
   - name: ddpg
@@ -64,7 +64,7 @@ algorithms:
 seeds: [0, 1, 2]
 
 budget:
-  env_steps: 225000
+  env_steps: 150000
   iteration_env_steps: 2000
 
 env_runners:

@@ -10,6 +10,7 @@ env:
   wind_levels: [3]
   reward: reshaped
   settings:
+    profile: geared               # these runs were on geared, the default then (docs/results)
     max_torque_nm: 3.0
     no_load_speed_rad_s: 3.0
     joint_accel_unit_rad_s2: 300.0

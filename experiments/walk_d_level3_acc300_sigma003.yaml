@@ -21,6 +21,7 @@ env:
   wind_levels: [3]
   reward: reshaped
   settings:
+    profile: geared               # these runs were on geared, the default then (docs/results)
     joint_accel_unit_rad_s2: 300.0
 
 algorithms:

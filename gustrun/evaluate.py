@@ -21,6 +21,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from gustwind.config import stored_env_settings
 # The verdict, the summary and the rollout live with the env (gustwind.rollout), so tools
 # that need no training stack (gustwind.gaits) use the same ones; re-exported here.
 from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evaluate_policy, walks
@@ -129,7 +130,7 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     meta = {
         "format": 1,
         "env": {"reward": spec.get("env", {}).get("reward", "reshaped"),
-                "settings": spec.get("env", {}).get("settings", {})},
+                "settings": stored_env_settings(spec)},
         "wind_level": spec.get("wind_level"),
         "trial": spec.get("trial"),
         "algorithm_settings": spec.get("algorithm_settings", {}),
@@ -229,7 +230,7 @@ def evaluate_checkpoint(
         checkpoint = find_checkpoint(path)
         policy, spec = load_policy(checkpoint)
     from gustwind.env import GustyBipedEnv
-    env_kwargs = dict(spec.get("env", {}).get("settings", {}))
+    env_kwargs = stored_env_settings(spec)
     env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
                               seed=seed)

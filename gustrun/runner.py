@@ -368,11 +368,11 @@ def run_experiment(
     return 1 if (failed or unfinished) else 0
 
 
-def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = False) -> int:
-    """Evaluate each finished trial's best checkpoint and log it; returns the number of trials
-    that failed or did not finish. ``retrained``: the budget grew on this --resume, so
-    trials evaluated before are evaluated again (at their new episode count)."""
-    from gustrun.evaluate import evaluate_checkpoint
+def _after_training(exp: Experiment, results, tracker, echo,
+                    retrained: bool = False) -> tuple[int, int]:
+    """Evaluate each finished trial's best checkpoint and log it, then print the table of
+    trials; returns (failed, unfinished) trial counts. ``retrained``: the budget grew on this
+    --resume, so trials evaluated before are evaluated again (at their new episode count)."""
     from gustrun.trainable import SCORE
 
     failed = unfinished = 0
@@ -390,44 +390,7 @@ def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = F
             rows.append((spec["trial"], "paused", str(result.metrics.get("episodes_total", "")),
                          _fmt(result.metrics.get(SCORE)), "after --resume"))
             continue
-        best = None
-        try:
-            best = result.get_best_checkpoint(SCORE, "max")
-        except Exception:  # noqa: BLE001 - no scored checkpoint: fall back to the last one
-            best = None
-        candidates = [c for c in (best, result.checkpoint) if c is not None]
-        ev = exp.evaluation
-        summary = None
-        own_level = spec["wind_level"]
-        other_levels = [lv for lv in (ev.wind_levels or []) if lv != own_level]
-        # Evaluated already (an earlier run of this grid) unless levels were added since.
-        done = not retrained and tracker.has_metric(trial_id, spec, N.EVAL_DISTANCE_M_MEAN) and all(
-            tracker.has_metric(trial_id, spec, N.eval_level_prefix(lv) + "distance_m_mean")
-            for lv in (ev.wind_levels or []))
-        for checkpoint in candidates if (ev.episodes > 0 and not done) else []:
-            try:
-                with tempfile.TemporaryDirectory() as tmp:
-                    video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
-                    summary = evaluate_checkpoint(checkpoint.path, wind_level=own_level,
-                                                  episodes=ev.episodes, seed=ev.seed, video=video)
-                    step = int(result.metrics.get("episodes_total", 0))
-                    metrics = summary.metrics()
-                    if ev.wind_levels and own_level in ev.wind_levels:
-                        metrics.update(summary.metrics(N.eval_level_prefix(own_level)))
-                    for level in other_levels:
-                        at = evaluate_checkpoint(checkpoint.path, wind_level=level,
-                                                 episodes=ev.episodes, seed=ev.seed)
-                        metrics.update(at.metrics(N.eval_level_prefix(level)))
-                    tracker.log_metrics(trial_id, spec, metrics, step)
-                    if video and os.path.exists(video):
-                        tracker.log_artifacts(trial_id, spec, video, "evaluation")
-                tracker.log_artifacts(trial_id, spec, checkpoint.path,
-                                      "checkpoints/best" if checkpoint is best else "checkpoints/last")
-                break
-            except Exception as e:  # noqa: BLE001 - a broken checkpoint must not lose the others
-                echo(f"gustwind: {spec['trial']}: cannot evaluate {checkpoint.path}: {e}")
-        if not done:
-            _log_curve(tracker, trial_id, spec)
+        summary = _evaluate_trial(exp, result, trial_id, spec, tracker, echo, retrained)
         rows.append((spec["trial"], "ok", str(result.metrics.get("episodes_total", "")),
                      _fmt(result.metrics.get(SCORE)),
                      f"{summary.distance_mean_m:.2f} m, {summary.survival_rate:.0%} survived, "
@@ -440,6 +403,55 @@ def _after_training(exp: Experiment, results, tracker, echo, retrained: bool = F
         echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: gustwind train "
              f"{exp.path} --resume")
     return failed, unfinished
+
+
+def _evaluate_trial(exp: Experiment, result, trial_id: str, spec: dict, tracker, echo,
+                    retrained: bool):
+    """Test one finished trial's best checkpoint (its last if the best cannot be read) at its
+    own wind level and at ``evaluation.wind_levels``, log the metrics, the video and the
+    checkpoint to its MLflow run, and its learning curve; the summary at its own level, or
+    None (nothing tested: evaluated before, or no episodes asked for)."""
+    from gustrun.evaluate import evaluate_checkpoint
+    from gustrun.trainable import SCORE
+
+    try:
+        best = result.get_best_checkpoint(SCORE, "max")
+    except Exception:  # noqa: BLE001 - no scored checkpoint: fall back to the last one
+        best = None
+    candidates = [c for c in (best, result.checkpoint) if c is not None]
+    ev = exp.evaluation
+    own_level = spec["wind_level"]
+    other_levels = [lv for lv in (ev.wind_levels or []) if lv != own_level]
+    # Evaluated already (an earlier run of this grid) unless levels were added since.
+    done = not retrained and tracker.has_metric(trial_id, spec, N.EVAL_DISTANCE_M_MEAN) and all(
+        tracker.has_metric(trial_id, spec, N.eval_level_prefix(lv) + "distance_m_mean")
+        for lv in (ev.wind_levels or []))
+    summary = None
+    for checkpoint in candidates if (ev.episodes > 0 and not done) else []:
+        try:
+            with tempfile.TemporaryDirectory() as tmp:
+                video = os.path.join(tmp, f"{spec['trial']}.mp4") if ev.video else None
+                summary = evaluate_checkpoint(checkpoint.path, wind_level=own_level,
+                                              episodes=ev.episodes, seed=ev.seed, video=video)
+                metrics = summary.metrics()
+                if ev.wind_levels and own_level in ev.wind_levels:
+                    metrics.update(summary.metrics(N.eval_level_prefix(own_level)))
+                for level in other_levels:
+                    at = evaluate_checkpoint(checkpoint.path, wind_level=level,
+                                             episodes=ev.episodes, seed=ev.seed)
+                    metrics.update(at.metrics(N.eval_level_prefix(level)))
+                tracker.log_metrics(trial_id, spec, metrics,
+                                    int(result.metrics.get("episodes_total", 0)))
+                if video and os.path.exists(video):
+                    tracker.log_artifacts(trial_id, spec, video, "evaluation")
+            tracker.log_artifacts(trial_id, spec, checkpoint.path,
+                                  "checkpoints/best" if checkpoint is best else "checkpoints/last")
+            break
+        except Exception as e:  # noqa: BLE001 - a broken checkpoint must not lose the others
+            echo(f"gustwind: {spec['trial']}: cannot evaluate {checkpoint.path}: {e}")
+    if not done:
+        _log_curve(tracker, trial_id, spec)
+    return summary
 
 
 def _duration(seconds: float) -> str:

@@ -279,7 +279,10 @@ class Trial:
             "variant": self.method.variant or "",
             "wind_level": self.wind_level,
             "seed": self.seed,
-            "env": {"reward": self.method.reward, "settings": dict(e.env.settings)},
+            # The profile is always recorded, so the run still means the same robot if
+            # the default changes (stored_env_settings).
+            "env": {"reward": self.method.reward,
+                    "settings": {"profile": _default_profile(), **e.env.settings}},
             "algorithm_settings": dict(self.method.settings),
             "budget": dataclasses.asdict(e.budget),
             "env_runners": dataclasses.asdict(self.method.env_runners),
@@ -288,6 +291,12 @@ class Trial:
             "evaluation": dataclasses.asdict(e.evaluation),
             "tracking": dataclasses.asdict(e.tracking),
         }
+
+
+def _default_profile() -> str:
+    from gustwind.config import EnvConfig  # pure dataclasses, no PyBullet
+
+    return EnvConfig.profile
 
 
 # ---------------------------------------------------------------- generic checking --

@@ -14,6 +14,7 @@ metric steps (= episodes, the paper's x-axis) continue where the checkpoint left
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -24,6 +25,7 @@ from typing import Any
 from ray import tune
 
 from algos import metrics as M
+from gustwind.config import stored_env_settings
 from gustrun import metric_names as N
 from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec
 from algos.episode_metrics import (
@@ -69,7 +71,20 @@ def make_env(env_config: dict):
 
 
 def build_rllib_config(spec: dict):
-    """The trial's full AlgorithmConfig from its resolved spec (gustrun.schema.Trial.spec)."""
+    """The trial's full AlgorithmConfig from its resolved spec (gustrun.schema.Trial.spec).
+
+    Built once per spec and process (the driver needs it for the resource check, Tune's
+    resource request and the tracked params; the trial's process to build the algorithm);
+    each call returns its own unfrozen copy."""
+    return _rllib_config_of(json.dumps(spec, sort_keys=True)).copy(copy_frozen=False)
+
+
+@functools.lru_cache(maxsize=256)
+def _rllib_config_of(spec_json: str):
+    return _build_rllib_config(json.loads(spec_json))
+
+
+def _build_rllib_config(spec: dict):
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config
@@ -77,7 +92,7 @@ def build_rllib_config(spec: dict):
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(spec["algorithm"], spec["algorithm_settings"])
     env_config = {"wind_level": spec["wind_level"], "reward": spec["env"]["reward"],
-                  **spec["env"]["settings"]}
+                  **stored_env_settings(spec)}
     config.environment(ENV_NAME, env_config=env_config)
     # A spec stored by an older gustwind (a trial being resumed) may lack newer fields: they
     # take the schema's defaults, as they would in a file that leaves them out.

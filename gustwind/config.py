@@ -280,10 +280,14 @@ class EpisodeConfig:
 class EnvConfig:
     """Everything the env needs, grouped by concern."""
 
-    profile: str = "geared"
-    """The dynamics profile the defaults come from: "geared" (our geared-motor robot, rigid
-    ground) or "mathworks" (the paper's robot: MathWorks' WalkingRobot parameters). Fields
-    given by name override the profile (PROFILES lists what each profile sets)."""
+    profile: str = "mathworks"
+    """The dynamics profile the defaults come from: "mathworks" (the default: the paper's
+    robot, MathWorks' WalkingRobot parameters; variant D learns to walk on it in about half
+    the env steps it needs on geared with MathWorks' motor, docs/results/README.md section
+    0) or "geared" (our first robot: a geared DC motor, rigid ground; the default until
+    December 2026, so a stored run or policy whose settings name no profile is geared: see
+    LEGACY_PROFILE). Fields given by name override the profile (PROFILES lists what each
+    profile sets; the field defaults below are geared's)."""
     wind_level: int = 3
     """Beaufort level of the wind, 0 (calm) .. 12."""
     reward: str = "reshaped"
@@ -299,6 +303,21 @@ class EnvConfig:
     def max_episode_steps(self) -> int:
         """Control steps before truncation (400 by default)."""
         return int(round(self.episode.episode_duration_s / self.physics.control_period_s))
+
+
+#: The profile of env settings stored before ``profile`` defaulted to "mathworks" (trial
+#: specs, exported policies and gait files that name no profile were made on it).
+LEGACY_PROFILE = "geared"
+
+
+
+def stored_env_settings(spec: dict) -> dict:
+    """The env settings of a stored run: a trial spec or an exported policy's metadata
+    (``{"env": {"settings": {...}}}``). One written before the profile was recorded
+    names none and was made on LEGACY_PROFILE, the default then."""
+    settings = dict((spec.get("env") or {}).get("settings") or {})
+    settings.setdefault("profile", LEGACY_PROFILE)
+    return settings
 
 
 REWARD_NAMES = ("standard", "reshaped")

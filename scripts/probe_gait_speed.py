@@ -20,7 +20,10 @@ from gustwind.sanity import GaitConfig, survival
 
 def run(level: int, gait: GaitConfig, episodes: int, seed: int, settings: dict) -> dict:
     """Means over the episodes of gustwind.sanity.survival's per-episode summaries."""
-    rows = survival(level, episodes=episodes, seed=seed, gait=gait, **settings)
+    # The figures of docs/results/README.md section 2 were measured on geared (the default
+    # then); --set profile=mathworks runs the same probe on the paper's robot.
+    rows = survival(level, episodes=episodes, seed=seed, gait=gait,
+                    **{"profile": "geared", **settings})
     mean = lambda xs: float(np.mean(list(xs)))  # noqa: E731
     return dict(survived=mean(r["end"] == K.TERMINATION_TIME_LIMIT for r in rows),
                 dist=mean(r["distance_m"] for r in rows), ret=mean(r["return"] for r in rows),

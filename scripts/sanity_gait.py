@@ -23,7 +23,8 @@ def main(argv=None):
     print("level  mean_survival_s  min_s  full_10s  ends                         "
           "mean_distance_m  mean_alt_steps")
     for level in args.levels:
-        results = survival(level, episodes=args.episodes, seed=args.seed)
+        # The hand-tuned gait and its recorded figures are geared's (the default then).
+        results = survival(level, episodes=args.episodes, seed=args.seed, profile="geared")
         times = [r["survived_s"] for r in results]
         ends = collections.Counter(r["end"] for r in results)
         full = sum(t >= 10.0 - 1e-9 for t in times)

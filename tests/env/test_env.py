@@ -183,7 +183,7 @@ def test_standing_policy_survives_to_the_400_step_time_limit():
 
 def test_zero_torque_collapses_the_crouch(env):
     obs, _ = env.reset(seed=0)
-    for _ in range(40):
+    for _ in range(150):  # geared within 40 steps; mathworks (1 N m s/rad) within 100
         obs, _, terminated, _, info = env.step(np.zeros(10, np.float32))
         if terminated:
             break
@@ -194,7 +194,7 @@ def test_zero_torque_collapses_the_crouch(env):
 def _ballistic_env(reward):
     """No gravity, no wind, robot in the air: the torso coasts at a set velocity."""
     e = GustyBipedEnv(wind_level=0, reward=reward, gravity_mps2=0.0,
-                      init_perturb_probability=0.0)
+                      init_perturb_probability=0.0, profile="geared")  # no world damping
     e.reset(seed=0)
     cid, robot = e.physics_client, e.robot_id
     p.resetBasePositionAndOrientation(robot, [0.0, 0.1, 0.5], [0, 0, 0, 1], physicsClientId=cid)

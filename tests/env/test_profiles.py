@@ -32,7 +32,8 @@ def test_profile_sets_its_fields_and_named_fields_override_it():
     c = make_config(profile="mathworks", max_torque_nm=2.0, contact_stiffness_npm=0.0)
     assert c.actuator.max_torque_nm == 2.0 and c.robot.contact_stiffness_npm == 0.0
     assert c.robot.torso_angular_damping_nmspr == 5e-2
-    assert make_config(profile="geared") == make_config()
+    assert make_config(profile="mathworks") == make_config()  # the default
+    assert make_config(profile="geared").actuator.max_torque_nm == 0.45
     for name, values in PROFILES.items():
         assert make_config(profile=name).profile == name
         assert set(values) <= set(FIELD_GROUP)  # every profile field is a real setting

@@ -252,3 +252,18 @@ def test_command_line_overrides_are_typed_by_the_schema_and_filter_the_grid(tmp_
         load_experiment(path, only=("method=td3",))
     with pytest.raises(ExperimentError, match="gamma"):  # overrides go through validate() too
         load_experiment(path, overrides=("algorithms[0].settings.gamma=2",))
+
+
+def test_trials_record_their_profile_and_old_specs_read_as_geared(tmp_path):
+    from gustwind.config import LEGACY_PROFILE, make_config, stored_env_settings
+
+    path = tmp_path / "exp.yaml"
+    path.write_text(GOOD)
+    spec = load_experiment(str(path)).trials()[0].spec()
+    assert spec["env"]["settings"]["profile"] == make_config().profile == "mathworks"
+    assert stored_env_settings(spec)["profile"] == "mathworks"
+    # A spec (or exported policy) written before the profile was recorded was geared's.
+    old = {"env": {"reward": "reshaped", "settings": {"max_torque_nm": 3.0}}}
+    assert LEGACY_PROFILE == "geared"
+    assert stored_env_settings(old) == {"max_torque_nm": 3.0, "profile": "geared"}
+    assert stored_env_settings({}) == {"profile": "geared"}

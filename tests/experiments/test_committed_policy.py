@@ -1,0 +1,15 @@
+"""The walking policy committed under docs/results/policies/ still walks with `gustwind
+evaluate`, though it was trained before the default profile became mathworks (its settings
+name no profile, so it is read as geared: gustwind.config.stored_env_settings)."""
+import json
+
+from gw_exp_helpers import ROOT, gustwind
+
+POLICY = ROOT / "docs" / "results" / "policies" / "d_td3_level3_seed0_151k.pt"
+
+
+def test_committed_policy_walks_at_level_3(tmp_path):
+    out = gustwind("evaluate", str(POLICY), "--wind-level", "3", "--episodes", "2", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    verdict = json.loads(out.stdout.strip().splitlines()[-1])
+    assert verdict["walked_fraction"] == 1.0 and verdict["distance_m_mean"] > 4.0
