@@ -1,0 +1,110 @@
+"""The paper's figures and Table 3, redrawn from the tracked MLflow runs alone.
+
+``gustwind report EXPERIMENT`` reads the trial runs of an MLflow experiment (by default those
+of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes:
+
+- ``reward_curves_<method>.png`` (Figures 6-11): one panel per wind level; each seed's raw
+  per-episode returns pale, its 100-episode running mean dark;
+- ``distance.png`` (Figure 12): distance walked in 10 s (left) and survival rate (right) of
+  the best checkpoint against wind level, one line per method, mean over seeds with the
+  seeds' standard deviation as error bars and each seed as a dot. The levels are those the
+  checkpoints were tested at: ``eval/level<L>/...`` where the grid set
+  ``evaluation.wind_levels`` (trained at one level, tested at several), else each trial's
+  own level (``eval/...``, one grid per level as in the paper);
+- ``figure12.md``: the same numbers as a table, with the share of evaluation episodes that
+  are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed;
+- ``table3.md`` (Table 3): per method, the episode at which the ``window``-episode running
+  mean return first reaches ``threshold`` (135) at wind level 3, mean and spread over seeds,
+  and how many seeds reached it at all; the paper's figure beside it.
+
+Choices where the paper is silent: the threshold applies to the 100-episode running mean
+(the dark line of Figures 6-11; a single lucky episode does not count), over full windows
+only, so the earliest possible answer is episode 100; seeds that never reach it are
+counted as "not reached", not averaged in. All of it is then logged to MLflow as artifacts
+of the grid's parent run (``report/``).
+
+The package: ``runs`` (loading the tracked runs, the numbers), ``tables`` (Table 3, Figure 12's
+table), ``plots`` (the figures); :func:`make_report` writes them all.
+"""
+from __future__ import annotations
+
+import os
+from typing import Optional
+
+from gustrun.report.plots import plot_distance, plot_reward_curves, plot_run_curve
+from gustrun.report.runs import (
+    DEFAULT_THRESHOLD, DEFAULT_WINDOW, METHOD_TITLES, PAPER_TABLE3, TABLE3_WIND_LEVEL,
+    ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, load_runs, running_mean,
+)
+from gustrun.report.tables import Table3Row, figure12_markdown, table3, table3_markdown
+
+__all__ = [
+    "DEFAULT_THRESHOLD", "DEFAULT_WINDOW", "METHOD_TITLES", "PAPER_TABLE3", "TABLE3_WIND_LEVEL",
+    "ReportError", "RunData", "Table3Row", "episodes_to_threshold", "eval_metrics_by_level",
+    "figure12_markdown", "load_runs", "make_report", "plot_distance", "plot_reward_curves",
+    "plot_run_curve", "running_mean", "table3", "table3_markdown",
+]
+
+
+def make_report(
+    experiment: str,
+    *,
+    tracking_uri: Optional[str] = None,
+    out_dir: Optional[str] = None,
+    threshold: Optional[float] = None,
+    window: Optional[int] = None,
+    log_to_mlflow: bool = True,
+    all_grids: bool = False,
+) -> list[str]:
+    """Write the report files for ``experiment`` (name or YAML path); returns their paths."""
+    from mlflow.tracking import MlflowClient
+
+    from gustrun.tracking import check_reachable, resolve_tracking_uri
+
+    threshold = DEFAULT_THRESHOLD if threshold is None else float(threshold)
+    window = DEFAULT_WINDOW if window is None else int(window)
+    if window < 1:
+        raise ReportError(f"--window must be >= 1, got {window}")
+    name = experiment
+    if experiment.endswith((".yaml", ".yml")):
+        from gustrun.schema import load_experiment
+
+        name = load_experiment(experiment, check_settings=False).experiment_name
+    uri = resolve_tracking_uri(tracking_uri)
+    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
+        # Reading a store that is not there would create an empty one (MLflow makes the file).
+        raise ReportError(f"no tracking store at {uri[len('sqlite:///'):]}: nothing to report; "
+                          "give --tracking-uri of the store the runs were tracked in")
+    check_reachable(uri)
+    client = MlflowClient(uri)
+    experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids)
+    out_dir = os.path.abspath(out_dir or os.path.join("reports", name))
+    os.makedirs(out_dir, exist_ok=True)
+
+    paths = plot_reward_curves(runs, out_dir, window)
+    paths += plot_reward_curves(runs, out_dir, window, x_axis="env_steps")
+    dist = plot_distance(runs, out_dir)
+    if dist:
+        paths.append(dist)
+    fig12 = figure12_markdown(runs)
+    if fig12:
+        path = os.path.join(out_dir, "figure12.md")
+        with open(path, "w") as f:
+            f.write(fig12)
+        paths.append(path)
+    rows = table3(runs, threshold, window)
+    md = os.path.join(out_dir, "table3.md")
+    with open(md, "w") as f:
+        if rows:
+            f.write(table3_markdown(rows, threshold, window))
+        else:
+            f.write(f"# Table 3\n\nNo trial ran at wind level {TABLE3_WIND_LEVEL}.\n")
+    paths.append(md)
+    if log_to_mlflow:
+        target = parent
+        if target is None:
+            target = client.create_run(experiment_id, run_name=f"{name} report",
+                                       tags={"role": "report"}).info.run_id
+        for p in paths:
+            client.log_artifact(target, p, "report")
+    return paths

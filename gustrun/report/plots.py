@@ -1,0 +1,119 @@
+"""Figures 6-11 (reward curves), Figure 12 (distance and survival) and one run's curve, as PNGs."""
+from __future__ import annotations
+
+import os
+from typing import Optional
+
+import numpy as np
+
+from gustrun import metric_names as N
+from gustrun.report.runs import (
+    DEFAULT_WINDOW, METHOD_TITLES, RunData, by_method_level, env_steps_of_episodes,
+    methods_in_order, metric_history, running_mean,
+)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_run_curve(client, run_id: str, path: str, *, title: str = "") -> bool:
+    """One run's learning curve (raw pale, 100-episode mean dark) as a PNG; False if no data."""
+    returns = metric_history(client, run_id, N.EPISODE_RETURN)
+    if returns.size == 0:
+        return False
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    x = np.arange(1, returns.size + 1)
+    line, = ax.plot(x, returns, alpha=0.25, lw=0.8)
+    ax.plot(x, running_mean(returns, DEFAULT_WINDOW), color=line.get_color(), lw=2,
+            label=f"{DEFAULT_WINDOW}-episode mean")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("episode return")
+    ax.set_title(title)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def plot_reward_curves(runs: list[RunData], out_dir: str, window: int,
+                       x_axis: str = "episodes") -> list[str]:
+    """Figures 6-11 against episodes (the paper's axis) or against env steps (``x_axis=
+    "env_steps"``: methods differ about 4x in steps per episode, so this is the fair one)."""
+    plt = _pyplot()
+    paths = []
+    for method in methods_in_order(runs):
+        mine = [r for r in runs if r.method == method]
+        levels = sorted({r.wind_level for r in mine})
+        fig, axes = plt.subplots(1, len(levels), figsize=(4.2 * len(levels), 3.4), squeeze=False,
+                                 sharey=True)
+        for ax, level in zip(axes[0], levels):
+            for r in sorted((r for r in mine if r.wind_level == level), key=lambda r: r.seed):
+                if r.returns.size == 0:
+                    continue
+                x = np.arange(1, r.returns.size + 1)
+                if x_axis == "env_steps":
+                    x = env_steps_of_episodes(r, x)
+                    if x is None:
+                        continue
+                line, = ax.plot(x, r.returns, alpha=0.2, lw=0.7)
+                ax.plot(x, running_mean(r.returns, window), color=line.get_color(), lw=1.8,
+                        label=f"seed {r.seed}")
+            ax.set_title(f"wind level {level}")
+            ax.set_xlabel("env steps" if x_axis == "env_steps" else "episode")
+            ax.legend(loc="lower right", fontsize=7)
+        axes[0][0].set_ylabel("episode return")
+        title = METHOD_TITLES.get(method, method)
+        what = f"raw returns (pale), {window}-episode mean (dark)"
+        # one narrow panel: two title lines, so the title fits the figure
+        fig.suptitle(f"{title}: {what}" if len(levels) > 1 else f"{title}\n{what}", fontsize=10)
+        fig.tight_layout()
+        suffix = "_env_steps" if x_axis == "env_steps" else ""
+        path = os.path.join(out_dir, f"reward_curves_{method}{suffix}.png")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def plot_distance(runs: list[RunData], out_dir: str) -> Optional[str]:
+    distance = by_method_level(runs, "distance_m_mean")
+    if not distance:
+        return None
+    survival = by_method_level(runs, "survival_rate")
+    plt = _pyplot()
+    fig, (ax, ax_s) = plt.subplots(1, 2, figsize=(10, 4))
+    for method, by_level in distance.items():
+        levels = sorted(by_level)
+        bar = ax.errorbar(levels, [np.mean(by_level[lv]) for lv in levels],
+                          yerr=[np.std(by_level[lv]) for lv in levels], marker="o", capsize=3,
+                          label=METHOD_TITLES.get(method, method))
+        color = bar[0].get_color()
+        for lv in levels:
+            ax.scatter([lv] * len(by_level[lv]), by_level[lv], s=8, alpha=0.4, color=color)
+        surv = survival.get(method, {})
+        if surv:
+            ls = sorted(surv)
+            ax_s.errorbar(ls, [np.mean(surv[lv]) for lv in ls], yerr=[np.std(surv[lv]) for lv in ls],
+                          marker="o", capsize=3, color=color, label=METHOD_TITLES.get(method, method))
+    for a in (ax, ax_s):
+        a.set_xlabel("wind level (Beaufort)")
+        a.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
+    ax.set_ylabel("distance walked in 10 s (m)")
+    ax.set_title("Best checkpoint, deterministic policy")
+    ax_s.set_ylabel("survival rate (10 s without a fall)")
+    ax_s.set_ylim(-0.05, 1.05)
+    ax_s.set_title("mean +- std over seeds")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = os.path.join(out_dir, "distance.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

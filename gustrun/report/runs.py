@@ -1,0 +1,191 @@
+"""Loading the tracked runs of a grid from MLflow, and the numbers computed from them (running
+means, the threshold episode, grouping by method and level)."""
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from gustrun import metric_names as N
+
+#: Reward that "indicates the robot's ability to achieve stable walking" (paper 3.4).
+DEFAULT_THRESHOLD = 135.0
+
+
+#: Episodes in the running mean (paper Figures 6-11: "the most recent 100 episodes").
+DEFAULT_WINDOW = 100
+
+
+#: Wind level of Table 3.
+TABLE3_WIND_LEVEL = 3
+
+
+#: Paper Table 3: episodes to first reach reward 135 at wind level 3 (A3C never did).
+PAPER_TABLE3 = {"sac": 2890, "ddpg-A": 2578, "ddpg-B": 2496, "ddpg-C": 2004, "ddpg-D": 2269}
+
+
+#: Method descriptions in the paper's words (section 3.2), for tables and titles.
+METHOD_TITLES = {
+    "ddpg-A": "standard DDPG (A)", "ddpg-B": "DDPG + reward reshaping (B)",
+    "ddpg-C": "DDPG + adaptive exploration + HER (C)", "ddpg-D": "proposed method (D)",
+    "sac": "SAC", "a3c": "A3C",
+}
+
+
+_ORDER = ["ddpg-A", "ddpg-B", "ddpg-C", "ddpg-D", "sac", "a3c"]
+
+
+class ReportError(ValueError):
+    """Nothing to report on; the message says what was looked for."""
+
+
+@dataclass
+class RunData:
+    run_id: str
+    method: str
+    wind_level: int
+    seed: int
+    returns: np.ndarray  # per-episode, index i = episode i + 1
+    eval_distance_m: Optional[float] = None
+    eval_survival: Optional[float] = None
+    #: tested level -> {"distance_m_mean": .., "survival_rate": .., ...} (``eval/level<L>/``)
+    eval_by_level: dict = field(default_factory=dict)
+    #: per training iteration: episodes so far, env steps so far, training seconds so far
+    iter_episodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iter_env_steps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iter_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
+        """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
+        if self.iter_episodes.size == 0:
+            return None, None
+        i = int(np.searchsorted(self.iter_episodes, episode))
+        if i >= self.iter_episodes.size:
+            return None, None
+        steps = float(self.iter_env_steps[i]) if i < self.iter_env_steps.size else None
+        secs = float(self.iter_seconds[i]) if i < self.iter_seconds.size else None
+        return steps, secs
+
+    def tested(self) -> dict:
+        """Evaluation metrics by the level they were measured at (see the module doc)."""
+        if self.eval_by_level:
+            return self.eval_by_level
+        if self.eval_distance_m is None:
+            return {}
+        return {self.wind_level: {"distance_m_mean": self.eval_distance_m,
+                                  "survival_rate": self.eval_survival}}
+
+
+def eval_metrics_by_level(metrics: dict) -> dict:
+    """{level: {name: value}} from ``eval/level<L>/<name>`` metric keys."""
+    out: dict = defaultdict(dict)
+    for key, value in metrics.items():
+        if key.startswith(N.EVAL_LEVEL_PREFIX):
+            level, _, name = key[len(N.EVAL_LEVEL_PREFIX):].partition("/")
+            if level.isdigit() and name:
+                out[int(level)][name] = value
+    return dict(out)
+
+
+def running_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean of the last ``window`` values at each index (fewer at the start)."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return values
+    c = np.cumsum(np.insert(values, 0, 0.0))
+    idx = np.arange(1, values.size + 1)
+    lo = np.maximum(0, idx - window)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def episodes_to_threshold(returns: np.ndarray, threshold: float, window: int) -> Optional[int]:
+    """First episode (1-based) whose full ``window``-episode running mean is >= threshold."""
+    returns = np.asarray(returns, dtype=float)
+    if returns.size < window:
+        return None
+    mean = running_mean(returns, window)
+    hits = np.nonzero(mean[window - 1:] >= threshold)[0]
+    return int(hits[0] + window) if hits.size else None
+
+
+def metric_history(client, run_id: str, key: str) -> np.ndarray:
+    hist = sorted(client.get_metric_history(run_id, key), key=lambda m: m.step)
+    return np.array([m.value for m in hist], dtype=float)
+
+
+def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
+    steps = sorted(client.get_metric_history(run_id, N.TRAIN_ENV_STEPS), key=lambda m: m.step)
+    secs = {m.step: m.value for m in client.get_metric_history(run_id, N.TIME_TOTAL_S)}
+    episodes = np.array([m.step for m in steps], dtype=float)
+    return (episodes, np.array([m.value for m in steps], dtype=float),
+            np.array([secs.get(m.step, np.nan) for m in steps], dtype=float))
+
+
+def load_runs(client, experiment_name: str, *, all_grids: bool = False):
+    """(experiment_id, parent run id or None, [RunData]) of the experiment's trial runs."""
+    exp = client.get_experiment_by_name(experiment_name)
+    if exp is None:
+        names = [e.name for e in client.search_experiments(max_results=50)]
+        raise ReportError(f"no MLflow experiment {experiment_name!r} in the tracking store; "
+                          f"it has {names}")
+    runs = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'",
+                              max_results=5000)
+    if not runs:
+        raise ReportError(f"experiment {experiment_name!r} has no trial runs; train it first")
+    parent = None
+    if not all_grids:
+        grids = client.search_runs([exp.experiment_id], filter_string="tags.role = 'grid'",
+                                   order_by=["attributes.start_time DESC"], max_results=1000)
+        with_trials = {r.data.tags.get("mlflow.parentRunId") for r in runs}
+        grids = [g for g in grids if g.info.run_id in with_trials]
+        if grids:
+            parent = grids[0].info.run_id
+            runs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent]
+    data = []
+    for r in runs:
+        tags = r.data.tags
+        data.append(RunData(
+            run_id=r.info.run_id, method=tags.get("method", "?"),
+            wind_level=int(tags.get("wind_level", -1)), seed=int(tags.get("seed", -1)),
+            returns=metric_history(client, r.info.run_id, N.EPISODE_RETURN),
+            eval_distance_m=r.data.metrics.get(N.EVAL_DISTANCE_M_MEAN),
+            eval_survival=r.data.metrics.get(N.EVAL_SURVIVAL_RATE),
+            eval_by_level=eval_metrics_by_level(r.data.metrics),
+            **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
+                       _iteration_history(client, r.info.run_id))),
+        ))
+    return exp.experiment_id, parent, data
+
+
+def methods_in_order(runs: list[RunData]) -> list[str]:
+    found = {r.method for r in runs}
+    return [m for m in _ORDER if m in found] + sorted(found - set(_ORDER))
+
+
+def env_steps_of_episodes(r: RunData, episodes: np.ndarray) -> Optional[np.ndarray]:
+    """Env steps at the end of each episode, interpolated from the per-iteration counters."""
+    if r.iter_episodes.size == 0:
+        return None
+    xp = np.concatenate([[0.0], r.iter_episodes.astype(float)])
+    fp = np.concatenate([[0.0], r.iter_env_steps.astype(float)])
+    return np.interp(episodes, xp, fp)
+
+
+def by_method_level(runs: list[RunData], name: str) -> dict:
+    """{method: {tested level: [value per seed]}} of one evaluation metric."""
+    out: dict = {}
+    for method in methods_in_order(runs):
+        by_level = defaultdict(list)
+        for r in runs:
+            if r.method != method:
+                continue
+            for level, values in r.tested().items():
+                v = values.get(name)
+                if v is not None and np.isfinite(v):
+                    by_level[level].append(float(v))
+        if by_level:
+            out[method] = dict(by_level)
+    return out

@@ -1,0 +1,144 @@
+"""Table 3 and Figure 12's table (Markdown) from loaded runs."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from gustrun.report.runs import (
+    METHOD_TITLES, PAPER_TABLE3, TABLE3_WIND_LEVEL, RunData, by_method_level,
+    episodes_to_threshold, methods_in_order, running_mean,
+)
+
+
+@dataclass
+class Table3Row:
+    method: str
+    runs: int
+    reached: list[int] = field(default_factory=list)
+    reached_env_steps: list[float] = field(default_factory=list)
+    reached_seconds: list[float] = field(default_factory=list)
+    #: per seed: best running mean (full windows, else over all episodes), episodes, env
+    #: steps and training seconds at the end
+    best_mean: list[float] = field(default_factory=list)
+    episodes: list[int] = field(default_factory=list)
+    env_steps: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.reached)) if self.reached else float("nan")
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.reached)) if self.reached else float("nan")
+
+
+def _mean_std(values, fmt="{:.0f}") -> str:
+    """'m' for one value, 'm +- s' (mean, std) for several, '-' for none."""
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return fmt.format(values[0])
+    return f"{fmt.format(np.mean(values))} +- {fmt.format(np.std(values))}"
+
+
+def figure12_markdown(runs: list[RunData]) -> Optional[str]:
+    """Figure 12's numbers per method and tested level, mean +- std over seeds."""
+    distance = by_method_level(runs, "distance_m_mean")
+    if not distance:
+        return None
+    other = {name: by_method_level(runs, name)
+             for name in ("survival_rate", "walking_rate", "speed_mps_mean")}
+
+    m, pct = "{:.3f}", "{:.0%}"
+    lines = [
+        "# Figure 12: the best checkpoint's test, by wind level",
+        "",
+        "Deterministic policy, seeded 10 s episodes; each cell is the mean +- std over seeds of "
+        "the per-seed means. Stable walking: `gustrun.evaluate.WALKING` (survives, a foot on "
+        "the ground >= 90 % of steps, >= 3 alternating steps, 0.05 m/s < mean speed <= "
+        "sqrt(0.5 g L), abs(y) <= 0.5 m).",
+        "",
+        "| Method | Wind level | Seeds | Distance in 10 s (m) | Survival | Stable walking | Speed (m/s) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for method, by_level in distance.items():
+        for level in sorted(by_level):
+            get = lambda name: other[name].get(method, {}).get(level, [])  # noqa: E731
+            lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | {len(by_level[level])} | "
+                         f"{_mean_std(by_level[level], m)} | {_mean_std(get('survival_rate'), pct)} | "
+                         f"{_mean_std(get('walking_rate'), pct)} | {_mean_std(get('speed_mps_mean'), m)} |")
+    return "\n".join(lines) + "\n"
+
+
+def table3(runs: list[RunData], threshold: float, window: int,
+           wind_level: int = TABLE3_WIND_LEVEL) -> list[Table3Row]:
+    rows = []
+    for method in methods_in_order(runs):
+        mine = [r for r in runs if r.method == method and r.wind_level == wind_level]
+        if not mine:
+            continue
+        row = Table3Row(method, len(mine))
+        for r in mine:
+            hit = episodes_to_threshold(r.returns, threshold, window)
+            if hit is not None:
+                row.reached.append(hit)
+                steps, secs = r.at_episode(hit)
+                if steps is not None:
+                    row.reached_env_steps.append(steps)
+                if secs is not None and np.isfinite(secs):
+                    row.reached_seconds.append(secs)
+            if r.returns.size:
+                mean = running_mean(r.returns, window)
+                row.best_mean.append(float(mean[window - 1:].max() if r.returns.size >= window
+                                           else mean.max()))
+            row.episodes.append(int(r.returns.size))
+            if r.iter_env_steps.size:
+                row.env_steps.append(float(r.iter_env_steps[-1]))
+            if r.iter_seconds.size and np.isfinite(r.iter_seconds[-1]):
+                row.seconds.append(float(r.iter_seconds[-1]))
+        rows.append(row)
+    return rows
+
+
+def table3_markdown(rows: list[Table3Row], threshold: float, window: int,
+                    wind_level: int = TABLE3_WIND_LEVEL) -> str:
+    lines = [
+        f"# Table 3: episodes to first reach reward {threshold:g} at wind level {wind_level}",
+        "",
+        f"Episode at which the {window}-episode running mean return first reaches {threshold:g} "
+        "(full windows only), over seeds. Paper: Zhang et al. 2024, Table 3 (one run per method).",
+        "",
+        "| Method | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper | Env steps | Training s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        if row.reached:
+            stats = (f"{row.mean:.0f}", f"{row.std:.0f}", str(min(row.reached)), str(max(row.reached)))
+        else:
+            stats = ("not reached", "-", "-", "-")
+        paper = PAPER_TABLE3.get(row.method)
+        lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {row.runs} | "
+                     f"{len(row.reached)}/{row.runs} | " + " | ".join(stats) +
+                     f" | {paper if paper is not None else 'not reached'} | "
+                     f"{_mean_std(row.reached_env_steps)} | {_mean_std(row.reached_seconds)} |")
+    lines += [
+        "",
+        "Env steps and training seconds to the threshold are those at the end of the training "
+        "iteration in which it was reached (mean +- std over the seeds that reached it).",
+        "",
+        "## Where each method got to",
+        "",
+        f"Per seed, then mean +- std over seeds: the best {window}-episode running mean return "
+        f"(full windows; over all episodes if fewer), and the budget used.",
+        "",
+        f"| Method | Seeds | Best return({window}) | Episodes | Env steps | Training s |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {row.runs} | "
+                     f"{_mean_std(row.best_mean, '{:.2f}')} | {_mean_std(row.episodes)} | "
+                     f"{_mean_std(row.env_steps)} | {_mean_std(row.seconds)} |")
+    return "\n".join(lines) + "\n"
