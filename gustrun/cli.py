@@ -135,15 +135,14 @@ def main(argv=None) -> int:
         return _fail(f"the training stack is not installed ({missing} missing): "
                      "pip install 'gustwind[train]' (the env alone needs only numpy, "
                      "gymnasium and pybullet)")
-    import logging
+    # RLlib's per-config and deprecation notices ("You are running DDPG on the new API
+    # stack!", "RLModule(config=...) has been deprecated") are not the user's business:
+    # algos.console drops the known-harmless ones (--verbose keeps them); warnings of other
+    # libraries still show.
+    if args.command in ("check", "train", "export", "evaluate"):
+        from algos.console import quiet_known_notices
 
-    # RLlib's per-config notices ("You are running DDPG on the new API stack!") are not the
-    # user's business at check / evaluate / export time; warnings of other libraries still show.
-    # (Importing ray.rllib sets its logger's level, so it is imported first.)
-    if args.command in ("check", "train", "export") and not os.environ.get("GUSTWIND_VERBOSE"):
-        import ray.rllib  # noqa: F401
-
-        logging.getLogger("ray.rllib").setLevel(logging.ERROR)
+        quiet_known_notices()
     from gustrun.schema import ExperimentError
 
     try:
