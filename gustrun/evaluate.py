@@ -217,11 +217,13 @@ def evaluate_checkpoint(
     reward: Optional[str] = None,
 ) -> EvaluationSummary:
     """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
-    from gustwind.config import MAX_WIND_LEVEL
+    from gustwind.config import check_wind_level
 
     # Input checks first: a bad path is one line, before PyBullet prints its banner.
-    if not 0 <= int(wind_level) <= MAX_WIND_LEVEL:
-        raise CheckpointError(f"--wind-level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {wind_level}")
+    try:
+        check_wind_level(wind_level, "--wind-level")
+    except ValueError as e:
+        raise CheckpointError(str(e)) from None
     if episodes < 1:
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
     if is_policy_file(path):

@@ -606,15 +606,17 @@ def _top_fields() -> str:
 
 
 def _check_semantics(exp: Experiment, err) -> None:
-    from gustwind.config import MAX_WIND_LEVEL  # pure dataclasses, no PyBullet
+    from gustwind.config import check_wind_level  # pure dataclasses, no PyBullet
 
     if not exp.name.replace("-", "").replace("_", "").replace(".", "").isalnum():
         err("name", f"use letters, digits, '-', '_' or '.', got {exp.name!r}")
     if not exp.env.wind_levels:
         err("env.wind_levels", "empty grid: give at least one Beaufort level, e.g. [3]")
     for i, level in enumerate(exp.env.wind_levels):
-        if not 0 <= level <= MAX_WIND_LEVEL:
-            err(f"env.wind_levels[{i}]", f"Beaufort level must be 0..{MAX_WIND_LEVEL}, got {level}")
+        try:
+            check_wind_level(level, "the level")
+        except ValueError as e:
+            err(f"env.wind_levels[{i}]", str(e))
     if len(set(exp.env.wind_levels)) != len(exp.env.wind_levels):
         err("env.wind_levels", f"duplicate levels in {exp.env.wind_levels}")
     if not exp.algorithms:
@@ -698,9 +700,10 @@ def _check_semantics(exp: Experiment, err) -> None:
             err("evaluation.wind_levels", f"expected a non-empty list of Beaufort levels, e.g. "
                                           f"[3, 4, 5, 6], got {levels!r}")
         for i, level in enumerate(levels):
-            if isinstance(level, bool) or not isinstance(level, int) or not 0 <= level <= MAX_WIND_LEVEL:
-                err(f"evaluation.wind_levels[{i}]",
-                    f"Beaufort level must be an integer 0..{MAX_WIND_LEVEL}, got {level!r}")
+            try:
+                check_wind_level(level, "the level")
+            except ValueError as e:
+                err(f"evaluation.wind_levels[{i}]", str(e))
         if len(set(map(str, levels))) != len(levels):
             err("evaluation.wind_levels", f"duplicate levels in {levels}")
 

@@ -431,14 +431,20 @@ def make_config(**overrides) -> EnvConfig:
     return config
 
 
-def validate_config(config: EnvConfig) -> None:
-    """Raise ValueError with the field and the fix for values the env cannot run with."""
-    level = config.wind_level
+def check_wind_level(level, name: str = "wind_level") -> int:
+    """``level`` as an int, or ValueError naming ``name`` and the valid range: the one check of
+    a wind level (the env, the experiment schema and ``gustwind evaluate`` call it)."""
     if isinstance(level, bool) or not isinstance(level, numbers.Integral):
-        raise ValueError(f"wind_level must be an integer Beaufort level 0..{MAX_WIND_LEVEL}, "
+        raise ValueError(f"{name} must be an integer Beaufort level 0..{MAX_WIND_LEVEL}, "
                          f"got {level!r}")
     if not 0 <= int(level) <= MAX_WIND_LEVEL:
-        raise ValueError(f"wind_level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
+        raise ValueError(f"{name} must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
+    return int(level)
+
+
+def validate_config(config: EnvConfig) -> None:
+    """Raise ValueError with the field and the fix for values the env cannot run with."""
+    check_wind_level(config.wind_level)
     if config.profile not in PROFILES:
         raise ValueError(f"profile must be one of {sorted(PROFILES)}, got {config.profile!r}")
     if config.reward not in REWARD_NAMES:

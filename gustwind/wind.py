@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from gustwind.config import MAX_WIND_LEVEL, WindConfig
+from gustwind.config import MAX_WIND_LEVEL, WindConfig, check_wind_level
 from gustwind.ou import OrnsteinUhlenbeck
 
 #: Paper Table 2: Beaufort level -> (mean wind speed m/s, average force on the robot N).
@@ -34,16 +34,6 @@ def beaufort_mean_speed_mps(level: int) -> float:
     if level in TABLE2:
         return TABLE2[level][0]
     return 0.836 * level ** 1.5
-
-
-def check_wind_level(level) -> int:
-    """Return ``level`` as an int, or raise ValueError naming the valid range."""
-    if isinstance(level, bool) or not isinstance(level, (int, np.integer)):
-        raise ValueError(f"wind_level must be an integer Beaufort level 0..{MAX_WIND_LEVEL}, "
-                         f"got {level!r}")
-    if not 0 <= int(level) <= MAX_WIND_LEVEL:
-        raise ValueError(f"wind_level must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
-    return int(level)
 
 
 class WindModel:
