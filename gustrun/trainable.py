@@ -14,7 +14,6 @@ metric steps (= episodes, the paper's x-axis) continue where the checkpoint left
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import os
@@ -72,19 +71,7 @@ def make_env(env_config: dict):
 
 def build_rllib_config(spec: dict):
     """The trial's full AlgorithmConfig from its resolved spec (gustrun.schema.Trial.spec).
-
-    Built once per spec and process (the driver needs it for the resource check, Tune's
-    resource request and the tracked params; the trial's process to build the algorithm);
-    each call returns its own unfrozen copy."""
-    return _rllib_config_of(json.dumps(spec, sort_keys=True)).copy(copy_frozen=False)
-
-
-@functools.lru_cache(maxsize=256)
-def _rllib_config_of(spec_json: str):
-    return _build_rllib_config(json.loads(spec_json))
-
-
-def _build_rllib_config(spec: dict):
+    (Building it takes about 0.7 ms, so the driver's few builds per trial need no cache.)"""
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config

@@ -232,7 +232,8 @@ class EpisodeConfig:
     max_joint_angle_rad: float = math.radians(60.0)
     """Terminate when any hip, knee or ankle angle is beyond +-this, rad (paper 3.1: 60 deg)."""
     joint_angle_limit_from_start: bool = False
-    """Measure that limit from the joint's start angle instead of from 0. The paper does not
+    """Measure that limit from the joint's nominal start angle (the crouch, before any reset
+    perturbation) instead of from 0. The paper does not
     say which; with MathWorks' pose the knees start at 51.7 deg, 8 deg from an absolute 60
     (docs/results/README.md section 0: every fall of the reference learner there)."""
     min_com_height_m: float = 0.1
@@ -306,9 +307,8 @@ class EnvConfig:
 
 
 #: The profile of env settings stored before ``profile`` defaulted to "mathworks" (trial
-#: specs, exported policies and gait files that name no profile were made on it).
+#: specs and exported policies that name no profile were made on it).
 LEGACY_PROFILE = "geared"
-
 
 
 def stored_env_settings(spec: dict) -> dict:

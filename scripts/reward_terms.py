@@ -30,10 +30,11 @@ def _policies(env, gait_config, rng):
         return np.clip(1.0 * (nominal - q) / max_torque, -1, 1).astype(np.float32)
 
     gait = ScriptedGait(nominal, max_torque, gait_config)
+    # run_episode calls the gait's reset() at each episode start.
     return {
-        "stand": (stand, lambda: None),
-        "gait": (gait, gait.reset),
-        "random": (lambda obs: rng.uniform(-1, 1, 10).astype(np.float32), lambda: None),
+        "stand": stand,
+        "gait": gait,
+        "random": lambda obs: rng.uniform(-1, 1, 10).astype(np.float32),
     }
 
 
@@ -55,10 +56,9 @@ def main(argv=None):
     for profile in args.profiles:
         env = GustyBipedEnv(wind_level=args.level, profile=profile, **overrides)
         rng = np.random.default_rng(0)
-        for name, (policy, reset) in _policies(env, gait_config, rng).items():
+        for name, policy in _policies(env, gait_config, rng).items():
             terms, steps, returns = {}, 0, []
             for ep in range(args.episodes):
-                reset()
                 episode = run_episode(env, policy, seed=ep)
                 steps += episode.steps
                 for key, value in episode.reward_terms.items():

@@ -63,8 +63,6 @@ from algos.settings import SettingChecker, set_provided
 from gustwind import info_keys as _info_keys
 
 _DEFAULT_WIND_KEY = _info_keys.WIND_FORCE_N
-#: The modified HER's defaults (the paper's: window 20, bonus 10; off): HERSettings' own.
-_HER_DEFAULTS = HERSettings()
 
 #: The critic layouts (algos.ddpg.ddpg_rl_module.CRITIC_LAYOUTS; named here so that the
 #: config validates without importing torch modules).
@@ -153,10 +151,10 @@ class DDPGConfig(AlgorithmConfig):
         self.num_steps_sampled_before_learning_starts = 1000
         self.store_buffer_in_checkpoints = True
         # --- modified HER (paper 2.3, Algorithm 1): algos.replay.her.HERSettings ---
-        self.her = _HER_DEFAULTS.her
-        self.her_window = _HER_DEFAULTS.her_window
-        self.her_bonus = _HER_DEFAULTS.her_bonus
-        self.fall_info_key = _HER_DEFAULTS.fall_info_key
+        self.her = HERSettings.her
+        self.her_window = HERSettings.her_window
+        self.her_bonus = HERSettings.her_bonus
+        self.fall_info_key = HERSettings.fall_info_key
         # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
         #     or independent Gaussian per step (TD3, SB3) ---
         self.exploration_noise = "ou"

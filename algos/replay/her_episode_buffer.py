@@ -34,13 +34,11 @@ from ray.rllib.utils.replay_buffers.prioritized_episode_buffer import (
 
 from algos.replay.her import HERSettings, episode_fell, her_relabel_count
 
-_DEFAULT = HERSettings()
-
 
 class _HERMixin:
-    def __init__(self, capacity: int = 10000, *, her_window: int = _DEFAULT.her_window,
-                 her_bonus: float = _DEFAULT.her_bonus,
-                 fall_info_key: str = _DEFAULT.fall_info_key, **kwargs):
+    def __init__(self, capacity: int = 10000, *, her_window: int = HERSettings.her_window,
+                 her_bonus: float = HERSettings.her_bonus,
+                 fall_info_key: str = HERSettings.fall_info_key, **kwargs):
         super().__init__(capacity, **kwargs)
         # RLlib builds these buffers from replay_buffer_config's keywords; the settings
         # (and their bounds) are HERSettings'.

@@ -58,9 +58,6 @@ from algos.replay.her import HERSettings, check_her
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
 from algos.settings import SettingChecker
 
-#: The modified HER's defaults (HERSettings' own).
-_HER = HERSettings()
-
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
 HER_BUFFER_TYPE = "algos.replay.her_episode_buffer.HEREpisodeReplayBuffer"
@@ -100,10 +97,10 @@ class SACSettings:
     grad_clip: Optional[float] = 1.0
     """Clip each optimizer's gradient global norm to this (MathWorks: 1); None = off."""
     # The modified HER (paper Algorithm 1): docs, defaults and bounds are HERSettings'.
-    her: bool = _HER.her
-    her_window: int = _HER.her_window
-    her_bonus: float = _HER.her_bonus
-    fall_info_key: str = _HER.fall_info_key
+    her: bool = HERSettings.her
+    her_window: int = HERSettings.her_window
+    her_bonus: float = HERSettings.her_bonus
+    fall_info_key: str = HERSettings.fall_info_key
 
     # --- SAC's own ---------------------------------------------------------------------------
     alpha_lr: float = 3e-4
