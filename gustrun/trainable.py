@@ -162,6 +162,21 @@ def _restore_candidates(checkpoint_dir: str) -> list[str]:
     return [first] + [c for c in siblings if c != first]
 
 
+def _newest_complete(trial_dir: str):
+    """The newest checkpoint of a trial whose state file reads, with that state; None if none."""
+    if not os.path.isdir(trial_dir):
+        return None
+    for name in sorted((d for d in os.listdir(trial_dir) if d.startswith("checkpoint_")),
+                       reverse=True):
+        path = os.path.join(trial_dir, name)
+        try:
+            with open(os.path.join(path, STATE_FILE)) as f:
+                return path, json.load(f)
+        except (OSError, ValueError):
+            continue
+    return None
+
+
 #: Ray internal-KV namespace of the budgets the driver sets for a run (one key per experiment).
 _BUDGET_KV_NAMESPACE = "gustwind_budget"
 
@@ -313,11 +328,35 @@ class GustTrial(tune.Trainable):
             "episodes": self.episodes, "falls": self.falls, "env_steps": self.env_steps,
             "non_finite": self.non_finite,
             "returns": list(self.returns), "best": self.best if math.isfinite(self.best) else None,
+            "iteration": self.iteration,
             "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
         with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
             json.dump(state, f, indent=1)
         return None
+
+    def restore(self, checkpoint_path):
+        # Tune deletes a superseded checkpoint as soon as a newer one is registered, but saves
+        # the experiment state on its own timer: a driver killed in between leaves a state that
+        # names a checkpoint no longer on disk, and Trainable.restore refuses it. Restore the
+        # newest checkpoint the trial still has instead, with its own iteration counter (the
+        # tracking callback skips the steps already logged, so nothing is logged twice).
+        result = checkpoint_path
+        checkpoint = getattr(result, "checkpoint", None)
+        if checkpoint is not None and not os.path.isdir(checkpoint.path):
+            fallback = _newest_complete(os.path.dirname(os.path.abspath(checkpoint.path)))
+            if fallback is None:
+                raise RuntimeError(
+                    f"checkpoint {checkpoint.path} is gone and its trial has no other: "
+                    "start the grid again without --resume")
+            path, state = fallback
+            print(f"gustwind: checkpoint {checkpoint.path} is gone (deleted by Tune after the "
+                  f"last experiment-state save); restoring {path}", flush=True)
+            metrics = dict(result.metrics or {})
+            metrics["training_iteration"] = int(state.get("iteration", metrics.get(
+                "training_iteration", 0)))
+            result = type(result)(checkpoint=tune.Checkpoint.from_directory(path), metrics=metrics)
+        return super().restore(result)
 
     def load_checkpoint(self, checkpoint_dir: str):
         # A driver killed while Tune deleted a superseded checkpoint can leave the one its

@@ -67,6 +67,14 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
             kill_tree(proc)
         log.close()
 
+    # Replay the race Tune leaves open: it deletes a superseded checkpoint as soon as a newer
+    # one is registered but saves the experiment state on its own timer, so the state can
+    # name a checkpoint that is gone while a newer one is on disk. Renaming the newest
+    # checkpoint one index up makes that so here (the trial must restore the renamed one).
+    newest = sorted(_checkpoints(tmp_path))[-1]
+    index = int(newest.name.split("_")[1])
+    newest.rename(newest.with_name(f"checkpoint_{index + 1:06d}"))
+
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     _, before = _episode_steps(client, "resume")
     logged_before = len(before["episode/return"])
@@ -75,6 +83,7 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
     out = gustwind("train", "resume.yaml", "--local", "--resume", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "(resuming)" in out.stdout
+    assert "is gone (deleted by Tune" in out.stdout + out.stderr
     # Tune restored the trial from a checkpoint: its first iteration after resume is not 1
     first = next(ln for ln in out.stdout.splitlines() if ln.startswith("[ddpg-A_wind3_seed0] iter"))
     assert int(first.split("iter")[1].split()[0]) >= 2, first
