@@ -23,6 +23,12 @@ TRAIN_ENV_STEPS = "train/env_steps"
 TRAIN_FALLS = "train/falls"
 TRAIN_NON_FINITE_EPISODES = "train/non_finite_episodes"
 TRAIN_ITERATION = "train/iteration"
+#: Off-policy learners: gradient updates per env step since learning started (the
+#: update-to-data ratio that ran) and, with async sampling, how many updates behind the
+#: learner the sampling policy was (mean and max over the iteration's fragments).
+TRAIN_UPDATES_PER_ENV_STEP = "train/updates_per_env_step"
+TRAIN_POLICY_LAG_MEAN = "train/policy_lag_updates_mean"
+TRAIN_POLICY_LAG_MAX = "train/policy_lag_updates_max"
 TIME_ITERATION_S = "time/iteration_s"
 TIME_TOTAL_S = "time/total_s"
 ENV_DISTANCE_M = "env/distance_m"

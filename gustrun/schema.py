@@ -726,13 +726,15 @@ def check_component_settings(exp: Experiment, err=None) -> None:
 
     seen = set()
     for m in exp.methods():
-        key = (m.algorithm, repr(sorted(m.settings.items())))
+        key = (m.algorithm, repr(sorted(m.settings.items())), m.env_runners.num_env_runners)
         if key in seen:
             continue
         seen.add(key)
         try:
-            # validate(): the same checks train runs, before anything starts.
-            build_algorithm_config(m.algorithm, m.settings).validate()
+            # validate(): the same checks train runs, before anything starts (with the
+            # method's env-runner count, which async_sampling needs).
+            build_algorithm_config(m.algorithm, m.settings).env_runners(
+                num_env_runners=m.env_runners.num_env_runners).validate()
         except (ValueError, TypeError) as e:
             for msg in str(e).splitlines():
                 if msg.startswith("algorithm.settings: "):

@@ -24,6 +24,8 @@ from typing import Any
 from ray import tune
 
 from algos import metrics as M
+from algos.off_policy import (OFF_POLICY_RESULTS, POLICY_LAG_MAX, POLICY_LAG_MEAN,
+                              UPDATES_PER_ENV_STEP)
 from gustwind.config import stored_env_settings
 from gustrun import metric_names as N
 from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec
@@ -298,6 +300,13 @@ class GustTrial(tune.Trainable):
         her = _finite(result.get(M.HER_RELABELED_TRANSITIONS))
         if her is not None:
             tracked[N.HER_RELABELED] = her
+        off_policy = result.get(OFF_POLICY_RESULTS, {}) or {}
+        for key, name in ((UPDATES_PER_ENV_STEP, N.TRAIN_UPDATES_PER_ENV_STEP),
+                          (POLICY_LAG_MEAN, N.TRAIN_POLICY_LAG_MEAN),
+                          (POLICY_LAG_MAX, N.TRAIN_POLICY_LAG_MAX)):
+            v = _finite(off_policy.get(key))
+            if v is not None:
+                tracked[name] = v
         for key, value in (result.get("learners", {}).get("default_policy", {}) or {}).items():
             if isinstance(key, str) and "loss" in key:
                 v = _finite(value)

@@ -53,7 +53,7 @@ from algos.ddpg.exploration import (
     set_uniform_actions,
 )
 from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import flat_replay_training_step, sampled_lifetime
+from algos.off_policy import check_async_sampling, flat_replay_training_step, sampled_lifetime
 from algos.replay.her import HERSettings, check_her
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 from algos.settings import SettingChecker, set_provided
@@ -76,7 +76,7 @@ _BOUNDS = (
                 "critic_weight_decay", "target_policy_noise", "target_noise_clip",
                 "gaussian_sigma", "ou_sigma", "ae_alpha", "ae_force_threshold_n")),
     ("positive_int", ("replay_buffer_capacity", "policy_delay")),
-    ("boolean", ("twin_q", "random_warmup", "store_buffer_in_checkpoints",
+    ("boolean", ("twin_q", "random_warmup", "async_sampling", "store_buffer_in_checkpoints",
                  "adaptive_exploration")),
     ("hiddens", ("actor_hiddens", "critic_hiddens")),
     ("grad_clip", ("grad_clip",)),
@@ -140,6 +140,7 @@ class DDPGConfig(AlgorithmConfig):
         self.lr = None  # unused: actor_lr / critic_lr
         self.train_batch_size_per_learner = 256
         self.updates_per_step = 1.0
+        self.async_sampling = False
         # --- TD3's changes to DDPG (Fujimoto et al. 2018), off by default (the paper's DDPG) ---
         self.twin_q = False
         self.critic_layout = "two_stream"
@@ -186,6 +187,7 @@ class DDPGConfig(AlgorithmConfig):
         critic_weight_decay: Optional[float] = NotProvided,
         tau: Optional[float] = NotProvided,
         updates_per_step: Optional[float] = NotProvided,
+        async_sampling: Optional[bool] = NotProvided,
         twin_q: Optional[bool] = NotProvided,
         critic_layout: Optional[str] = NotProvided,
         target_policy_noise: Optional[float] = NotProvided,
@@ -222,6 +224,11 @@ class DDPGConfig(AlgorithmConfig):
             critic_weight_decay: L2 weight decay of the critic.
             tau: Soft target update rate, target <- tau online + (1 - tau) target.
             updates_per_step: Gradient updates per sampled env step (training intensity).
+            async_sampling: The remote env runners sample their next fragment while the
+                learner updates on the last one (one trial on two cores; needs
+                num_env_runners >= 1). The update-to-data ratio stays updates_per_step;
+                a fragment's policy is at most one training step's updates old
+                (algos.off_policy; the lag is logged).
             twin_q: Two critics, targets from their minimum (TD3's clipped double Q).
             critic_layout: "two_stream" (the paper's Figure 5 and MathWorks': obs through
                 the hidden layers, the action through one layer, added before the last
@@ -263,6 +270,7 @@ class DDPGConfig(AlgorithmConfig):
             critic_weight_decay=critic_weight_decay,
             tau=tau,
             updates_per_step=updates_per_step,
+            async_sampling=async_sampling,
             twin_q=twin_q,
             critic_layout=critic_layout,
             target_policy_noise=target_policy_noise,
@@ -314,6 +322,8 @@ class DDPGConfig(AlgorithmConfig):
         if (self.num_learners or 0) > 1:
             _check.fail("num_learners", self.num_learners, "0 (local learner) or 1")
         _check.done()
+        if self.async_sampling and not self.in_evaluation:
+            check_async_sampling(self.num_env_runners)
         if self.is_multi_agent:
             raise ValueError("multi_agent: DDPG here is single-agent; remove the multi_agent() settings")
 
@@ -412,7 +422,8 @@ class DDPG(Algorithm):
         if cfg.random_warmup:
             self._set_random_warmup(sampled_lifetime(self))
         flat_replay_training_step(self, self.replay_buffer, updates_per_step=cfg.updates_per_step,
-                                  batch_size=cfg.train_batch_size_per_learner)
+                                  batch_size=cfg.train_batch_size_per_learner,
+                                  async_sampling=bool(cfg.async_sampling))
         self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled, window=1)
 
     # --- checkpoints: optionally include the replay buffer ----------------------------

@@ -53,7 +53,7 @@ import numpy as np
 from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import flat_replay_training_step
+from algos.off_policy import check_async_sampling, flat_replay_training_step
 from algos.replay.her import HERSettings, check_her
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
 from algos.settings import SettingChecker
@@ -126,6 +126,9 @@ class SACSettings:
     flat_replay: bool = True
     """Replay from DDPG's flat numpy buffer (algos.replay.HERTransitionReplayBuffer, with the
     same HER rule) and hand the learner ready batches; false = RLlib's episode buffers."""
+    async_sampling: bool = False
+    """The remote env runners sample the next fragment while the learner updates (DDPG's
+    setting, algos.off_policy); needs flat_replay and env_runners.num_env_runners >= 1."""
 
     def __post_init__(self):
         check = SettingChecker("SAC")
@@ -154,6 +157,10 @@ class SACSettings:
         check.positive("updates_per_step", self.updates_per_step)
         check.positive_int("rollout_fragment_length", self.rollout_fragment_length)
         check.one_of("critic_layout", self.critic_layout, CRITIC_LAYOUTS)
+        check.boolean("async_sampling", self.async_sampling)
+        if self.async_sampling and not self.flat_replay:
+            check.fail("async_sampling", self.async_sampling,
+                       "false with flat_replay: false (the async loop is the flat buffer's)")
         check.done()
 
 
@@ -173,6 +180,8 @@ class GustSACConfig(SACConfig):
         self.updates_per_step = None
         #: Replay from the flat numpy buffer (GustSAC.training_step's own loop).
         self.flat_replay = False
+        #: With flat_replay: sample on the remote runners while the learner updates.
+        self.async_sampling = False
         #: The flat buffer's HER settings (HERSettings.as_dict(); a dict survives Tune's
         #: to_dict() round trip of the config).
         self.flat_replay_her = {}
@@ -194,6 +203,8 @@ class GustSACConfig(SACConfig):
         return RLModuleSpec(module_class=DefaultSACTorchRLModule, catalog_class=GustSACCatalog)
 
     def validate(self) -> None:
+        if self.async_sampling and not self.in_evaluation:
+            check_async_sampling(self.num_env_runners)
         if self.updates_per_step is not None and not self.in_evaluation:
             samplers = max(self.num_env_runners, 1)
             self.training_intensity = (
@@ -279,7 +290,8 @@ class GustSAC(SAC):
         cfg = self.config
         flat_replay_training_step(self, self._flat_buffer,
                                   updates_per_step=float(cfg.updates_per_step or 1.0),
-                                  batch_size=int(cfg.total_train_batch_size))
+                                  batch_size=int(cfg.total_train_batch_size),
+                                  async_sampling=bool(cfg.async_sampling))
 
 
 def her_buffer_type(prioritized: bool = False) -> str:
@@ -355,6 +367,7 @@ def make_config(**settings) -> GustSACConfig:
     )
     config.updates_per_step = float(s.updates_per_step)
     config.flat_replay = bool(s.flat_replay)
+    config.async_sampling = bool(s.async_sampling)
     config.flat_replay_her = HERSettings.of(s).as_dict()
     config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
     # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the

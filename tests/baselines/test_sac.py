@@ -172,6 +172,32 @@ def test_sac_with_her_trains_and_counts_relabels(ray_local, flat_replay):
 
 
 @pytest.mark.slow
+def test_sac_async_sampling_keeps_the_update_ratio_and_bounds_the_lag(ray_local):
+    config = _tiny(
+        make_config(
+            her=True, actor_hiddens=[16], critic_hiddens=[16], train_batch_size=32,
+            num_steps_sampled_before_learning_starts=50, replay_buffer_capacity=2000,
+            updates_per_step=0.5, rollout_fragment_length=25, async_sampling=True,
+        )
+    ).env_runners(num_env_runners=1, num_cpus_per_env_runner=0)
+    algo = config.build_algo()
+    try:
+        for _ in range(3):
+            result = algo.train()
+        updates = result["learners"]["__all_modules__"]["num_updates_lifetime"]
+        lag = result["off_policy"]
+        # 25-step fragments: the one that reaches 50 steps is the first to earn updates
+        credited = result["env_runners"]["num_env_steps_sampled_lifetime"] - 25
+        assert lag["env_steps_credited_lifetime"] == credited
+        assert abs(updates - 0.5 * credited) <= 1, (updates, credited)
+        assert lag["updates_per_env_step"] == pytest.approx(updates / credited)
+        assert 0 < lag["policy_lag_updates_max"] <= 13, lag  # one 25-step fragment's updates
+        assert result[HER_RELABELED_TRANSITIONS] > 0
+    finally:
+        algo.stop()
+
+
+@pytest.mark.slow
 def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
     from ray import tune
 

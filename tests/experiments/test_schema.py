@@ -225,6 +225,17 @@ def test_check_runs_the_algorithm_validation_train_would(tmp_path, settings, wor
         load_experiment(write(tmp_path, text, name="bad.yaml"))
 
 
+def test_async_sampling_is_checked_against_the_methods_env_runners(tmp_path):
+    text = ("algorithms:\n  - name: ddpg\n    settings: {async_sampling: true}\n"
+            "budget: {env_steps: 100}\n")
+    with pytest.raises(ExperimentError, match=r"algorithms\[0\].settings: async_sampling needs at "
+                                              r"least one remote env runner.*num_env_runners: 1"):
+        load_experiment(write(tmp_path, text, name="bad.yaml"))
+    ok = text + "env_runners: {num_env_runners: 1}\n"
+    exp = load_experiment(write(tmp_path, ok, name="ok.yaml"))
+    assert exp.algorithms[0].settings["async_sampling"] is True
+
+
 def test_numbers_in_e_notation_are_numbers_duplicates_and_empty_files_are_errors(tmp_path):
     text = "algorithms:\n  - name: ddpg\n    settings: {actor_lr: 1e-3, replay_buffer_capacity: 100000}\nbudget: {env_steps: 100}\n"
     exp = load_experiment(write(tmp_path, text, name="ok.yaml"))

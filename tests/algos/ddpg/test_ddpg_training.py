@@ -127,3 +127,36 @@ def test_a_misspelled_info_key_fails_at_build_naming_the_keys_the_env_emits(ray_
               .environment("gustwind_keys_biped", env_config={"wind_level": 0})
               .env_runners(num_env_runners=0))
     config.build_algo().stop()  # the right keys build
+
+
+@pytest.mark.slow
+def test_async_sampling_learns_pendulum_with_the_same_update_ratio(ray_local):
+    # One remote env runner samples its next fragment while the learner updates on the last:
+    # it must still learn, run updates_per_step updates per env step, and sample with a policy
+    # at most one training step's updates (one fragment's, here 64) behind the learner.
+    config = _pendulum(seed=0, async_sampling=True).env_runners(
+        num_env_runners=1, num_cpus_per_env_runner=0, create_env_on_local_worker=True)
+    algo = config.build_algo()
+    try:
+        before = _eval_return(algo)
+        steps, lag_max = 0, 0.0
+        while steps < 6000:
+            result = algo.train()
+            steps = result["env_runners"]["num_env_steps_sampled_lifetime"]
+            lag_max = max(lag_max, result["off_policy"].get("policy_lag_updates_max", 0.0))
+        after = _eval_return(algo)
+        updates = result["learners"]["__all_modules__"]["num_updates_lifetime"]
+    finally:
+        algo.stop()
+    assert after > before + 400, (before, after)
+    assert after > -700, (before, after)
+    credited = result["off_policy"]["env_steps_credited_lifetime"]
+    assert 500 - 64 < steps - credited <= 500  # all but the warm-up (to a 64-step fragment)
+    assert abs(updates - credited) <= 1, (updates, credited)
+    assert result["off_policy"]["updates_per_env_step"] == pytest.approx(updates / credited)
+    assert 0 < lag_max <= 64, lag_max  # it did overlap, and the lag stayed bounded
+
+
+def test_async_sampling_without_a_remote_runner_is_a_one_line_error():
+    with pytest.raises(ValueError, match="async_sampling needs at least one remote env runner"):
+        _pendulum(seed=0, async_sampling=True).validate()
