@@ -40,18 +40,34 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "kp_nm_per_rad": (0.3, 5.0),
 }
 NAMES = tuple(BOUNDS)
+#: The actuator torque scale BOUNDS' stiffness range was set for (geared: 0.45 N m stall).
+BOUNDS_TORQUE_NM = 0.45
 
 
-def to_config(unit: np.ndarray, control_period_s: float = 0.025) -> GaitConfig:
+def bounds_for(max_torque_nm: float) -> dict[str, tuple[float, float]]:
+    """BOUNDS with the PD stiffness range scaled to the actuator's torque scale: the same
+    stiffness as a share of the torque an action of 1 gives. On `mathworks` (3 N m, and 1 N m
+    per rad/s of joint damping) geared's 0.3-5 N m/rad would make a joint settle on its
+    target with a time constant of 0.2-3 s, slower than any step; scaled, 2-33 N m/rad
+    (0.03-0.5 s)."""
+    scale = float(max_torque_nm) / BOUNDS_TORQUE_NM
+    out = dict(BOUNDS)
+    lo, hi = BOUNDS["kp_nm_per_rad"]
+    out["kp_nm_per_rad"] = (lo * scale, hi * scale)
+    return out
+
+
+def to_config(unit: np.ndarray, control_period_s: float = 0.025,
+              bounds: dict[str, tuple[float, float]] = BOUNDS) -> GaitConfig:
     """GaitConfig from [0, 1]-scaled coordinates (clipped into the box)."""
     u = np.clip(np.asarray(unit, dtype=float), 0.0, 1.0)
-    values = {name: lo + float(x) * (hi - lo) for (name, (lo, hi)), x in zip(BOUNDS.items(), u)}
+    values = {name: lo + float(x) * (hi - lo) for (name, (lo, hi)), x in zip(bounds.items(), u)}
     return GaitConfig(control_period_s=control_period_s, **values)
 
 
-def to_unit(config: GaitConfig) -> np.ndarray:
+def to_unit(config: GaitConfig, bounds: dict[str, tuple[float, float]] = BOUNDS) -> np.ndarray:
     """The [0, 1]-scaled coordinates of ``config``'s searched fields."""
-    return np.array([(getattr(config, n) - lo) / (hi - lo) for n, (lo, hi) in BOUNDS.items()])
+    return np.array([(getattr(config, n) - lo) / (hi - lo) for n, (lo, hi) in bounds.items()])
 
 
 def make_gait(env, config: GaitConfig) -> ScriptedGait:
@@ -76,16 +92,23 @@ def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: i
 
     env = GustyBipedEnv(wind_level=wind_level, **env_kwargs)
     period = env.control_period_s
+    bounds = bounds_for(env.config.actuator.max_torque_nm)
+    if start == GaitConfig():  # the default start's stiffness, at this actuator's scale
+        lo, hi = BOUNDS["kp_nm_per_rad"]
+        share = (start.kp_nm_per_rad - lo) / (hi - lo)
+        lo, hi = bounds["kp_nm_per_rad"]
+        start = dataclasses.replace(start, kp_nm_per_rad=lo + share * (hi - lo))
     seeds = list(range(episodes))
     es = cma.CMAEvolutionStrategy(
-        np.clip(to_unit(start), 0.0, 1.0), sigma0,
+        np.clip(to_unit(start, bounds), 0.0, 1.0), sigma0,
         {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed + 1, "verbose": -9},
     )
     best_x, best_f, t0 = None, -np.inf, time.perf_counter()
     try:
         for gen in range(generations):
             xs = es.ask()
-            fs = [float(np.mean(episode_returns(to_config(x, period), env, seeds))) for x in xs]
+            fs = [float(np.mean(episode_returns(to_config(x, period, bounds), env, seeds)))
+                  for x in xs]
             es.tell(xs, [-f for f in fs])
             i = int(np.argmax(fs))
             if fs[i] > best_f:
@@ -94,12 +117,13 @@ def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: i
                 f"{np.mean(fs):8.2f}  best so far {best_f:8.2f}  ({time.perf_counter() - t0:.0f} s)")
     finally:
         env.close()
-    config = to_config(best_x, period)
+    config = to_config(best_x, period, bounds)
     return {
         "gait": {n: getattr(config, n) for n in NAMES},
         "env": {"wind_level": wind_level, **env_kwargs},
         "optimiser": {"method": "CMA-ES (cma)", "episodes": episodes, "generations": generations,
                       "popsize": popsize, "sigma0": sigma0, "seed": seed,
+                      "bounds": {n: list(b) for n, b in bounds.items()},
                       "objective": "mean return over seeds 0..episodes-1",
                       "best_objective": best_f,
                       "seconds": round(time.perf_counter() - t0, 1)},

@@ -19,6 +19,19 @@ def test_unit_coordinates_round_trip_and_clip_into_the_box():
     assert all(getattr(low, n) == lo for n, (lo, _) in gaits.BOUNDS.items())
 
 
+def test_the_stiffness_range_follows_the_actuators_torque_scale():
+    geared = gaits.bounds_for(0.45)
+    assert geared == gaits.BOUNDS
+    mathworks = gaits.bounds_for(3.0)
+    lo, hi = mathworks["kp_nm_per_rad"]
+    assert (lo, hi) == pytest.approx((0.3 * 3.0 / 0.45, 5.0 * 3.0 / 0.45))
+    assert {n: b for n, b in mathworks.items() if n != "kp_nm_per_rad"} == {
+        n: b for n, b in gaits.BOUNDS.items() if n != "kp_nm_per_rad"}
+    config = GaitConfig(kp_nm_per_rad=20.0)
+    back = gaits.to_config(gaits.to_unit(config, mathworks), bounds=mathworks)
+    assert back.kp_nm_per_rad == pytest.approx(20.0)
+
+
 def test_optimise_writes_a_file_that_replay_reproduces(tmp_path):
     out = tmp_path / "gait.json"
     done = subprocess.run(
@@ -28,6 +41,8 @@ def test_optimise_writes_a_file_that_replay_reproduces(tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads(out.read_text())
     assert set(data["gait"]) == set(gaits.NAMES) and data["env"]["profile"] == "mathworks"
+    lo, hi = data["optimiser"]["bounds"]["kp_nm_per_rad"]
+    assert lo <= data["gait"]["kp_nm_per_rad"] <= hi and hi == pytest.approx(5.0 * 3.0 / 0.45)
     # The objective is the mean return over seeds 0..episodes-1: replaying seed 0 gives it.
     config, env_kwargs = gaits.load(str(out))
     from gustwind.env import GustyBipedEnv
