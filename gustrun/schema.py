@@ -63,6 +63,10 @@ class EnvSpec:
     """The env's reward (paper 2.5); a DDPG variant or an algorithm's `reward` overrides it."""
     settings: dict[str, Any] = field(default_factory=dict)
     """Overrides of gustwind.config fields by name (e.g. max_torque_nm: 0.45), SI units."""
+    wind_curriculum: Optional[list] = None
+    """Training wind that grows: [[env_steps, level], ...], e.g. [[0, 3], [50000, 4],
+    [100000, 6]]; from a trial's env step N on, its new training episodes blow at the level
+    of the last stage at or before N. Starts at 0 with env.wind_levels' one level."""
 
 
 @dataclass
@@ -282,7 +286,9 @@ class Trial:
             # The profile is always recorded, so the run still means the same robot if
             # the default changes (stored_env_settings).
             "env": {"reward": self.method.reward,
-                    "settings": {"profile": _default_profile(), **e.env.settings}},
+                    "settings": {"profile": _default_profile(), **e.env.settings},
+                    **({"wind_curriculum": [list(s) for s in e.env.wind_curriculum]}
+                       if e.env.wind_curriculum else {})},
             "algorithm_settings": dict(self.method.settings),
             "budget": dataclasses.asdict(e.budget),
             "env_runners": dataclasses.asdict(self.method.env_runners),
@@ -605,6 +611,45 @@ def _top_fields() -> str:
     return ", ".join(f.name for f in dataclasses.fields(Experiment) if f.name != "path")
 
 
+def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
+    stages = exp.env.wind_curriculum
+    where = "env.wind_curriculum"
+    example = "e.g. [[0, 3], [50000, 4], [100000, 6]]"
+    if not stages:
+        err(where, f"give at least one [env_steps, level] stage, {example}, or leave it out")
+        return
+    last = -1
+    for i, stage in enumerate(stages):
+        if (not isinstance(stage, (list, tuple)) or len(stage) != 2
+                or not all(isinstance(v, int) and not isinstance(v, bool) for v in stage)):
+            err(f"{where}[{i}]", f"expected [env_steps, level] (two integers), got {stage!r}")
+            return
+        steps, level = stage
+        try:
+            check_wind_level(level, "the level")
+        except ValueError as e:
+            err(f"{where}[{i}]", str(e))
+        if steps <= last:
+            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
+        last = steps
+    if stages[0][0] != 0:
+        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+    if list(exp.env.wind_levels) != [stages[0][1]]:
+        err("env.wind_levels", f"with a wind_curriculum, the one level it starts at: "
+                               f"[{stages[0][1]}], got {exp.env.wind_levels}")
+
+
+def curriculum_level(stages, env_steps: int):
+    """The curriculum's level at ``env_steps`` (None without a curriculum)."""
+    if not stages:
+        return None
+    level = stages[0][1]
+    for steps, stage_level in stages:
+        if env_steps >= steps:
+            level = stage_level
+    return int(level)
+
+
 def _check_semantics(exp: Experiment, err) -> None:
     from gustwind.config import check_wind_level  # pure dataclasses, no PyBullet
 
@@ -619,6 +664,8 @@ def _check_semantics(exp: Experiment, err) -> None:
             err(f"env.wind_levels[{i}]", str(e))
     if len(set(exp.env.wind_levels)) != len(exp.env.wind_levels):
         err("env.wind_levels", f"duplicate levels in {exp.env.wind_levels}")
+    if exp.env.wind_curriculum is not None:
+        _check_curriculum(exp, err, check_wind_level)
     if not exp.algorithms:
         err("algorithms", "empty grid: give at least one algorithm, e.g. [{name: ddpg}]")
     if not exp.seeds:

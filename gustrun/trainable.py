@@ -28,7 +28,7 @@ from algos.off_policy import (OFF_POLICY_RESULTS, POLICY_LAG_MAX, POLICY_LAG_MEA
                               UPDATES_PER_ENV_STEP)
 from gustwind.config import stored_env_settings
 from gustrun import metric_names as N
-from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec
+from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec, curriculum_level
 from algos.episode_metrics import (
     EPISODE_FACTS,
     FACT_LENGTH,
@@ -238,6 +238,24 @@ class GustTrial(tune.Trainable):
         self.started = time.time()
 
     # ------------------------------------------------------------------ training --
+    def _follow_curriculum(self):
+        """Set the env runners' training wind to the curriculum's level at this trial's env
+        steps (counted across checkpoints); the level, or None without a curriculum."""
+        level = curriculum_level(self.spec["env"].get("wind_curriculum"), self.env_steps)
+        if level is None or level == getattr(self, "_wind_level_now", None):
+            return level
+
+        def set_level(runner, level=level):
+            env = getattr(runner, "env", None)
+            if env is not None:  # a driver-side runner without an env samples nothing
+                env.unwrapped.call("set_wind_level", level)  # every sub-env
+
+        self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
+        self._wind_level_now = level
+        print(f"gustwind: {self.spec['trial']}: training wind now level {level} "
+              f"(from env step {self.env_steps})", flush=True)
+        return level
+
     def _budget(self) -> dict:
         """The budget: the experiment file's of this run (set by the driver, so that a
         --resume with a larger budget continues finished trials), else the trial's own."""
@@ -262,6 +280,7 @@ class GustTrial(tune.Trainable):
                     "env_steps_total": self.env_steps, "first_episode": self.episodes + 1,
                     "tracked": {}, "per_episode": {}, "done": True,
                     "should_checkpoint": False}
+        level = self._follow_curriculum()
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}
         facts = _facts(runners.get(EPISODE_FACTS))
@@ -313,6 +332,8 @@ class GustTrial(tune.Trainable):
                 if v is not None:
                     tracked[N.LOSS_PREFIX + key] = v
         tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
+        if level is not None:
+            tracked[N.TRAIN_WIND_LEVEL] = level
 
         done = self._budget_met(budget)
         improved = self.spec["checkpoint"].get("best", True) and self.returns and mean_100 > self.best

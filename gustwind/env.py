@@ -50,7 +50,7 @@ from gymnasium.envs.registration import EnvSpec
 from gustwind import ENV_ID
 from gustwind import info_keys as K
 from gustwind.actuator import Actuators
-from gustwind.config import EnvConfig, make_config
+from gustwind.config import EnvConfig, check_wind_level, make_config
 from gustwind.gait import GaitTracker
 from gustwind.urdf import FOOT_LINK_NAMES, JOINT_NAMES, LINK_NAMES, write_urdf
 from gustwind.wind import WindModel
@@ -140,6 +140,7 @@ class GustyBipedEnv(gym.Env):
         self._client = -1
         self._connect()
         self._wind = None
+        self._episode_wind_level = self.wind_level
 
     # ------------------------------------------------------------------ physics set-up --
     def _connect(self) -> None:
@@ -241,6 +242,12 @@ class GustyBipedEnv(gym.Env):
         return lowest
 
     # ------------------------------------------------------------------ gymnasium API --
+    def set_wind_level(self, level: int) -> None:
+        """Blow at Beaufort ``level`` from the next reset on (a wind curriculum; the episode
+        under way keeps its wind)."""
+        check_wind_level(level, "set_wind_level")
+        self.wind_level = int(level)
+
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         cid, cfg, rng = self._client, self.config, self.np_random
@@ -276,6 +283,7 @@ class GustyBipedEnv(gym.Env):
         p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
                                     physicsClientId=cid)
+        self._episode_wind_level = self.wind_level
         self._wind = WindModel(cfg.wind, self.wind_level, rng)
         self._wind.reset()
         self._step = 0
@@ -457,7 +465,7 @@ class GustyBipedEnv(gym.Env):
             K.WIND_FORCE_VEC_N: self._wind.force_vec_n.copy(),
             K.WIND_SPEED_MPS: float(self._wind.speed_mps),
             K.WIND_DIRECTION_RAD: float(self._wind.direction_rad),
-            K.WIND_LEVEL: self.wind_level,
+            K.WIND_LEVEL: self._episode_wind_level,
             K.DISTANCE_M: distance,
             K.LATERAL_DEVIATION_M: float(self._pos[1]),
             K.FORWARD_SPEED_MPS: float(self._vel[0]),

@@ -1,0 +1,94 @@
+"""env.wind_curriculum: the training wind grows with a trial's env steps (issue 13 item 4)."""
+import re
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gw_exp_helpers import gustwind
+from gustrun.schema import ExperimentError, curriculum_level, load_experiment
+from gustwind import info_keys as K
+from gustwind.env import GustyBipedEnv
+
+BASE = """
+name: curriculum
+env: {{wind_levels: {levels}, wind_curriculum: {stages}}}
+algorithms:
+  - name: ddpg
+    variants: [D]
+    settings: {{actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}}
+seeds: [0]
+budget: {{env_steps: 400, iteration_env_steps: 100}}
+checkpoint: {{every_iterations: 2}}
+evaluation: {{episodes: 0, video: false}}
+resources: {{local_num_cpus: 1}}
+"""
+
+
+def _load(tmp_path, levels="[3]", stages="[[0, 3], [200, 5]]"):
+    path = tmp_path / "c.yaml"
+    path.write_text(BASE.format(levels=levels, stages=stages))
+    return load_experiment(str(path))
+
+
+def test_the_level_is_the_last_stage_reached():
+    stages = [[0, 3], [100, 4], [250, 6]]
+    assert [curriculum_level(stages, n) for n in (0, 99, 100, 249, 250, 10**6)] == [3, 3, 4, 4, 6, 6]
+    assert curriculum_level(None, 500) is None
+
+
+@pytest.mark.parametrize("levels, stages, words", [
+    ("[3]", "[[10, 3], [200, 5]]", "env.wind_curriculum[0]: the first stage starts at 0"),
+    ("[3]", "[[0, 3], [200, 5], [200, 6]]", "env.wind_curriculum[2]: env_steps must grow"),
+    ("[3]", "[[0, 3], [200, 13]]", "env.wind_curriculum[1]: the level must be a Beaufort level 0..12"),
+    ("[3]", "[[0, 3], [200]]", "env.wind_curriculum[1]: expected [env_steps, level]"),
+    ("[3]", "[]", "env.wind_curriculum: give at least one"),
+    ("[3, 4]", "[[0, 3], [200, 5]]", "env.wind_levels: with a wind_curriculum, the one level it starts at: [3]"),
+])
+def test_a_bad_curriculum_is_a_one_line_error(tmp_path, levels, stages, words):
+    with pytest.raises(ExperimentError, match=re.escape(words)):
+        _load(tmp_path, levels, stages)
+
+
+def test_the_trial_spec_carries_the_curriculum(tmp_path):
+    (trial,) = _load(tmp_path).trials()
+    spec = trial.spec()
+    assert spec["env"]["wind_curriculum"] == [[0, 3], [200, 5]]
+    assert spec["wind_level"] == 3
+
+
+def test_the_env_takes_a_new_level_at_the_next_reset():
+    env = GustyBipedEnv(wind_level=3)
+    try:
+        _, info = env.reset(seed=0)
+        env.set_wind_level(6)
+        *_, info = env.step(env.action_space.sample() * 0)
+        assert info[K.WIND_LEVEL] == 3  # the episode under way keeps its wind
+        _, info = env.reset(seed=0)
+        assert info[K.WIND_LEVEL] == 6
+        with pytest.raises(ValueError, match="set_wind_level must be a Beaufort level"):
+            env.set_wind_level(13)
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_a_trial_follows_its_curriculum(tmp_path):
+    (tmp_path / "c.yaml").write_text(BASE.format(levels="[3]", stages="[[0, 3], [200, 5]]"))
+    out = gustwind("train", "c.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    logged = out.stdout + out.stderr
+    assert "training wind now level 3 (from env step 0)" in logged
+    assert re.search(r"training wind now level 5 \(from env step 2\d\d\)", logged)
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("curriculum")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    history = client.get_metric_history(run.info.run_id, "train/wind_level")
+    levels = [m.value for m in sorted(history, key=lambda m: m.step)]
+    assert levels[0] == 3 and levels[-1] == 5 and sorted(levels) == levels
+    # and the episodes felt it: the wind force goes as the square of the wind speed (level 5
+    # blows at about twice level 3's speed)
+    force = [m.value for m in sorted(client.get_metric_history(run.info.run_id, "env/wind_force_n"),
+                                     key=lambda m: m.step)]
+    assert force[-1] > 2 * force[0], force
