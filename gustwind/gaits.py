@@ -38,6 +38,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "lateral_speed_gain": (-0.5, 1.0),
     "torso_lean_rad": (-0.1, 0.3),
     "kp_nm_per_rad": (0.3, 5.0),
+    "stride_speed_gain": (-0.3, 0.6),
 }
 NAMES = tuple(BOUNDS)
 #: The actuator torque scale BOUNDS' stiffness range was set for (geared: 0.45 N m stall).
@@ -169,6 +170,8 @@ def main(argv=None) -> int:
     o.add_argument("--generations", type=int, default=30)
     o.add_argument("--popsize", type=int, default=10)
     o.add_argument("--sigma0", type=float, default=0.25)
+    o.add_argument("--start", metavar="FILE",
+                   help="start from this gait file's parameters (e.g. a shorter run's best)")
     o.add_argument("--seed", type=int, default=0)
     o.add_argument("--set", action="append", metavar="NAME=VALUE", help="env setting, repeatable")
     o.add_argument("--out", required=True, help="where to write the gait file (.json)")
@@ -187,7 +190,14 @@ def main(argv=None) -> int:
         except ValueError as e:
             print(f"gaits optimise: {e}", file=sys.stderr)
             return 2
-        result = optimise(env_kwargs=env_kwargs, wind_level=args.wind_level,
+        start = GaitConfig()
+        if args.start:
+            try:
+                start, _ = load(args.start)
+            except (OSError, ValueError) as e:
+                print(f"gaits optimise: --start: {e}", file=sys.stderr)
+                return 2
+        result = optimise(env_kwargs=env_kwargs, wind_level=args.wind_level, start=start,
                           episodes=args.episodes, generations=args.generations,
                           popsize=args.popsize, sigma0=args.sigma0, seed=args.seed,
                           log=lambda line: print(line, flush=True))

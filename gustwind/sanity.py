@@ -41,6 +41,9 @@ class GaitConfig:
     torso_lean_rad: float = 0.0
     """Both hips flexed (and ankles the opposite way) by this, rad: leans the torso forward
     over the feet, which a faster gait needs."""
+    stride_speed_gain: float = 0.0
+    """Stride added per m/s of torso forward speed, rad/(m/s): a faster torso gets longer
+    steps, the swing foot placed further ahead to catch it (Raibert's foot placement)."""
     kp_nm_per_rad: float = 1.5
     """Joint PD stiffness, N m/rad."""
     kd_nms_per_rad: float = 0.0
@@ -62,8 +65,8 @@ class ScriptedGait:
     def reset(self) -> None:
         self.t = 0.0
 
-    def targets(self, t: float) -> np.ndarray:
-        """Joint angle targets at time ``t``, rad."""
+    def targets(self, t: float, extra_stride_rad: float = 0.0) -> np.ndarray:
+        """Joint angle targets at time ``t``, rad (``extra_stride_rad`` on top of the stride)."""
         c = self.config
         q = self.nominal.copy()
         ramp = min(1.0, t / c.period_s)  # ease in over the first cycle
@@ -76,7 +79,7 @@ class ScriptedGait:
         # foot and the left foot is unloaded, so lift the left in the first half-cycle.
         lift_left = ramp * c.lift_rad * max(0.0, math.sin(phase))
         lift_right = ramp * c.lift_rad * max(0.0, -math.sin(phase))
-        swing = ramp * c.stride_rad * math.cos(phase)
+        swing = ramp * (c.stride_rad + extra_stride_rad) * math.cos(phase)
         for leg in (0, 5):
             q[leg + HIP_PITCH] -= c.torso_lean_rad
             q[leg + ANKLE_PITCH] += c.torso_lean_rad
@@ -91,8 +94,8 @@ class ScriptedGait:
         c = self.config
         q = obs[OBS_FIELDS["joint_angles_rad"]]
         qd = obs[OBS_FIELDS["joint_velocities_rad_s"]]
-        target = self.targets(self.t)
         vx = float(obs[OBS_FIELDS["torso_velocity_mps"]][0])
+        target = self.targets(self.t, c.stride_speed_gain * vx)
         pitch = float(obs[OBS_FIELDS["torso_roll_pitch_yaw_rad"]][1])
         balance = c.balance_speed_gain * vx + c.balance_pitch_gain * pitch
         target[ANKLE_PITCH] += balance
