@@ -28,7 +28,7 @@ from gustwind.sanity import GaitConfig, ScriptedGait
 
 #: The searched GaitConfig fields and their ranges (low, high).
 BOUNDS: dict[str, tuple[float, float]] = {
-    "period_s": (0.25, 0.9),
+    "period_s": (0.18, 0.9),
     "roll_amplitude_rad": (0.0, 0.2),
     "lift_rad": (0.0, 0.3),
     "stride_rad": (0.0, 0.4),
