@@ -19,7 +19,7 @@ weights current when it is sent. A training step waits for a fragment, at once s
 runner its next request (it samples while the learner updates here), then stores and
 updates as above. The update-to-data ratio is the synchronous one (the same credit per new
 env step); the policy that sampled a fragment is at most one training step's updates behind
-the learner (the lag is logged: :data:`ASYNC_RESULTS`).
+the learner (the lag is logged under :data:`OFF_POLICY_RESULTS`).
 """
 from __future__ import annotations
 
@@ -53,8 +53,6 @@ UPDATES_PER_ENV_STEP = "updates_per_env_step"
 CREDITED_ENV_STEPS = "env_steps_credited_lifetime"
 POLICY_LAG_MEAN = "policy_lag_updates_mean"
 POLICY_LAG_MAX = "policy_lag_updates_max"
-#: Kept for symmetry with A3C's naming; the async metrics live under OFF_POLICY_RESULTS.
-ASYNC_RESULTS = OFF_POLICY_RESULTS
 _SAMPLE_TAG = "off_policy_sample"
 #: Seconds one wait for a ready fragment blocks before it looks again (runner health).
 _POLL_S = 1.0
