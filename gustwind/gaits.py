@@ -41,6 +41,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "stride_speed_gain": (-0.3, 0.6),
 }
 NAMES = tuple(BOUNDS)
+#: The first seed of the held-out episodes that choose among the finalists.
+VALIDATION_SEED = 1000
 #: The actuator torque scale BOUNDS' stiffness range was set for (geared: 0.45 N m stall).
 BOUNDS_TORQUE_NM = 0.45
 
@@ -85,8 +87,14 @@ def episode_returns(config: GaitConfig, env, seeds) -> list[float]:
 
 def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: int,
              popsize: int, sigma0: float, seed: int, start: GaitConfig = GaitConfig(),
-             log=print) -> dict:
-    """CMA-ES on the mean return over ``episodes`` seeded episodes (seeds 0..episodes-1)."""
+             validation_episodes: int = 10, finalists: int = 6, log=print) -> dict:
+    """CMA-ES on the mean return over ``episodes`` seeded episodes (seeds 0..episodes-1).
+
+    The best candidate on a few seeds is partly the luckiest one (a 3-seed winner of 141
+    walked 6 of 10 test episodes): with ``validation_episodes`` > 0 the ``finalists``
+    generation bests with the highest objective, and the search's final mean, are scored
+    again on that many other seeds (VALIDATION_SEED on; the replay's test seeds are 10000 on),
+    and the one with the highest validation return is the result."""
     import cma
 
     from gustwind.env import GustyBipedEnv
@@ -105,6 +113,8 @@ def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: i
         {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed + 1, "verbose": -9},
     )
     best_x, best_f, t0 = None, -np.inf, time.perf_counter()
+    bests: list[tuple[float, np.ndarray]] = []  # each generation's best
+    validation = None
     try:
         for gen in range(generations):
             xs = es.ask()
@@ -112,10 +122,24 @@ def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: i
                   for x in xs]
             es.tell(xs, [-f for f in fs])
             i = int(np.argmax(fs))
+            bests.append((fs[i], np.array(xs[i])))
             if fs[i] > best_f:
                 best_x, best_f = np.array(xs[i]), fs[i]
             log(f"generation {gen + 1:>3}/{generations}  best {max(fs):8.2f}  mean "
                 f"{np.mean(fs):8.2f}  best so far {best_f:8.2f}  ({time.perf_counter() - t0:.0f} s)")
+        if validation_episodes > 0 and bests:
+            held_out = list(range(VALIDATION_SEED, VALIDATION_SEED + validation_episodes))
+            pool = [x for _, x in sorted(bests, key=lambda fx: -fx[0])[:finalists]]
+            pool.append(np.clip(np.asarray(es.result.xfavorite, dtype=float), 0.0, 1.0))
+            scored = []
+            for k, x in enumerate(pool):
+                config = to_config(x, period, bounds)
+                v = float(np.mean(episode_returns(config, env, held_out)))
+                f = float(np.mean(episode_returns(config, env, seeds)))
+                scored.append((v, f, x))
+                log(f"finalist {k + 1}/{len(pool)}{' (search mean)' if k == len(pool) - 1 else ''}"
+                    f"  objective {f:8.2f}  validation {v:8.2f}")
+            validation, best_f, best_x = max(scored, key=lambda vfx: vfx[0])
     finally:
         env.close()
     config = to_config(best_x, period, bounds)
@@ -127,6 +151,9 @@ def optimise(*, env_kwargs: dict, wind_level: int, episodes: int, generations: i
                       "bounds": {n: list(b) for n, b in bounds.items()},
                       "objective": "mean return over seeds 0..episodes-1",
                       "best_objective": best_f,
+                      "validation": None if validation is None else {
+                          "episodes": validation_episodes, "first_seed": VALIDATION_SEED,
+                          "finalists": finalists, "return_mean": validation},
                       "seconds": round(time.perf_counter() - t0, 1)},
     }
 
@@ -170,6 +197,9 @@ def main(argv=None) -> int:
     o.add_argument("--generations", type=int, default=30)
     o.add_argument("--popsize", type=int, default=10)
     o.add_argument("--sigma0", type=float, default=0.25)
+    o.add_argument("--validation-episodes", type=int, default=10,
+                   help="held-out episodes that choose among the finalists (0: the best "
+                        "candidate on the objective's seeds)")
     o.add_argument("--start", metavar="FILE",
                    help="start from this gait file's parameters (e.g. a shorter run's best)")
     o.add_argument("--seed", type=int, default=0)
@@ -200,6 +230,7 @@ def main(argv=None) -> int:
         result = optimise(env_kwargs=env_kwargs, wind_level=args.wind_level, start=start,
                           episodes=args.episodes, generations=args.generations,
                           popsize=args.popsize, sigma0=args.sigma0, seed=args.seed,
+                          validation_episodes=args.validation_episodes,
                           log=lambda line: print(line, flush=True))
         summary = replay_data(result, wind_level=args.wind_level)
         result["evaluation"] = {f"level{args.wind_level}": summary.verdict()}

@@ -36,11 +36,15 @@ def test_optimise_writes_a_file_that_replay_reproduces(tmp_path):
     out = tmp_path / "gait.json"
     done = subprocess.run(
         [sys.executable, "-m", "gustwind.gaits", "optimise", "--profile", "mathworks",
-         "--episodes", "1", "--generations", "2", "--popsize", "4", "--out", str(out)],
+         "--episodes", "1", "--generations", "2", "--popsize", "4", "--validation-episodes", "2",
+         "--out", str(out)],
         capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     data = json.loads(out.read_text())
     assert set(data["gait"]) == set(gaits.NAMES) and data["env"]["profile"] == "mathworks"
+    # the finalists (2 generation bests and the search mean) were scored on held-out seeds
+    assert data["optimiser"]["validation"]["episodes"] == 2
+    assert done.stdout.count("finalist") == 3 and "(search mean)" in done.stdout
     lo, hi = data["optimiser"]["bounds"]["kp_nm_per_rad"]
     assert lo <= data["gait"]["kp_nm_per_rad"] <= hi and hi == pytest.approx(5.0 * 3.0 / 0.45)
     # The objective is the mean return over seeds 0..episodes-1: replaying seed 0 gives it.
