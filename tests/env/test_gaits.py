@@ -73,3 +73,15 @@ def test_replay_of_a_non_gait_file_is_a_one_line_error(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert "not a gait file" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_the_committed_mathworks_gait_still_walks():
+    # docs/results/gaits/mathworks.json walked 10/10 test episodes at level 3 for a return of
+    # 146 (docs/results/README.md section 0.8): a physics or reward change that breaks it shows here.
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "docs" / "results" / "gaits" / "mathworks.json"
+    summary = gaits.replay(str(path), wind_level=3, episodes=2)
+    verdict = summary.verdict()
+    assert verdict["walked_fraction"] == 1.0, verdict
+    assert verdict["return_mean"] > 135, verdict
