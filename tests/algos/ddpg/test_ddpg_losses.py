@@ -182,8 +182,10 @@ def test_policy_delay_steps_the_actor_and_targets_only_every_second_update():
 
 
 def test_target_policy_noise_is_clipped_and_changes_the_target():
-    # Noise of std 10 clipped at 0.5 is almost surely +-0.5: each target action is
-    # clamp(mu'(s') +- 0.5, -1, 1), so the loss is one of the 4 sign combinations' losses.
+    # Noise of std 10 clipped at 0.5: the target action is clamp(mu'(s') + clip(eps, +-0.5),
+    # -1, 1). The learner's noise generator is replayed from its state before the update, so
+    # the expected loss is exact whatever the (unseeded) generator draws; an unclipped or
+    # unapplied noise gives another loss.
     plain, m_plain = _td3_learner()
     noisy, m_noisy = _td3_learner(target_policy_noise=10.0, target_noise_clip=0.5)
     with torch.no_grad():  # a target critic that surely depends on the action: Q ~ 5 a
@@ -194,19 +196,27 @@ def test_target_policy_noise_is_clipped_and_changes_the_target():
     m_noisy.load_state_dict(m_plain.state_dict())
     critic, t_actor, t_critic = (copy.deepcopy(m) for m in (m_noisy.critic, m_noisy.target_actor,
                                                             m_noisy.target_critic))
+    replay = torch.Generator()
+    replay.set_state(noisy._noise_generator.get_state())
     batch = _batch()
     lq_plain = plain.update_from_arrays(batch)["qf_loss"]
     lq_noisy = noisy.update_from_arrays(batch)["qf_loss"]
     assert lq_noisy != pytest.approx(lq_plain, rel=1e-6)
     tb = {k: torch.from_numpy(v[0]) for k, v in batch.items()}
-    candidates = []
+
+    def loss(eps):
+        with torch.no_grad():
+            a2 = (t_actor(tb["next_obs"]) + eps).clamp(-1, 1)
+            y = tb["rewards"] + 0.9 * t_critic(tb["next_obs"], a2)
+            return ((critic(tb["obs"], tb["actions"]) - y) ** 2).mean().item()
+
+    raw = torch.randn((2, 1), generator=replay) * 10.0
+    assert lq_noisy == pytest.approx(loss(raw.clamp(-0.5, 0.5)), rel=1e-5)
     with torch.no_grad():
         mu = t_actor(tb["next_obs"])
-        for signs in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-            a2 = (mu + 0.5 * torch.tensor(signs, dtype=torch.float32).unsqueeze(-1)).clamp(-1, 1)
-            y = tb["rewards"] + 0.9 * t_critic(tb["next_obs"], a2)
-            candidates.append(((critic(tb["obs"], tb["actions"]) - y) ** 2).mean().item())
-    assert min(abs(lq_noisy - c) for c in candidates) < 1e-5 * max(1.0, abs(lq_noisy))
+    if not torch.equal((mu + raw).clamp(-1, 1), (mu + raw.clamp(-0.5, 0.5)).clamp(-1, 1)):
+        # where the clip changes the target action, the unclipped noise gives another loss
+        assert lq_noisy != pytest.approx(loss(raw), rel=1e-6)
     from algos.ddpg import make_config
     with pytest.raises(ValueError, match="policy_delay"):
         make_config(policy_delay=0).validate()
