@@ -58,8 +58,9 @@ _SAMPLE_TAG = "off_policy_sample"
 _POLL_S = 1.0
 
 
-def _set_weights_and_sample(env_runner, *, weights_ref, weights_version):
-    """Runs on an env runner: take the given weights, sample one fragment, report."""
+def set_weights_and_sample(env_runner, *, weights_ref, weights_version):
+    """Runs on an env runner: take the given weights, sample one fragment, report (A3C's
+    asynchronous runners use it too)."""
     if weights_ref is not None:
         env_runner.set_state({COMPONENT_RL_MODULE: weights_ref})
     episodes = env_runner.sample()
@@ -87,7 +88,7 @@ class _AsyncSampling:
             return
         sent = self.weights(algorithm)
         algorithm.env_runner_group.foreach_env_runner_async(
-            lambda runner, w=sent, v=self.version: _set_weights_and_sample(
+            lambda runner, w=sent, v=self.version: set_weights_and_sample(
                 runner, weights_ref=w, weights_version=v),
             tag=_SAMPLE_TAG, remote_worker_ids=list(runner_ids))
         for runner_id in runner_ids:

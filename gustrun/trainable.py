@@ -164,13 +164,9 @@ def _restore_candidates(checkpoint_dir: str) -> list[str]:
     return [first] + [c for c in siblings if c != first]
 
 
-def _newest_complete(trial_dir: str):
-    """The newest checkpoint of a trial whose state file reads, with that state; None if none."""
-    if not os.path.isdir(trial_dir):
-        return None
-    for name in sorted((d for d in os.listdir(trial_dir) if d.startswith("checkpoint_")),
-                       reverse=True):
-        path = os.path.join(trial_dir, name)
+def _newest_complete(missing_checkpoint: str):
+    """The newest other checkpoint of the trial whose state file reads, with that state."""
+    for path in _restore_candidates(missing_checkpoint)[1:]:
         try:
             with open(os.path.join(path, STATE_FILE)) as f:
                 return path, json.load(f)
@@ -374,7 +370,7 @@ class GustTrial(tune.Trainable):
         result = checkpoint_path
         checkpoint = getattr(result, "checkpoint", None)
         if checkpoint is not None and not os.path.isdir(checkpoint.path):
-            fallback = _newest_complete(os.path.dirname(os.path.abspath(checkpoint.path)))
+            fallback = _newest_complete(checkpoint.path)
             if fallback is None:
                 raise RuntimeError(
                     f"checkpoint {checkpoint.path} is gone and its trial has no other: "

@@ -54,6 +54,7 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
+from algos.off_policy import set_weights_and_sample
 from algos.a3c.a3c_rl_module import (
     MODEL_ACTOR_HIDDENS,
     MODEL_CRITIC_HIDDENS,
@@ -179,15 +180,6 @@ class A3CConfig(AlgorithmConfig):
         return A3CTorchLearner
 
 
-def _set_weights_and_sample(env_runner, *, weights_ref, weights_version):
-    """Runs on an env runner: take the given weights, sample one fragment, report."""
-    if weights_ref is not None:
-        # No WEIGHTS_SEQ_NO in the state -> the runner applies it unconditionally.
-        env_runner.set_state({COMPONENT_RL_MODULE: weights_ref})
-    episodes = env_runner.sample()
-    return episodes, env_runner.get_metrics(), weights_version
-
-
 class A3C(Algorithm):
     """Asynchronous advantage actor-critic: async runners, one central learner."""
 
@@ -217,7 +209,7 @@ class A3C(Algorithm):
         if not runner_ids:
             return
         fn = functools.partial(
-            _set_weights_and_sample,
+            set_weights_and_sample,
             weights_ref=self._current_weights_ref(),
             weights_version=self._weights_version,
         )
