@@ -21,7 +21,7 @@ import math
 import os
 import tempfile
 import time
-from typing import Callable, Optional
+from typing import Callable, Iterable, Optional
 
 from ray import tune
 
@@ -63,16 +63,73 @@ def _trial_dirname(trial) -> str:
     return f"{trial.config['trial']['trial']}_{trial.trial_id}"
 
 
-def latest_grid_dir(experiment_root: str, *, smoke: Optional[bool] = None) -> Optional[str]:
-    """The newest Tune experiment directory under ``<storage>/<name>``, or None.
-
-    Works for local paths and for URIs Tune's storage accepts (s3://, gs://, ...)."""
+def _fs_and_root(path: str):
     import pyarrow.fs
 
-    if "://" in experiment_root:
-        fs, root = pyarrow.fs.FileSystem.from_uri(experiment_root)
-    else:
-        fs, root = pyarrow.fs.LocalFileSystem(), experiment_root
+    if "://" in path:
+        return pyarrow.fs.FileSystem.from_uri(path)
+    return pyarrow.fs.LocalFileSystem(), path
+
+
+#: The trial names a grid was started with, written by gustwind into the grid's directory.
+GRID_TRIALS_FILE = "gustwind_trials.json"
+
+
+def write_grid_trials(grid_dir: str, names: Iterable[str]) -> None:
+    """Record which trials a new grid holds (what --resume matches its selection against)."""
+    import json
+
+    fs, root = _fs_and_root(grid_dir)
+    fs.create_dir(root, recursive=True)
+    with fs.open_output_stream(os.path.join(root, GRID_TRIALS_FILE)) as fh:
+        fh.write(json.dumps({"trials": sorted(names)}).encode())
+
+
+def grid_trial_names(grid_dir: str) -> tuple[Optional[frozenset], bool]:
+    """The trial names a Tune experiment directory holds, and whether that is the whole grid.
+
+    From gustwind's record of the grid (whole), else from Tune's newest experiment state file,
+    which holds only the trials created so far (Tune creates them lazily under
+    max_concurrent_trials); (None, False) where neither can be read."""
+    import json
+
+    import pyarrow.fs
+
+    fs, root = _fs_and_root(grid_dir)
+    try:
+        with fs.open_input_stream(os.path.join(root, GRID_TRIALS_FILE)) as fh:
+            return frozenset(json.loads(fh.read().decode())["trials"]), True
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    try:
+        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
+    except OSError:
+        return None, False
+    states = sorted(i.path for i in infos if i.type == pyarrow.fs.FileType.File
+                    and os.path.basename(i.path).startswith("experiment_state-")
+                    and i.path.endswith(".json"))
+    if not states:
+        return None, False
+    try:
+        with fs.open_input_stream(states[-1]) as fh:
+            data = json.loads(fh.read().decode())
+        names = frozenset(json.loads(t[0])["config"]["trial"]["trial"] for t in data["trial_data"])
+        return names, False
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None, False
+
+
+def latest_grid_dir(experiment_root: str, *, smoke: Optional[bool] = None,
+                    trials: Optional[Iterable[str]] = None) -> Optional[str]:
+    """The newest Tune experiment directory under ``<storage>/<name>``, or None.
+
+    ``trials``: only a directory that holds exactly these trial names (a grid run method by
+    method with --only keeps one directory per selection; where only Tune's state says which,
+    the trials it has created so far must be among them); one whose names cannot be read
+    still counts. Works for local paths and for URIs Tune's storage accepts (s3://, gs://, ...)."""
+    import pyarrow.fs
+
+    fs, root = _fs_and_root(experiment_root)
     try:
         infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
     except OSError:
@@ -81,11 +138,42 @@ def latest_grid_dir(experiment_root: str, *, smoke: Optional[bool] = None) -> Op
                          if i.type == pyarrow.fs.FileType.Directory), reverse=True)
     if smoke is not None:  # a --smoke run and a full run of one file are different grids
         candidates = [d for d in candidates if d.endswith(SMOKE_SUFFIX) == smoke]
+    wanted = frozenset(trials) if trials is not None else None
     for d in candidates:
         path = os.path.join(experiment_root, d)
-        if tune.Tuner.can_restore(path):
-            return path
+        if not tune.Tuner.can_restore(path):
+            continue
+        if wanted is not None:
+            held, whole = grid_trial_names(path)
+            if held is not None and not (held == wanted if whole else held <= wanted):
+                continue
+        return path
     return None
+
+
+def _names(names, most: int = 4) -> str:
+    names = sorted(names)
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def resume_grid_dir(experiment_root: str, exp_name: str, trials: list[str], *,
+                    smoke: bool) -> str:
+    """The grid directory --resume continues: the newest that holds exactly ``trials``, or a
+    one-line RunError that says which trials the newest run holds and what to do."""
+    kind = "--smoke " if smoke else ""
+    grid_dir = latest_grid_dir(experiment_root, smoke=smoke, trials=trials)
+    if grid_dir is not None:
+        return grid_dir
+    newest = latest_grid_dir(experiment_root, smoke=smoke)
+    if newest is None:
+        raise RunError(f"--resume: no {kind}run of {exp_name} to resume under {experiment_root}; "
+                       "run without --resume to start one")
+    held = grid_trial_names(newest)[0] or frozenset()
+    raise RunError(
+        f"--resume: no {kind}run of {exp_name} under {experiment_root} holds the "
+        f"{len(trials)} selected trials ({_names(trials)}); the newest, "
+        f"{os.path.basename(newest)}, holds {_names(held)}: resume with the --only/--seed "
+        "filters it was started with, or run without --resume to start the selected trials")
 
 
 def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
@@ -265,10 +353,8 @@ def run_experiment(
         storage_root = os.path.abspath(storage_root)
     experiment_root = os.path.join(storage_root, exp.name)
     if resume:
-        grid_dir = latest_grid_dir(experiment_root, smoke=smoke)
-        if grid_dir is None:
-            raise RunError(f"--resume: no {'--smoke ' if smoke else ''}run of {exp.name} to resume "
-                           f"under {experiment_root}; run without --resume to start one")
+        grid_dir = resume_grid_dir(experiment_root, exp.name, [t.name for t in exp.trials()],
+                                   smoke=smoke)
     else:
         stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + (
             SMOKE_SUFFIX if smoke else LOCAL_SUFFIX if local else "")
@@ -352,6 +438,8 @@ def run_experiment(
                     verbose=0,  # ProgressCallback prints one line per result instead
                 ),
             )
+        if not resume:
+            write_grid_trials(grid_dir, [t.name for t in trials])
         started = time.time()
         results = tuner.fit()
         echo(f"gustwind: training took {time.time() - started:.1f} s")

@@ -2,6 +2,8 @@
 from its checkpoint and the tracked metrics go on with no gap and no duplicated step."""
 import json
 import os
+import pathlib
+import shutil
 import signal
 import subprocess
 import time
@@ -40,6 +42,20 @@ def _checkpoints(cwd) -> list:
     return list((cwd / "runs" / "resume").glob("*/ddpg-A_*/checkpoint_*"))
 
 
+def _named_checkpoint(cwd):
+    """The checkpoint the newest experiment state tells a --resume to restore (None: none yet)."""
+    from ray.tune.experiment.trial import Trial
+
+    try:
+        state = sorted((cwd / "runs" / "resume").glob("*/experiment_state-*.json"))[-1]
+        trial_json, run_json = json.loads(state.read_text())["trial_data"][0]
+    except (IndexError, ValueError):  # not written yet, or caught mid-write
+        return None
+    trial = Trial.from_json_state(trial_json, stub=True)
+    trial.restore_run_metadata(run_json)
+    return pathlib.Path(trial.checkpoint.path) if trial.checkpoint else None
+
+
 def _episode_steps(client, exp_name):
     exp = client.get_experiment_by_name(exp_name)
     runs = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
@@ -57,11 +73,11 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
     deadline = time.time() + 400
     try:
         while time.time() < deadline and proc.poll() is None:
-            if _results_written(tmp_path) >= 3 and _checkpoints(tmp_path):
+            if _results_written(tmp_path) >= 3 and _named_checkpoint(tmp_path):
                 break
             time.sleep(0.5)
         assert proc.poll() is None, "finished before it could be killed: raise BUDGET"
-        assert _checkpoints(tmp_path), "no checkpoint before the deadline"
+        assert _named_checkpoint(tmp_path), "no checkpoint in Tune's state before the deadline"
     finally:
         if proc.poll() is None:
             kill_tree(proc)
@@ -69,11 +85,15 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
 
     # Replay the race Tune leaves open: it deletes a superseded checkpoint as soon as a newer
     # one is registered but saves the experiment state on its own timer, so the state can
-    # name a checkpoint that is gone while a newer one is on disk. Renaming the newest
-    # checkpoint one index up makes that so here (the trial must restore the renamed one).
+    # name a checkpoint that is gone while a newer one is on disk. Make that so here, whatever
+    # the state names: the newest checkpoint moves one index up, and the named one, if it is
+    # an older one Tune still kept (the best), goes (the trial must restore the moved one).
+    named = _named_checkpoint(tmp_path)
     newest = sorted(_checkpoints(tmp_path))[-1]
     index = int(newest.name.split("_")[1])
     newest.rename(newest.with_name(f"checkpoint_{index + 1:06d}"))
+    if named.exists():
+        shutil.rmtree(named)
 
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     _, before = _episode_steps(client, "resume")
@@ -127,3 +147,12 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
     assert longer["episode/return"] == list(range(1, len(longer["episode/return"]) + 1))
     assert len(longer["episode/return"]) >= BUDGET + 20
     assert max(longer["eval/distance_m_mean"]) > max(after["eval/distance_m_mean"])
+
+    # A selection this grid does not hold (another seed, as when a grid is run method by
+    # method with --only): --resume refuses in one line before Ray starts, and tracks nothing.
+    out = gustwind("train", "resume.yaml", "--local", "--resume", "--seed", "1", cwd=tmp_path)
+    assert out.returncode != 0
+    assert "holds the 1 selected trials (ddpg-A_wind3_seed1)" in out.stderr, out.stderr[-2000:]
+    assert "ddpg-A_wind3_seed0" in out.stderr and "Started a local Ray" not in out.stdout + out.stderr
+    _, untouched = _episode_steps(client, "resume")
+    assert untouched["episode/return"] == longer["episode/return"]
