@@ -1,7 +1,7 @@
 """Training throughput against Stable-Baselines3, side by side in one process (not a test).
 
     nice -n 19 .venv/bin/python benchmarks/peer_throughput.py [--batches 64 256] \
-        [--warmup 600] [--steps 1500] [--algos ddpg td3 sac] [--profile geared]
+        [--warmup 600] [--steps 1500] [--repeats 1] [--algos ddpg td3 sac] [--profile geared]
 
 Needs the ``bench`` extra (stable-baselines3). Every row trains on GustyBiped at wind level
 3 (reshaped reward, the chosen ``--profile``) with 400-300 nets, one gradient update per
@@ -17,7 +17,10 @@ gustwind rows run ``Algorithm.train()`` through RLlib with the sampling env runn
 driver (``num_env_runners=0``): sampling, connectors, the flat replay buffer, the learner
 update and weight sync, i.e. the bare algorithm without Tune, MLflow or checkpoints (for
 those see ``benchmarks/trial_overhead.py``). After each batch size it prints
-``ratio gustwind/sb3 <algo> batch=B: R``.
+``ratio gustwind/sb3 <algo> batch=B: R``. With ``--repeats N`` each pair of rows is measured
+N times, alternating the libraries (sb3, gustwind, sb3, gustwind, ...), so a change in the
+machine's load falls on both; R is then the ratio of the median rates, printed beside the
+range of the N paired ratios (a single run's ratio moved by about 0.2 between runs).
 """
 from __future__ import annotations
 
@@ -117,8 +120,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--warmup", type=int, default=600)
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="measure each row this many times, the libraries alternating")
     ap.add_argument("--profile", default="geared")
     args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error("--repeats: must be at least 1")
 
     import ray
     import torch
@@ -134,13 +141,21 @@ def main(argv=None) -> dict:
     try:
         for batch in args.batches:
             for algo in args.algos:
-                for lib, fn in (("sb3", sb3_rate), ("gustwind", gustwind_rate)):
-                    rate = fn(algo, batch, args.warmup, args.steps, args.seed, args.profile)
-                    out[(lib, algo, batch)] = rate
-                    print(f"{lib:9s} {algo:5s} {batch:>5d} {rate:12.1f}", flush=True)
+                rates = {"sb3": [], "gustwind": []}
+                for _ in range(args.repeats):
+                    for lib, fn in (("sb3", sb3_rate), ("gustwind", gustwind_rate)):
+                        rate = fn(algo, batch, args.warmup, args.steps, args.seed, args.profile)
+                        rates[lib].append(rate)
+                        print(f"{lib:9s} {algo:5s} {batch:>5d} {rate:12.1f}", flush=True)
+                for lib in rates:
+                    out[(lib, algo, batch)] = float(np.median(rates[lib]))
+                out[("pairs", algo, batch)] = [g / s for s, g in zip(rates["sb3"], rates["gustwind"])]
             for algo in args.algos:
                 ratio = out[("gustwind", algo, batch)] / out[("sb3", algo, batch)]
-                print(f"ratio gustwind/sb3 {algo} batch={batch}: {ratio:.2f}", flush=True)
+                pairs = out[("pairs", algo, batch)]
+                spread = (f" (medians of {args.repeats}; paired ratios {min(pairs):.2f}-"
+                          f"{max(pairs):.2f})" if args.repeats > 1 else "")
+                print(f"ratio gustwind/sb3 {algo} batch={batch}: {ratio:.2f}{spread}", flush=True)
     finally:
         ray.shutdown()
     return out
