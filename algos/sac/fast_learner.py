@@ -18,6 +18,13 @@ backward per loss on its own graph:
 
 The random draws come in RLlib's order (a~ first, then a'~), so from the same torch seed
 and state one update gives the same parameters as RLlib's ``Learner.update`` (tested).
+
+RLlib's per-update ``after_gradient_based_update`` (the target update through state dicts,
+and per optimizer a learning-rate schedule step and a metric) took 2.5 ms of a 15.7 ms SAC
+update here (cProfile). The fast path does the same per call: the Polyak update in RLlib's
+arithmetic with ``torch._foreach`` ops, on the schedule of ``target_network_update_freq``,
+and the schedules and metrics once (every update of a call has the same env-step count, so
+the schedules give the same learning rate for each).
 """
 from __future__ import annotations
 
@@ -30,7 +37,9 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.models.base import ENCODER_OUT
 from ray.rllib.utils.framework import try_import_torch
-from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
+from ray.rllib.utils.metrics import (LAST_TARGET_UPDATE_TS, NUM_ENV_STEPS_SAMPLED_LIFETIME,
+                                     NUM_TARGET_UPDATES)
 from ray.rllib.utils.torch_utils import clip_gradients
 
 torch, nn = try_import_torch()
@@ -38,6 +47,23 @@ torch, nn = try_import_torch()
 def _huber(pred, target):
     """RLlib's SAC critic loss (HuberLoss, delta 1, mean; its batch weights are all 1 here)."""
     return torch.nn.functional.huber_loss(pred, target, reduction="mean", delta=1.0)
+
+
+def polyak_update(pairs, tau: float) -> None:
+    """target <- tau online + (1 - tau) target for every tensor of every (online, target)
+    pair, in the arithmetic of RLlib's ``update_target_network`` (the two products rounded,
+    then summed) with one foreach op per step instead of a state-dict rebuild per net."""
+    online, target = [], []
+    for main_net, target_net in pairs:
+        main_sd = main_net.state_dict()
+        for k, v in target_net.state_dict().items():
+            if v.is_floating_point():
+                online.append(main_sd[k])
+                target.append(v)
+    with torch.no_grad():
+        scaled = torch._foreach_mul(online, tau)
+        torch._foreach_mul_(target, 1 - tau)
+        torch._foreach_add_(target, scaled)
 
 
 def _fused_adam(params, eps):
@@ -96,6 +122,9 @@ class GustSACTorchLearner(SACTorchLearner):
         twin = config.twin_q
         gamma = float(config.gamma)
         sums = torch.zeros(5, device=dev)
+        timestep = int(sampled_lifetime)
+        pairs = module.get_target_network_pairs()
+        target_updates = 0
         for i in range(n_updates):
             obs, act, nobs = t["obs"][i], t["actions"][i], t["next_obs"][i]
             rew, term = t["rewards"][i], t["terminateds"][i].float()
@@ -140,8 +169,10 @@ class GustSACTorchLearner(SACTorchLearner):
             for name in critic_names + ["policy", "alpha"]:
                 self._clip(groups[name], config)
                 optims[name].step()
-            self.after_gradient_based_update(
-                timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: int(sampled_lifetime)})
+            if timestep - self.last_update_ts_by_mid[mid] >= config.target_network_update_freq:
+                polyak_update(pairs, float(config.tau))
+                self.last_update_ts_by_mid[mid] = timestep
+                target_updates += 1
             sums += torch.stack([lq1.detach(), lpi.detach(), lalpha.detach(), alpha[0] if alpha.ndim else alpha,
                                  q_pi.detach().mean()])
         means = (sums / max(n_updates, 1)).tolist()
@@ -149,7 +180,12 @@ class GustSACTorchLearner(SACTorchLearner):
             raise FloatingPointError(
                 f"SAC update: non-finite loss (critic {means[0]}, policy {means[1]}, alpha "
                 f"{means[2]}); resume from the last checkpoint with lower learning rates")
-        # Drop what the target-update hook logged per update (a counter), keep it bounded.
-        self.metrics.reduce()
+        # RLlib's hook without its target part (done above): learning-rate schedules, metrics.
+        TorchLearner.after_gradient_based_update(
+            self, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: timestep})
+        if target_updates:
+            self.metrics.log_value((mid, NUM_TARGET_UPDATES), target_updates, reduce="lifetime_sum")
+            self.metrics.log_value((mid, LAST_TARGET_UPDATE_TS), timestep, reduce="max")
+        self.metrics.reduce()  # keep what the metrics hold bounded
         return {"qf_loss": means[0], "policy_loss": means[1], "alpha_loss": means[2],
                 "alpha_value": means[3], "qf_mean": means[4], "num_updates": n_updates}

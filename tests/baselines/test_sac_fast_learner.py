@@ -16,9 +16,11 @@ OBS = gym.spaces.Box(-1, 1, (5,), np.float32)
 ACT = gym.spaces.Box(-1, 1, (2,), np.float32)
 
 
-def _learner(**settings):
+def _learner(target_network_update_freq=None, **settings):
     config = make_config(actor_hiddens=[16, 16], critic_hiddens=[16, 16], train_batch_size=8,
                          **settings).environment(observation_space=OBS, action_space=ACT)
+    if target_network_update_freq is not None:  # RLlib's own setting, not a gustwind one
+        config.training(target_network_update_freq=target_network_update_freq)
     return config.build_learner(env=None, spaces={"__env__": (OBS, ACT), "default_policy": (OBS, ACT)})
 
 
@@ -71,3 +73,33 @@ def test_many_fast_updates_in_one_call_train_every_net():
     after = module.state_dict()
     for prefix in ("pi", "qf", "qf_twin", "target_qf"):
         assert any(not torch.equal(start[k], after[k]) for k in after if k.startswith(prefix)), prefix
+
+
+@pytest.mark.parametrize("update_freq", [0, 50])
+def test_a_call_of_three_updates_equals_three_rllib_updates(update_freq):
+    """The per-call target updates and schedules: three updates in one call (one env-step
+    count) give RLlib's parameters after three Learner.update calls at that count, with the
+    targets synced after every update (freq 0) or only after the first (freq 50 < 100)."""
+    settings = dict(target_network_update_freq=update_freq)
+    rllib, fast = _learner(**settings), _learner(**settings)
+    fast.set_state(copy.deepcopy(rllib.get_state()))
+    start = copy.deepcopy(fast.module["default_policy"].state_dict())
+    arrays = [_arrays(seed=s) for s in range(3)]
+    torch.manual_seed(7)
+    for a in arrays:
+        batch = SampleBatch({Columns.OBS: a["obs"], Columns.ACTIONS: a["actions"],
+                             Columns.REWARDS: a["rewards"], Columns.NEXT_OBS: a["next_obs"],
+                             Columns.TERMINATEDS: a["terminateds"],
+                             "n_step": np.ones(8, np.float32), "weights": np.ones(8, np.float32)})
+        rllib.update(batch=MultiAgentBatch({"default_policy": batch}, env_steps=8),
+                     timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: 100})
+    torch.manual_seed(7)
+    out = fast.update_from_arrays({k: np.stack([a[k] for a in arrays]) for k in arrays[0]}, 100)
+    assert out["num_updates"] == 3
+    ref = rllib.module["default_policy"].state_dict()
+    got = fast.module["default_policy"].state_dict()
+    for k in ref:
+        np.testing.assert_allclose(got[k].numpy(), ref[k].numpy(), rtol=1e-5, atol=1e-6, err_msg=k)
+    assert fast.last_update_ts_by_mid["default_policy"] == 100
+    # The targets moved in both cases (from the one sync or the three).
+    assert any(not torch.equal(start[k], got[k]) for k in got if k.startswith("target_qf."))
