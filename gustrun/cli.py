@@ -98,6 +98,15 @@ def _grid_arguments(p: argparse.ArgumentParser) -> None:
                         "commas list several values)")
 
 
+def _resume_command(argv) -> str:
+    """This very command with --resume: the same file, filters and overrides (a grid run
+    method by method resumes only with the selection it was started with)."""
+    import shlex
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return "gustwind " + shlex.join(argv + ([] if "--resume" in argv else ["--resume"]))
+
+
 def _load(args):
     from gustrun.schema import load_experiment
 
@@ -167,7 +176,8 @@ def main(argv=None) -> int:
                 exp = _load(args)
                 return run_experiment(exp, local=args.local, smoke=args.smoke,
                                       tracking_uri=args.tracking_uri,
-                                      resume=args.resume, storage=args.storage, address=args.address)
+                                      resume=args.resume, storage=args.storage, address=args.address,
+                                      resume_command=_resume_command(argv))
             except (RunError, TrackingError) as e:
                 return _fail(str(e))
         if args.command == "export":

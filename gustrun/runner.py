@@ -176,6 +176,43 @@ def resume_grid_dir(experiment_root: str, exp_name: str, trials: list[str], *,
         "filters it was started with, or run without --resume to start the selected trials")
 
 
+def set_resume_concurrency(grid_dir: str, max_concurrent: int) -> Optional[int]:
+    """Make a resumed grid run ``max_concurrent`` trials at a time; returns the number it was
+    started with where that differs (None: unchanged or not known).
+
+    Tune restores its trial generator's concurrency from the grid's search state
+    (``basic-variant-state-*.json``, a cloudpickled dict) over the one a resume asks for, so a
+    grid started one trial at a time would stay so on a bigger machine: the newest state file
+    is rewritten (atomically) with the new limit."""
+    import ray.cloudpickle as cloudpickle
+
+    import pyarrow.fs
+
+    fs, root = _fs_and_root(grid_dir)
+    try:
+        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
+    except OSError:
+        return None
+    states = sorted(i.path for i in infos if i.type == pyarrow.fs.FileType.File
+                    and os.path.basename(i.path).startswith("basic-variant-state-"))
+    if not states:
+        return None
+    try:
+        with fs.open_input_stream(states[-1]) as fh:
+            state = cloudpickle.loads(fh.read())
+    except Exception:  # noqa: BLE001 - an unreadable state: Tune's own resume decides
+        return None
+    old = state.get("max_concurrent") if isinstance(state, dict) else None
+    if old is None or old == max_concurrent:
+        return None
+    state["max_concurrent"] = max_concurrent
+    tmp = os.path.join(os.path.dirname(states[-1]), ".gustwind-" + os.path.basename(states[-1]))
+    with fs.open_output_stream(tmp) as fh:
+        fh.write(cloudpickle.dumps(state))
+    fs.move(tmp, states[-1])
+    return int(old)
+
+
 def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
     """Start or attach to Ray; returns a line saying which."""
     import ray
@@ -337,6 +374,7 @@ def run_experiment(
     storage: Optional[str] = None,
     address: Optional[str] = None,
     echo: Callable[[str], None] = print,
+    resume_command: Optional[str] = None,
 ) -> int:
     """Train every trial of ``exp``; returns the process exit code (0: all trials finished).
 
@@ -406,6 +444,11 @@ def run_experiment(
                      "their last checkpoint")
             finished = (tune.ResumeConfig.ResumeType.RESUME if extended
                         else tune.ResumeConfig.ResumeType.SKIP)
+            concurrency = exp.resources.max_concurrent_trials or 0  # 0: Tune's "no limit"
+            was = set_resume_concurrency(grid_dir, concurrency)
+            if was is not None:
+                echo(f"gustwind: resources.max_concurrent_trials {was or 'unlimited'} -> "
+                     f"{concurrency or 'unlimited'} for the resumed trials")
             tuner = tune.Tuner.restore(
                 grid_dir, GustTrial, param_space=param_space,
                 _resume_config=tune.ResumeConfig(
@@ -443,8 +486,9 @@ def run_experiment(
         started = time.time()
         results = tuner.fit()
         echo(f"gustwind: training took {time.time() - started:.1f} s")
-        failed, unfinished = _after_training(exp, results, tracker, echo,
-                                             retrained=bool(resume and extended))
+        failed, unfinished = _after_training(
+            exp, results, tracker, echo, retrained=bool(resume and extended),
+            resume_command=resume_command or f"gustwind train {exp.path} --resume")
         tracker.finish("FAILED" if failed else "KILLED" if unfinished else "FINISHED")
         experiment_id = tracker.experiment_id
     finally:
@@ -457,7 +501,7 @@ def run_experiment(
 
 
 def _after_training(exp: Experiment, results, tracker, echo,
-                    retrained: bool = False) -> tuple[int, int]:
+                    retrained: bool = False, resume_command: str = "") -> tuple[int, int]:
     """Evaluate each finished trial's best checkpoint and log it, then print the table of
     trials; returns (failed, unfinished) trial counts. ``retrained``: the budget grew on this
     --resume, so trials evaluated before are evaluated again (at their new episode count)."""
@@ -488,8 +532,7 @@ def _after_training(exp: Experiment, results, tracker, echo,
     for name, status, eps, ret, ev in rows:
         echo(f"{name:<{width}}  {status:<6}  {eps:>8}  {ret:>11}  {ev}")
     if unfinished:
-        echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: gustwind train "
-             f"{exp.path} --resume")
+        echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: {resume_command}")
     return failed, unfinished
 
 

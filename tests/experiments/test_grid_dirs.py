@@ -78,3 +78,35 @@ def test_resume_finds_the_grid_that_holds_the_selected_trials(tmp_path):
     old = _grid(tmp_path, "20261216-130000-local")
     assert grid_trial_names(old) == (None, False)
     assert resume_grid_dir(str(tmp_path), "compare_walking", c_names, smoke=False) == old
+
+
+def test_resume_can_change_how_many_trials_run_at_once(tmp_path):
+    """Tune restores its trial generator's concurrency from the grid's search state, over the
+    one a resume asks for: the state is rewritten so that --set resources.max_concurrent_trials
+    applies to a resumed grid (read back through Tune's own restore)."""
+    from ray.tune.search.basic_variant import BasicVariantGenerator
+
+    from gustrun.runner import set_resume_concurrency
+
+    BasicVariantGenerator(max_concurrent=1).save_to_dir(str(tmp_path), "2026-12-16_12-46-08")
+    assert set_resume_concurrency(str(tmp_path), 2) == 1
+    restored = BasicVariantGenerator(max_concurrent=2)
+    restored.restore_from_dir(str(tmp_path))
+    assert restored.max_concurrent == 2
+    assert set_resume_concurrency(str(tmp_path), 2) is None  # unchanged: nothing said
+    assert set_resume_concurrency(str(tmp_path / "nosuch"), 2) is None
+    assert [p.name for p in tmp_path.iterdir()] == ["basic-variant-state-2026-12-16_12-46-08.json"]
+
+
+def test_the_resume_hint_keeps_the_selection():
+    """An interrupted run says how to continue it: the same command with its --only, --seed
+    and --set (a plain `FILE --resume` would select another grid and be refused)."""
+    from gustrun.cli import _resume_command
+
+    argv = ["train", "experiments/compare_walking.yaml", "--local", "--only", "method=ddpg-B",
+            "--set", "resources.max_concurrent_trials=2"]
+    assert _resume_command(argv) == ("gustwind train experiments/compare_walking.yaml --local "
+                                     "--only method=ddpg-B --set resources.max_concurrent_trials=2 "
+                                     "--resume")
+    assert _resume_command(argv + ["--resume"]).count("--resume") == 1
+    assert _resume_command(["train", "my file.yaml"]) == "gustwind train 'my file.yaml' --resume"
