@@ -417,7 +417,7 @@ def run_experiment(
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     import ray
 
-    from gustrun.trainable import SCORE, GustTrial
+    from gustrun.trainable import CHECKPOINT_SCORE, GustTrial
 
     where = connect_ray(exp, local=local, address=address)
     # ray.init reconfigures Ray's loggers: quiet the known notices again, after it.
@@ -470,9 +470,9 @@ def run_experiment(
                     storage_path=experiment_root,
                     callbacks=[tracking.TrackingCallback(), ProgressCallback()],
                     checkpoint_config=tune.CheckpointConfig(
-                        # The best by SCORE is kept; Tune always keeps the latest too.
+                        # The best by CHECKPOINT_SCORE is kept; Tune always keeps the latest too.
                         num_to_keep=1,
-                        checkpoint_score_attribute=SCORE,
+                        checkpoint_score_attribute=CHECKPOINT_SCORE,
                         checkpoint_score_order="max",
                         checkpoint_frequency=ck.every_iterations,
                         checkpoint_at_end=True,
@@ -543,10 +543,14 @@ def _evaluate_trial(exp: Experiment, result, trial_id: str, spec: dict, tracker,
     checkpoint to its MLflow run, and its learning curve; the summary at its own level, or
     None (nothing tested: evaluated before, or no episodes asked for)."""
     from gustrun.evaluate import evaluate_checkpoint
-    from gustrun.trainable import SCORE
+    from gustrun.trainable import CHECKPOINT_SCORE, SCORE
 
+    # A grid started before CHECKPOINT_SCORE existed kept its checkpoints by SCORE (equal
+    # without a curriculum): rank by the score all of its kept checkpoints carry.
+    kept = [metrics for _, metrics in (getattr(result, "best_checkpoints", None) or [])]
+    metric = CHECKPOINT_SCORE if kept and all(CHECKPOINT_SCORE in m for m in kept) else SCORE
     try:
-        best = result.get_best_checkpoint(SCORE, "max")
+        best = result.get_best_checkpoint(metric, "max")
     except Exception:  # noqa: BLE001 - no scored checkpoint: fall back to the last one
         best = None
     candidates = [c for c in (best, result.checkpoint) if c is not None]

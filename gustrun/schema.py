@@ -66,7 +66,8 @@ class EnvSpec:
     wind_curriculum: Optional[list] = None
     """Training wind that grows: [[env_steps, level], ...], e.g. [[0, 3], [50000, 4],
     [100000, 6]]; from a trial's env step N on, its new training episodes blow at the level
-    of the last stage at or before N. Starts at 0 with env.wind_levels' one level."""
+    of the last stage at or before N. Starts at 0 with env.wind_levels' one level. The best
+    checkpoint (the one tested after training) is ranked within the last stage reached."""
 
 
 @dataclass

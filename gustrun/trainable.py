@@ -38,8 +38,15 @@ from algos.episode_metrics import (
 
 #: Name under which gustwind's env is registered with Tune (env creator below).
 ENV_NAME = "gustwind-biped"
-#: The score Tune keeps the best checkpoint by (paper 3.2: the best attempt is tested).
+#: The trial's 100-episode mean return (what the tables call return(100)).
 SCORE = "episode_return_mean_100"
+#: The score Tune keeps the best checkpoint by (paper 3.2: the best attempt is tested): SCORE,
+#: except under a wind curriculum, where only episodes of the current stage count and a later
+#: stage always ranks above an earlier one (its returns, in stronger wind, are lower), so
+#: the checkpoint tested after training is one trained at the curriculum's last wind.
+CHECKPOINT_SCORE = "checkpoint_score"
+#: How far each stage still ahead puts a curriculum checkpoint's score below the last stage's.
+STAGE_SCORE_OFFSET = 1e4
 #: Window of the smoothed return, episodes (paper Figures 6-11: the dark line).
 RETURN_WINDOW = 100
 #: File in every checkpoint with the trial's counters and spec (read by `gustwind evaluate`).
@@ -230,6 +237,9 @@ class GustTrial(tune.Trainable):
         self.non_finite = 0
         self.env_steps = 0
         self.returns: deque[float] = deque(maxlen=RETURN_WINDOW)
+        # Returns of the curriculum stage under way (its level), for CHECKPOINT_SCORE.
+        self.stage_level = None
+        self.stage_returns: deque[float] = deque(maxlen=RETURN_WINDOW)
         self.best = -math.inf
         self.started = time.time()
 
@@ -261,6 +271,19 @@ class GustTrial(tune.Trainable):
     def _mean_100(self) -> float:
         return sum(self.returns) / len(self.returns) if self.returns else float("nan")
 
+    def _checkpoint_score(self, level) -> float:
+        """CHECKPOINT_SCORE: return(100), or under a curriculum the mean of the current
+        stage's last 100 returns less STAGE_SCORE_OFFSET per stage still ahead (-inf before
+        the stage has an episode)."""
+        stages = self.spec["env"].get("wind_curriculum")
+        if not stages or level is None:
+            return self._mean_100()
+        if not self.stage_returns:
+            return -math.inf
+        ahead = sum(1 for steps, _ in stages if steps > self.env_steps)
+        return (sum(self.stage_returns) / len(self.stage_returns)
+                - STAGE_SCORE_OFFSET * ahead)
+
     def _budget_met(self, budget: dict) -> bool:
         return bool(
             (budget.get("episodes") and self.episodes >= budget["episodes"])
@@ -272,7 +295,9 @@ class GustTrial(tune.Trainable):
         if self.env_steps and self._budget_met(budget):
             # A finished trial restored by a --resume whose budget it already meets: done,
             # without training one more iteration.
-            return {SCORE: self._mean_100(), "episodes_total": self.episodes,
+            return {SCORE: self._mean_100(),
+                    CHECKPOINT_SCORE: self._checkpoint_score(getattr(self, "_wind_level_now", None)),
+                    "episodes_total": self.episodes,
                     "env_steps_total": self.env_steps, "first_episode": self.episodes + 1,
                     "tracked": {}, "per_episode": {}, "done": True,
                     "should_checkpoint": False}
@@ -287,6 +312,12 @@ class GustTrial(tune.Trainable):
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series[N.EPISODE_RETURN])
+        if level is not None:
+            # Episodes of this iteration blew at `level` (set before it, at the next reset;
+            # the iteration that switches may end one episode of the old level in it).
+            if level != self.stage_level:
+                self.stage_level, self.stage_returns = level, deque(maxlen=RETURN_WINDOW)
+            self.stage_returns.extend(series[N.EPISODE_RETURN])
         # Counted here (not RLlib's lifetime counter) so that it survives checkpoints.
         new_steps = int(_finite(runners.get("num_env_steps_sampled")) or 0)
         self.env_steps += new_steps
@@ -332,11 +363,13 @@ class GustTrial(tune.Trainable):
             tracked[N.TRAIN_WIND_LEVEL] = level
 
         done = self._budget_met(budget)
-        improved = self.spec["checkpoint"].get("best", True) and self.returns and mean_100 > self.best
+        score = self._checkpoint_score(level)
+        improved = self.spec["checkpoint"].get("best", True) and self.returns and score > self.best
         if improved:
-            self.best = mean_100
+            self.best = score
         return {
             SCORE: mean_100,
+            CHECKPOINT_SCORE: score,
             "episodes_total": self.episodes,
             "env_steps_total": self.env_steps,
             "env_steps_this_iter": new_steps,
@@ -354,6 +387,7 @@ class GustTrial(tune.Trainable):
             "episodes": self.episodes, "falls": self.falls, "env_steps": self.env_steps,
             "non_finite": self.non_finite,
             "returns": list(self.returns), "best": self.best if math.isfinite(self.best) else None,
+            "stage_level": self.stage_level, "stage_returns": list(self.stage_returns),
             "iteration": self.iteration,
             "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
@@ -407,6 +441,9 @@ class GustTrial(tune.Trainable):
         self.env_steps = int(state["env_steps"])
         self.returns = deque(state["returns"], maxlen=RETURN_WINDOW)
         self.best = state["best"] if state["best"] is not None else -math.inf
+        # Older checkpoints have no stage record: the stage's window starts again.
+        self.stage_level = state.get("stage_level")
+        self.stage_returns = deque(state.get("stage_returns") or [], maxlen=RETURN_WINDOW)
 
     def cleanup(self):
         algo = getattr(self, "algo", None)

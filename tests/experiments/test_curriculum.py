@@ -92,3 +92,38 @@ def test_a_trial_follows_its_curriculum(tmp_path):
     force = [m.value for m in sorted(client.get_metric_history(run.info.run_id, "env/wind_force_n"),
                                      key=lambda m: m.step)]
     assert force[-1] > 2 * force[0], force
+    # The checkpoints Tune kept (the best and the latest) were trained at the last stage's
+    # wind: under a curriculum the best is ranked within the last stage (CHECKPOINT_SCORE).
+    import json
+    kept = list(tmp_path.glob("runs/curriculum/*/ddpg-D_*/checkpoint_*/gustrun_trial.json"))
+    assert kept
+    for state in kept:
+        assert json.loads(state.read_text())["env_steps"] >= 200, state
+
+
+def _trial_at(stages, env_steps, all_returns, stage_returns):
+    """A GustTrial's scoring state, without building its algorithm."""
+    from collections import deque
+
+    from gustrun.trainable import GustTrial
+
+    trial = GustTrial.__new__(GustTrial)
+    trial.spec = {"env": {"wind_curriculum": stages}}
+    trial.env_steps = env_steps
+    trial.returns = deque(all_returns, maxlen=100)
+    trial.stage_returns = deque(stage_returns, maxlen=100)
+    return trial
+
+
+def test_a_later_stage_always_ranks_above_an_earlier_one():
+    """Level-3 returns of 140 must not keep a level-6 checkpoint returning 60 from being the
+    one tested: the stage's own mean counts, less an offset per stage still ahead."""
+    stages = [[0, 3], [100, 4], [250, 6]]
+    early = _trial_at(stages, 240, [140.0] * 50, [140.0] * 20)._checkpoint_score(4)
+    late = _trial_at(stages, 300, [140.0] * 50 + [60.0] * 10, [60.0] * 10)._checkpoint_score(6)
+    later = _trial_at(stages, 400, [60.0] * 60, [70.0] * 10)._checkpoint_score(6)
+    assert early < late < later
+    assert late == 60.0  # the last stage's score is its plain mean return
+    assert _trial_at(stages, 300, [140.0], [])._checkpoint_score(6) == float("-inf")
+    # Without a curriculum the score is return(100), as before.
+    assert _trial_at(None, 300, [10.0, 30.0], [])._checkpoint_score(None) == 20.0
