@@ -29,6 +29,7 @@ from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evalua
 __all__ = [
     "WALKING", "CheckpointError", "EvaluationSummary", "WalkingCriteria", "evaluate_checkpoint",
     "evaluate_policy", "export_policy", "find_checkpoint", "is_policy_file", "load_policy",
+    "module_policy",
     "load_policy_file", "walks",
 ]
 
@@ -70,14 +71,21 @@ def _read_state(checkpoint: str) -> dict:
 
 def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
     """A deterministic obs -> action callable from the checkpoint, and the trial spec (or {})."""
-    import torch
-    from ray.rllib.core.columns import Columns
     from ray.rllib.core.rl_module.rl_module import RLModule
 
     # Importing the algorithms registers their classes for unpickling the module spec.
     import algos.registry  # noqa: F401
 
     module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
+    return module_policy(module), _read_state(checkpoint).get("spec", {})
+
+
+def module_policy(module) -> Callable[[np.ndarray], np.ndarray]:
+    """A deterministic obs -> action callable of an RLModule (DDPG's actions, or the
+    deterministic action of a distribution's inputs: SAC, A3C)."""
+    import torch
+    from ray.rllib.core.columns import Columns
+
     module.eval()
     dist_cls = None
 
@@ -94,7 +102,7 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
                 action = dist.sample()
         return np.clip(action[0].cpu().numpy().astype(np.float32), -1.0, 1.0)
 
-    return policy, _read_state(checkpoint).get("spec", {})
+    return policy
 
 
 #: Name of the JSON an exported policy file carries (TorchScript extra file).

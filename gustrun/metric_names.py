@@ -45,6 +45,8 @@ REWARD_TERM_PREFIX = "reward_term/"
 LOSS_PREFIX = "loss/"
 
 # --- evaluation of the best checkpoint ---
+#: checkpoint.select: test, at each periodic checkpoint: the test's EvaluationSummary.metrics().
+CHECKPOINT_TEST_PREFIX = "checkpoint_test/"
 EVAL_PREFIX = "eval/"
 EVAL_DISTANCE_M_MEAN = EVAL_PREFIX + "distance_m_mean"
 EVAL_SURVIVAL_RATE = EVAL_PREFIX + "survival_rate"

@@ -156,6 +156,14 @@ class CheckpointSpec:
     best: bool = True
     """Also checkpoint whenever the 100-episode mean return reaches a new best (paper 3.2:
     the best attempt is the one tested); the best and the latest are kept."""
+    select: str = "return"
+    """What "best" means: "return", the 100-episode mean training return (the paper's; with
+    exploration noise and falls); "test", the mean return of test_episodes deterministic
+    episodes run at every periodic checkpoint (at the trial's wind level, a curriculum's
+    last; seeds 20000 on, apart from the evaluation's), logged as checkpoint_test/*."""
+    test_episodes: int = 3
+    """Deterministic episodes per periodic checkpoint with select: test (at most 400 env
+    steps each, without gradient updates)."""
 
 
 @dataclass
@@ -740,6 +748,15 @@ def _check_semantics(exp: Experiment, err) -> None:
         err("resources.local_num_cpus", f"must be >= 1 or null, got {res.local_num_cpus}")
     if exp.checkpoint.every_iterations < 0:
         err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
+    if exp.checkpoint.select not in ("return", "test"):
+        err("checkpoint.select", f"expected 'return' or 'test', got {exp.checkpoint.select!r}")
+    if exp.checkpoint.select == "test":
+        if exp.checkpoint.test_episodes < 1:
+            err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "
+                                            f"{exp.checkpoint.test_episodes}")
+        if exp.checkpoint.every_iterations < 1:
+            err("checkpoint.select", "'test' runs at the periodic checkpoints: set "
+                                     "checkpoint.every_iterations >= 1")
     if exp.evaluation.episodes < 0:
         err("evaluation.episodes", f"must be >= 0, got {exp.evaluation.episodes}")
     if exp.evaluation.wind_levels is not None:

@@ -47,6 +47,9 @@ SCORE = "episode_return_mean_100"
 CHECKPOINT_SCORE = "checkpoint_score"
 #: How far each stage still ahead puts a curriculum checkpoint's score below the last stage's.
 STAGE_SCORE_OFFSET = 1e4
+#: First env seed of the checkpoint tests of ``checkpoint.select: test`` (the evaluation
+#: after training uses 10000 on: the checkpoint is not chosen on the episodes it is judged on).
+CHECKPOINT_TEST_SEED = 20_000
 #: Window of the smoothed return, episodes (paper Figures 6-11: the dark line).
 RETURN_WINDOW = 100
 #: File in every checkpoint with the trial's counters and spec (read by `gustwind evaluate`).
@@ -240,6 +243,7 @@ class GustTrial(tune.Trainable):
         # Returns of the curriculum stage under way (its level), for CHECKPOINT_SCORE.
         self.stage_level = None
         self.stage_returns: deque[float] = deque(maxlen=RETURN_WINDOW)
+        self.test_score = -math.inf  # checkpoint.select: test, the last checkpoint test's
         self.best = -math.inf
         self.started = time.time()
 
@@ -271,10 +275,39 @@ class GustTrial(tune.Trainable):
     def _mean_100(self) -> float:
         return sum(self.returns) / len(self.returns) if self.returns else float("nan")
 
+    def _test_level(self) -> int:
+        """The wind a checkpoint test blows at: the trial's, or its curriculum's last."""
+        stages = self.spec["env"].get("wind_curriculum")
+        return int(stages[-1][1]) if stages else int(self.spec["wind_level"])
+
+    def _checkpoint_test(self) -> dict:
+        """Run ``checkpoint.test_episodes`` deterministic episodes of the current policy;
+        sets ``test_score`` (their mean return) and returns their checkpoint_test/ metrics."""
+        from gustrun.evaluate import evaluate_policy, module_policy
+
+        from gustwind.config import stored_env_settings
+
+        module = self.algo.get_module()
+        was_training = module.training
+        env_kwargs = stored_env_settings(self.spec)
+        env_kwargs["reward"] = self.spec.get("env", {}).get("reward", "reshaped")
+        try:
+            summary = evaluate_policy(module_policy(module), env_kwargs,
+                                      wind_level=self._test_level(),
+                                      episodes=int(self.spec["checkpoint"].get("test_episodes", 3)),
+                                      seed=CHECKPOINT_TEST_SEED)
+        finally:
+            module.train(was_training)
+        self.test_score = sum(summary.returns) / len(summary.returns)
+        return summary.metrics(N.CHECKPOINT_TEST_PREFIX)
+
     def _checkpoint_score(self, level) -> float:
-        """CHECKPOINT_SCORE: return(100), or under a curriculum the mean of the current
-        stage's last 100 returns less STAGE_SCORE_OFFSET per stage still ahead (-inf before
-        the stage has an episode)."""
+        """CHECKPOINT_SCORE: with checkpoint.select: test, the last checkpoint test's mean
+        return; else return(100), or under a curriculum the mean of the current stage's last
+        100 returns less STAGE_SCORE_OFFSET per stage still ahead (-inf before the stage has
+        an episode)."""
+        if self.spec["checkpoint"].get("select", "return") == "test":
+            return self.test_score
         stages = self.spec["env"].get("wind_curriculum")
         if not stages or level is None:
             return self._mean_100()
@@ -363,8 +396,13 @@ class GustTrial(tune.Trainable):
             tracked[N.TRAIN_WIND_LEVEL] = level
 
         done = self._budget_met(budget)
+        ck = self.spec["checkpoint"]
+        testing = ck.get("select", "return") == "test"
+        if testing and ck.get("every_iterations") and (
+                (self.iteration + 1) % int(ck["every_iterations"]) == 0 or done):
+            tracked.update(self._checkpoint_test())  # this iteration's periodic checkpoint's
         score = self._checkpoint_score(level)
-        improved = self.spec["checkpoint"].get("best", True) and self.returns and score > self.best
+        improved = ck.get("best", True) and self.returns and score > self.best
         if improved:
             self.best = score
         return {
@@ -388,6 +426,7 @@ class GustTrial(tune.Trainable):
             "non_finite": self.non_finite,
             "returns": list(self.returns), "best": self.best if math.isfinite(self.best) else None,
             "stage_level": self.stage_level, "stage_returns": list(self.stage_returns),
+            "test_score": self.test_score if math.isfinite(self.test_score) else None,
             "iteration": self.iteration,
             "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
@@ -444,6 +483,8 @@ class GustTrial(tune.Trainable):
         # Older checkpoints have no stage record: the stage's window starts again.
         self.stage_level = state.get("stage_level")
         self.stage_returns = deque(state.get("stage_returns") or [], maxlen=RETURN_WINDOW)
+        test_score = state.get("test_score")
+        self.test_score = float(test_score) if test_score is not None else -math.inf
 
     def cleanup(self):
         algo = getattr(self, "algo", None)

@@ -108,7 +108,7 @@ def _trial_at(stages, env_steps, all_returns, stage_returns):
     from gustrun.trainable import GustTrial
 
     trial = GustTrial.__new__(GustTrial)
-    trial.spec = {"env": {"wind_curriculum": stages}}
+    trial.spec = {"env": {"wind_curriculum": stages}, "checkpoint": {}}
     trial.env_steps = env_steps
     trial.returns = deque(all_returns, maxlen=100)
     trial.stage_returns = deque(stage_returns, maxlen=100)

@@ -141,6 +141,13 @@ BAD = [
      "evaluation.wind_levels[1]", "0..12"),
     ("empty evaluation levels", GOOD + "evaluation: {wind_levels: []}\n", "evaluation.wind_levels",
      "non-empty"),
+    ("unknown checkpoint selection", GOOD + "checkpoint: {select: walking}\n", "checkpoint.select",
+     "'return' or 'test'"),
+    ("test selection without periodic checkpoints",
+     GOOD + "checkpoint: {select: test, every_iterations: 0}\n", "checkpoint.select",
+     "every_iterations >= 1"),
+    ("no test episodes", GOOD + "checkpoint: {select: test, test_episodes: 0}\n",
+     "checkpoint.test_episodes", ">= 1"),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
     ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
 ]

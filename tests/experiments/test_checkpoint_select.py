@@ -1,0 +1,47 @@
+"""checkpoint.select: test: the best checkpoint is the one whose deterministic test returned
+most, not the one with the best training return(100) (noise and falls included)."""
+import json
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gw_exp_helpers import gustwind
+
+pytestmark = pytest.mark.slow
+
+EXPERIMENT = """
+name: select
+env: {wind_levels: [3]}
+algorithms:
+  - name: ddpg
+    variants: [D]
+    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}
+seeds: [0]
+budget: {env_steps: 600, iteration_env_steps: 100}
+checkpoint: {every_iterations: 2, select: test, test_episodes: 2}
+evaluation: {episodes: 1, video: false}
+resources: {local_num_cpus: 1}
+"""
+
+
+def test_the_best_checkpoint_is_the_best_tested(tmp_path):
+    (tmp_path / "select.yaml").write_text(EXPERIMENT)
+    out = gustwind("train", "select.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("select")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    tests = client.get_metric_history(run.info.run_id, "checkpoint_test/return_mean")
+    iterations = client.get_metric_history(run.info.run_id, "train/iteration")
+    # One test per periodic checkpoint: iterations 2, 4 and 6 of the 6.
+    assert len(iterations) == 6 and len(tests) == 3, (len(iterations), len(tests))
+    episodes = client.get_metric_history(run.info.run_id, "checkpoint_test/episodes")
+    assert {m.value for m in episodes} == {2.0}
+    # The checkpoints Tune kept: the best by the test's return, and the last.
+    kept = [json.loads(p.read_text()) for p in
+            tmp_path.glob("runs/select/*/ddpg-D_*/checkpoint_*/gustrun_trial.json")]
+    best = max(m.value for m in tests)
+    assert any(abs(k["test_score"] - best) < 1e-9 for k in kept), ([k["test_score"] for k in kept], best)
+    assert all(k["test_score"] is not None for k in kept)
