@@ -3,7 +3,7 @@
     gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
-    gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135]
+    gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135] [--finished-only]
     gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
 
@@ -72,6 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-mlflow", action="store_true", help="do not log the report to MLflow")
     r.add_argument("--all-grids", action="store_true",
                    help="merge every grid (run) of the experiment, not only the newest")
+    r.add_argument("--finished-only", action="store_true",
+                   help="only trials that finished (trained to their budget and tested), "
+                        "not those still training or interrupted")
 
     x = sub.add_parser("export", help="write a DDPG checkpoint's actor as a small policy file")
     x.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
@@ -250,7 +253,8 @@ def main(argv=None) -> int:
             try:
                 out = make_report(args.experiment, tracking_uri=args.tracking_uri, out_dir=args.out,
                                   threshold=args.threshold, window=args.window,
-                                  log_to_mlflow=not args.no_mlflow, all_grids=args.all_grids)
+                                  log_to_mlflow=not args.no_mlflow, all_grids=args.all_grids,
+                                  finished_only=args.finished_only)
             except (ReportError, TrackingError) as e:
                 return _fail(str(e))
             for path in out:

@@ -55,6 +55,7 @@ def make_report(
     window: Optional[int] = None,
     log_to_mlflow: bool = True,
     all_grids: bool = False,
+    finished_only: bool = False,
 ) -> list[str]:
     """Write the report files for ``experiment`` (name or YAML path); returns their paths."""
     from mlflow.tracking import MlflowClient
@@ -77,7 +78,8 @@ def make_report(
                           "give --tracking-uri of the store the runs were tracked in")
     check_reachable(uri)
     client = MlflowClient(uri)
-    experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids)
+    experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids,
+                                            finished_only=finished_only)
     out_dir = os.path.abspath(out_dir or os.path.join("reports", name))
     os.makedirs(out_dir, exist_ok=True)
 

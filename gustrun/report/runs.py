@@ -124,8 +124,11 @@ def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.
             np.array([secs.get(m.step, np.nan) for m in steps], dtype=float))
 
 
-def load_runs(client, experiment_name: str, *, all_grids: bool = False):
-    """(experiment_id, parent run id or None, [RunData]) of the experiment's trial runs."""
+def load_runs(client, experiment_name: str, *, all_grids: bool = False,
+              finished_only: bool = False):
+    """(experiment_id, parent run id or None, [RunData]) of the experiment's trial runs
+    (``finished_only``: only those whose MLflow status is FINISHED, i.e. trained to their
+    budget and tested; a grid still training, or one interrupted, has RUNNING or KILLED runs)."""
     exp = client.get_experiment_by_name(experiment_name)
     if exp is None:
         names = [e.name for e in client.search_experiments(max_results=50)]
@@ -144,6 +147,11 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False):
         if grids:
             parent = grids[0].info.run_id
             runs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent]
+    if finished_only:
+        runs = [r for r in runs if r.info.status == "FINISHED"]
+        if not runs:
+            raise ReportError(f"experiment {experiment_name!r} has no finished trial runs yet; "
+                              "leave out --finished-only to see the runs in progress")
     data = []
     for r in runs:
         tags = r.data.tags
