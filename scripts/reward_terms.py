@@ -1,8 +1,9 @@
-"""Probe (issue 11): each reshaped-reward term's mean size per step for standing, a gait and
-random actions, on each dynamics profile.
+"""Probe (issue 11): each reward term's mean size per step for standing, a gait and random
+actions (and a trained policy), on each dynamics profile.
 
     .venv/bin/python scripts/reward_terms.py [--profiles geared mathworks] [--episodes 3] \
-        [--gait docs/results/gaits/mathworks.json] [--set joint_accel_unit_rad_s2=300]
+        [--gait docs/results/gaits/mathworks.json] [--set joint_accel_unit_rad_s2=300] \
+        [--reward reshaped|standard] [--policy docs/results/policies/POLICY.pt]
 
 Policies: ``stand`` holds the start crouch with joint PD (1 N m/rad, as tests/env does);
 ``gait`` is the scripted gait of gustwind.sanity (or an optimised gait file, --gait);
@@ -22,7 +23,7 @@ from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import GaitConfig, ScriptedGait
 
 
-def _policies(env, gait_config, rng):
+def _policies(env, gait_config, rng, policy_file=None):
     nominal, max_torque = env.nominal_joint_angles_rad, env.config.actuator.max_torque_nm
 
     def stand(obs):
@@ -31,11 +32,16 @@ def _policies(env, gait_config, rng):
 
     gait = ScriptedGait(nominal, max_torque, gait_config)
     # run_episode calls the gait's reset() at each episode start.
-    return {
+    policies = {
         "stand": stand,
         "gait": gait,
         "random": lambda obs: rng.uniform(-1, 1, 10).astype(np.float32),
     }
+    if policy_file:
+        from gustrun.evaluate import load_policy_file
+
+        policies["policy"] = load_policy_file(policy_file)[0]
+    return policies
 
 
 def main(argv=None):
@@ -45,6 +51,8 @@ def main(argv=None):
     ap.add_argument("--level", type=int, default=3)
     ap.add_argument("--gait", help="an optimised gait file (gustwind.gaits) for the gait row")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--reward", choices=["reshaped", "standard"], default="reshaped")
+    ap.add_argument("--policy", help="an exported policy file (gustwind export) for a policy row")
     args = ap.parse_args(argv)
     overrides = parse_settings(args.set)
     gait_config = GaitConfig()
@@ -54,9 +62,9 @@ def main(argv=None):
         gait_config = load(args.gait)[0]
     rows = []
     for profile in args.profiles:
-        env = GustyBipedEnv(wind_level=args.level, profile=profile, **overrides)
+        env = GustyBipedEnv(wind_level=args.level, profile=profile, reward=args.reward, **overrides)
         rng = np.random.default_rng(0)
-        for name, policy in _policies(env, gait_config, rng).items():
+        for name, policy in _policies(env, gait_config, rng, args.policy).items():
             terms, steps, returns = {}, 0, []
             for ep in range(args.episodes):
                 episode = run_episode(env, policy, seed=ep)
