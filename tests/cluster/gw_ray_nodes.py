@@ -34,19 +34,26 @@ RAY = str(VENV_BIN / "ray")
 OBJECT_STORE_BYTES = 150 * 1024**2
 
 
-def free_port() -> int:
-    with closing(socket.socket(socket.AF_INET, socket.SOCK_STREAM)) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def free_port(avoid=()) -> int:
+    """A port free now (the OS's choice), not one of ``avoid``: Ray refuses a node whose
+    component ports fall inside its own worker-port range or repeat."""
+    for _ in range(100):
+        with closing(socket.socket(socket.AF_INET, socket.SOCK_STREAM)) as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        if port not in avoid:
+            return port
+    raise RuntimeError("no free port outside the excluded ones")
 
 
-def _free_port_range(width: int) -> int:
-    """Start of `width` consecutive ports that are free now (checked, not guaranteed later)."""
+def _free_port_range(width: int, avoid=()) -> int:
+    """Start of `width` consecutive ports that are free now (checked, not guaranteed later)
+    and none of ``avoid``."""
     rng = secrets.SystemRandom()
     for _ in range(200):
         start = rng.randrange(30000, 60000 - width)
-        ok = True
-        for port in range(start, start + width):
+        ok = not any(p in avoid for p in range(start, start + width))
+        for port in range(start, start + width) if ok else ():
             with closing(socket.socket(socket.AF_INET, socket.SOCK_STREAM)) as s:
                 try:
                     s.bind(("127.0.0.1", port))
@@ -104,20 +111,33 @@ class LocalRayCluster:
     def dashboard_url(self) -> str:
         return f"http://127.0.0.1:{self.dashboard_port}"
 
-    def _node_args(self, index: int) -> list[str]:
-        worker_ports = _free_port_range(40)
+    def _node_args(self, index: int, taken=()) -> list[str]:
+        """``ray start`` arguments of node ``index``: its worker-port range, then component
+        ports outside it, all distinct from every port given to a node of this cluster so
+        far and from ``taken`` (Ray refuses a node whose ports overlap; a port the OS calls
+        free may lie in a range that no process has bound yet)."""
+        avoid = self._assigned
+        avoid.update(taken)
+        worker_ports = _free_port_range(40, avoid)
+        avoid.update(range(worker_ports, worker_ports + 40))
+
+        def port() -> int:
+            p = free_port(avoid)
+            avoid.add(p)
+            return p
+
         return [
             "--block",
             "--node-ip-address=127.0.0.1",
             f"--num-cpus={self.cpus_per_node}",
             "--num-gpus=0",
             f"--object-store-memory={OBJECT_STORE_BYTES}",
-            f"--node-manager-port={free_port()}",
-            f"--object-manager-port={free_port()}",
-            f"--dashboard-agent-listen-port={free_port()}",
-            f"--dashboard-agent-grpc-port={free_port()}",
-            f"--runtime-env-agent-port={free_port()}",
-            f"--metrics-export-port={free_port()}",
+            f"--node-manager-port={port()}",
+            f"--object-manager-port={port()}",
+            f"--dashboard-agent-listen-port={port()}",
+            f"--dashboard-agent-grpc-port={port()}",
+            f"--runtime-env-agent-port={port()}",
+            f"--metrics-export-port={port()}",
             f"--min-worker-port={worker_ports}",
             f"--max-worker-port={worker_ports + 39}",
             "--disable-usage-stats",
@@ -145,14 +165,16 @@ class LocalRayCluster:
             )
 
     def start(self, timeout_s: float = 120.0) -> "LocalRayCluster":
+        self._assigned = {self.gcs_port, self.dashboard_port}
+        client_port = free_port(self._assigned)
         head = [
             "--head",
             f"--port={self.gcs_port}",
             "--include-dashboard=true",
             "--dashboard-host=127.0.0.1",
             f"--dashboard-port={self.dashboard_port}",
-            f"--ray-client-server-port={free_port()}",
-            *self._node_args(0),
+            f"--ray-client-server-port={client_port}",
+            *self._node_args(0, taken={self.gcs_port, self.dashboard_port, client_port}),
         ]
         self._spawn(head, "head")
         self.wait_for_nodes(1, timeout_s)
