@@ -215,6 +215,14 @@ def default_wind_level(path: str) -> Optional[int]:
         return None
 
 
+def trial_env_kwargs(spec: dict, reward: Optional[str] = None) -> dict:
+    """GustyBipedEnv keyword arguments of a trial's env (its stored settings and its reward,
+    or ``reward``), without the wind level."""
+    env_kwargs = stored_env_settings(spec)
+    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+    return env_kwargs
+
+
 def evaluate_checkpoint(
     path: str,
     *,
@@ -240,8 +248,7 @@ def evaluate_checkpoint(
         checkpoint = find_checkpoint(path)
         policy, spec = load_policy(checkpoint)
     from gustwind.env import GustyBipedEnv
-    env_kwargs = stored_env_settings(spec)
-    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+    env_kwargs = trial_env_kwargs(spec, reward)
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
                               seed=seed)
     if video:

@@ -71,6 +71,21 @@ def _fs_and_root(path: str):
     return pyarrow.fs.LocalFileSystem(), path
 
 
+def _newest_file(grid_dir: str, prefix: str, suffix: str = ""):
+    """(filesystem, path) of the grid directory's newest ``prefix*suffix`` file (Tune's
+    state files carry a sortable time stamp), or None."""
+    import pyarrow.fs
+
+    fs, root = _fs_and_root(grid_dir)
+    try:
+        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
+    except OSError:
+        return None
+    paths = sorted(i.path for i in infos if i.type == pyarrow.fs.FileType.File
+                   and os.path.basename(i.path).startswith(prefix) and i.path.endswith(suffix))
+    return (fs, paths[-1]) if paths else None
+
+
 #: The trial names a grid was started with, written by gustwind into the grid's directory.
 GRID_TRIALS_FILE = "gustwind_trials.json"
 
@@ -93,25 +108,18 @@ def grid_trial_names(grid_dir: str) -> tuple[Optional[frozenset], bool]:
     max_concurrent_trials); (None, False) where neither can be read."""
     import json
 
-    import pyarrow.fs
-
     fs, root = _fs_and_root(grid_dir)
     try:
         with fs.open_input_stream(os.path.join(root, GRID_TRIALS_FILE)) as fh:
             return frozenset(json.loads(fh.read().decode())["trials"]), True
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    try:
-        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
-    except OSError:
+    newest = _newest_file(grid_dir, "experiment_state-", ".json")
+    if newest is None:
         return None, False
-    states = sorted(i.path for i in infos if i.type == pyarrow.fs.FileType.File
-                    and os.path.basename(i.path).startswith("experiment_state-")
-                    and i.path.endswith(".json"))
-    if not states:
-        return None, False
+    fs, state = newest
     try:
-        with fs.open_input_stream(states[-1]) as fh:
+        with fs.open_input_stream(state) as fh:
             data = json.loads(fh.read().decode())
         names = frozenset(json.loads(t[0])["config"]["trial"]["trial"] for t in data["trial_data"])
         return names, False
@@ -186,19 +194,12 @@ def set_resume_concurrency(grid_dir: str, max_concurrent: int) -> Optional[int]:
     is rewritten (atomically) with the new limit."""
     import ray.cloudpickle as cloudpickle
 
-    import pyarrow.fs
-
-    fs, root = _fs_and_root(grid_dir)
-    try:
-        infos = fs.get_file_info(pyarrow.fs.FileSelector(root, allow_not_found=True))
-    except OSError:
+    newest = _newest_file(grid_dir, "basic-variant-state-")
+    if newest is None:
         return None
-    states = sorted(i.path for i in infos if i.type == pyarrow.fs.FileType.File
-                    and os.path.basename(i.path).startswith("basic-variant-state-"))
-    if not states:
-        return None
+    fs, path = newest
     try:
-        with fs.open_input_stream(states[-1]) as fh:
+        with fs.open_input_stream(path) as fh:
             state = cloudpickle.loads(fh.read())
     except Exception:  # noqa: BLE001 - an unreadable state: Tune's own resume decides
         return None
@@ -206,10 +207,10 @@ def set_resume_concurrency(grid_dir: str, max_concurrent: int) -> Optional[int]:
     if old is None or old == max_concurrent:
         return None
     state["max_concurrent"] = max_concurrent
-    tmp = os.path.join(os.path.dirname(states[-1]), ".gustwind-" + os.path.basename(states[-1]))
+    tmp = os.path.join(os.path.dirname(path), ".gustwind-" + os.path.basename(path))
     with fs.open_output_stream(tmp) as fh:
         fh.write(cloudpickle.dumps(state))
-    fs.move(tmp, states[-1])
+    fs.move(tmp, path)
     return int(old)
 
 

@@ -283,16 +283,12 @@ class GustTrial(tune.Trainable):
     def _checkpoint_test(self) -> dict:
         """Run ``checkpoint.test_episodes`` deterministic episodes of the current policy;
         sets ``test_score`` (their mean return) and returns their checkpoint_test/ metrics."""
-        from gustrun.evaluate import evaluate_policy, module_policy
-
-        from gustwind.config import stored_env_settings
+        from gustrun.evaluate import evaluate_policy, module_policy, trial_env_kwargs
 
         module = self.algo.get_module()
         was_training = module.training
-        env_kwargs = stored_env_settings(self.spec)
-        env_kwargs["reward"] = self.spec.get("env", {}).get("reward", "reshaped")
         try:
-            summary = evaluate_policy(module_policy(module), env_kwargs,
+            summary = evaluate_policy(module_policy(module), trial_env_kwargs(self.spec),
                                       wind_level=self._test_level(),
                                       episodes=int(self.spec["checkpoint"].get("test_episodes", 3)),
                                       seed=CHECKPOINT_TEST_SEED)
