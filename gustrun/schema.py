@@ -439,9 +439,12 @@ class DuplicateKeyError(yaml.YAMLError):
 
 
 def _construct_mapping(loader, node, deep=False):
-    loader.flatten_mapping(node)
+    """A mapping whose own keys are distinct. Keys a merge (``<<: *anchor``) brings in may
+    be overridden, as YAML defines merges: only the keys written in this mapping count."""
     seen = set()
     for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
         key = loader.construct_object(key_node, deep=deep)
         if key in seen:
             raise DuplicateKeyError(key, key_node.start_mark)

@@ -254,6 +254,19 @@ def test_numbers_in_e_notation_are_numbers_duplicates_and_empty_files_are_errors
         load_experiment(write(tmp_path, "", name="empty.yaml"))
 
 
+def test_a_merged_anchor_may_be_overridden_but_a_key_written_twice_may_not(tmp_path):
+    text = ("algorithms:\n"
+            "  - {name: ddpg, label: base, settings: &recipe {gamma: 0.98, actor_lr: 7.0e-4}}\n"
+            "  - {name: ddpg, label: gamma, settings: {<<: *recipe, gamma: 0.99}}\n"
+            "budget: {env_steps: 100}\n")
+    exp = load_experiment(write(tmp_path, text, name="ok.yaml"))
+    assert [a.settings for a in exp.algorithms] == [{"gamma": 0.98, "actor_lr": 7.0e-4},
+                                                    {"gamma": 0.99, "actor_lr": 7.0e-4}]
+    twice = text.replace("gamma: 0.99}", "gamma: 0.99, gamma: 0.9}")
+    with pytest.raises(ExperimentError, match=r"line 3: .*duplicate key 'gamma'"):
+        load_experiment(write(tmp_path, twice, name="twice.yaml"))
+
+
 def test_command_line_overrides_are_typed_by_the_schema_and_filter_the_grid(tmp_path):
     path = write(tmp_path, GOOD)
     exp = load_experiment(path, overrides=("algorithms[0].settings.ou_sigma=0.03",
