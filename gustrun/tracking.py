@@ -80,7 +80,8 @@ def check_reachable(uri: str, timeout_s: float = 5.0) -> None:
     if uri.startswith("sqlite:///"):
         directory = os.path.dirname(uri[len("sqlite:///"):]) or "."
         if not os.path.isdir(directory):
-            raise TrackingError(f"tracking URI {uri}: directory {directory} does not exist. Fix: {fix}")
+            raise TrackingError(f"tracking URI {uri}: directory {directory} does not exist. "
+                                f"Fix: mkdir -p {directory}, or {fix}")
         if not os.access(directory, os.W_OK):
             raise TrackingError(f"tracking URI {uri}: directory {directory} is not writable. Fix: {fix}")
     try:

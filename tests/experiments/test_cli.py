@@ -45,3 +45,24 @@ def test_check_smoke_applies_the_smoke_block_and_local_no_longer_does(tmp_path):
     assert smoke.stdout.strip().endswith("ok, 6 trials")
     old = gustwind("check", paper, "--local", cwd=tmp_path)  # check has no --local any more
     assert old.returncode == 2 and "--local" in old.stderr
+
+
+def test_an_unusable_tracking_store_is_one_line_naming_the_fix_before_ray_starts(tmp_path):
+    import socket
+
+    from gw_exp_helpers import SMOKE
+
+    missing = tmp_path / "no" / "such"
+    out = gustwind("train", SMOKE, "--local", "--tracking-uri", f"sqlite:///{missing}/m.db",
+                   "--storage", str(tmp_path / "ray"), cwd=tmp_path)
+    assert out.returncode == 2
+    assert f"Fix: mkdir -p {missing}" in out.stderr and out.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "ray").exists()  # nothing started
+    with socket.socket() as s:  # a port no server listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = gustwind("train", SMOKE, "--local", "--tracking-uri", f"http://127.0.0.1:{port}",
+                   "--storage", str(tmp_path / "ray"), cwd=tmp_path)
+    assert out.returncode == 2
+    assert "cannot reach the MLflow server" in out.stderr and "mlflow server --host" in out.stderr
+    assert not (tmp_path / "ray").exists()
