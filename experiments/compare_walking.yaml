@@ -12,10 +12,10 @@
 # TD3's three changes, the concat critic, a uniform random warm-up, Gaussian exploration 0.1,
 # gamma 0.98, lr 7e-4, batch 100, 5,000 warm-up steps, no L2, no gradient clip, her_bonus 0.1.
 # Each is a departure from the paper, stated in docs/results/README.md section 0.3.
-# Core-hours (measured rates: DDPG-family 55-85 env steps/s a core, A3C ~180; SAC's is an
-# estimate, about 35, from its update costing about 2x DDPG's, not yet measured on a trial):
-# 12 DDPG trials x 150k / 65 = 7.7 h, 3 SAC 3.6 h,
-# 3 A3C 0.7 h: about 12 core-hours, 6 h on this 2-core machine (about 2-3 sessions).
+# Core-hours (measured on this grid's trials, niced, two at a time on 2 cores: DDPG-family
+# 41-94 env steps/s a trial, A3C 145-170 with its two workers, SAC 26-40):
+# 12 DDPG trials x 150k / 65 = 7.7 h, 3 SAC x 150k / 33 = 3.8 h, 3 A3C 0.8 h (48 min of
+# wall-clock one trial at a time): about 12 core-hours, 6 h on this 2-core machine.
 name: compare_walking
 description: DDPG A-D (with the TD3 recipe that walks), SAC and A3C at wind level 3 on the mathworks profile, 3 seeds, 150k env steps each.
 
