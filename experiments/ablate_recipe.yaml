@@ -9,9 +9,9 @@
 # method: section 0.6 of docs/results/README.md measured that D does not step without them.
 # her_bonus 0 against 0.1 is compare_walking's B against D (section 0.9).
 # The mathworks profile, level 3, seed 0 (the seed of the reference learner), 100k env steps
-# (D's grid seeds first walked 8/10 at 55-70k). Every periodic checkpoint (10k env steps) is
-# tested on 10 deterministic episodes at level 3 (checkpoint_test/walked_fraction in MLflow):
-# "walks" is the first checkpoint at 0.8 or more.
+# (with the recipe D first walked 8/10 at 55-70k in 3 of 3 seeds, sections 0.6 and 0.8).
+# Every periodic checkpoint (10k env steps) is tested on 10 deterministic episodes at level 3
+# (checkpoint_test/walking_rate in MLflow): "walks" is the first checkpoint at 0.8 or more.
 # Core-hours: 7 trials x 100k env steps / 60 env steps/s = about 3.2 (batch 256 is slower).
 #   nice -n 19 .venv/bin/gustwind train experiments/ablate_recipe.yaml --local \
 #       --only method=recipe-D,ou-D --set resources.max_concurrent_trials=2 \
