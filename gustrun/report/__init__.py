@@ -13,6 +13,9 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
   own level (``eval/...``, one grid per level as in the paper);
 - ``figure12.md``: the same numbers as a table, with the share of evaluation episodes that
   are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed;
+- ``checkpoint_tests.md``, where the trials tested their periodic checkpoints
+  (``checkpoint.select: test``): when each seed's deterministic policy first walked (at
+  least 80 % of its test episodes), and the best and last rates;
 - ``table3.md`` (Table 3): per method, the episode at which the ``window``-episode running
   mean return first reaches ``threshold`` (135) at wind level 3, mean and spread over seeds,
   and how many seeds reached it at all; the paper's figure beside it.
@@ -36,11 +39,14 @@ from gustrun.report.runs import (
     DEFAULT_THRESHOLD, DEFAULT_WINDOW, METHOD_TITLES, PAPER_TABLE3, TABLE3_WIND_LEVEL,
     ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, load_runs, running_mean,
 )
-from gustrun.report.tables import Table3Row, figure12_markdown, table3, table3_markdown
+from gustrun.report.tables import (
+    WALKING_MARK, Table3Row, checkpoint_tests_markdown, figure12_markdown, table3, table3_markdown,
+)
 
 __all__ = [
     "DEFAULT_THRESHOLD", "DEFAULT_WINDOW", "METHOD_TITLES", "PAPER_TABLE3", "TABLE3_WIND_LEVEL",
-    "ReportError", "RunData", "Table3Row", "episodes_to_threshold", "eval_metrics_by_level",
+    "ReportError", "RunData", "Table3Row", "WALKING_MARK", "checkpoint_tests_markdown",
+    "episodes_to_threshold", "eval_metrics_by_level",
     "figure12_markdown", "load_runs", "make_report", "plot_distance", "plot_reward_curves",
     "plot_run_curve", "running_mean", "table3", "table3_markdown",
 ]
@@ -93,6 +99,12 @@ def make_report(
         path = os.path.join(out_dir, "figure12.md")
         with open(path, "w") as f:
             f.write(fig12)
+        paths.append(path)
+    tests = checkpoint_tests_markdown(runs)
+    if tests:
+        path = os.path.join(out_dir, "checkpoint_tests.md")
+        with open(path, "w") as f:
+            f.write(tests)
         paths.append(path)
     rows = table3(runs, threshold, window)
     md = os.path.join(out_dir, "table3.md")

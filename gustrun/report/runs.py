@@ -56,6 +56,10 @@ class RunData:
     iter_episodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     iter_env_steps: np.ndarray = field(default_factory=lambda: np.zeros(0))
     iter_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the periodic checkpoints' tests (checkpoint.select: test): the episodes trained when
+    #: each was taken, and the share of its test episodes that walked
+    test_at_episodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    test_walking_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -115,6 +119,14 @@ def metric_history(client, run_id: str, key: str) -> np.ndarray:
     return np.array([m.value for m in hist], dtype=float)
 
 
+def _checkpoint_test_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray]:
+    """(episodes, walking rate) of each periodic checkpoint's test, in training order."""
+    hist = sorted(client.get_metric_history(run_id, N.CHECKPOINT_TEST_PREFIX + "walking_rate"),
+                  key=lambda m: m.step)
+    return (np.array([m.step for m in hist], dtype=float),
+            np.array([m.value for m in hist], dtype=float))
+
+
 def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
     steps = sorted(client.get_metric_history(run_id, N.TRAIN_ENV_STEPS), key=lambda m: m.step)
@@ -164,6 +176,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             eval_by_level=eval_metrics_by_level(r.data.metrics),
             **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
                        _iteration_history(client, r.info.run_id))),
+            **dict(zip(("test_at_episodes", "test_walking_rate"),
+                       _checkpoint_test_history(client, r.info.run_id))),
         ))
     return exp.experiment_id, parent, data
 

@@ -73,6 +73,64 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
     return "\n".join(lines) + "\n"
 
 
+#: The walking mark of a checkpoint test: issue 13's "at least 8 of 10 episodes".
+WALKING_MARK = 0.8
+
+
+def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -> Optional[str]:
+    """When the trials tested their periodic checkpoints (checkpoint.select: test): per seed,
+    the first checkpoint whose test episodes walked at a rate >= ``mark`` (env steps, training
+    episodes and seconds then), the best and the last rate; per method, the seeds that got
+    there and the mean +- std of when. None when no trial tested its checkpoints."""
+    tested = [r for r in runs if r.test_walking_rate.size]
+    if not tested:
+        return None
+    lines = [
+        "# Checkpoint tests: when the deterministic policy first walks",
+        "",
+        "Every periodic checkpoint's policy tested on deterministic episodes at the trial's wind "
+        "(checkpoint.select: test, `checkpoint_test/*`); stable walking is "
+        f"`gustrun.evaluate.WALKING`. \"First walks\": the first checkpoint at which at least "
+        f"{mark:.0%} of the test episodes walked.",
+        "",
+        "| Method | Wind level | Seed | Checkpoints tested | First walks: env steps | Episodes | "
+        "Training s | Best walking rate | Last walking rate |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    summary: dict = {}
+    for method in methods_in_order(tested):
+        for r in sorted((r for r in tested if r.method == method),
+                        key=lambda r: (r.wind_level, r.seed)):
+            hits = np.nonzero(r.test_walking_rate >= mark - 1e-9)[0]
+            first = ("not yet", "-", "-")
+            got = summary.setdefault((method, r.wind_level), {"seeds": 0, "episodes": [],
+                                                              "env_steps": [], "seconds": []})
+            got["seeds"] += 1
+            if hits.size:
+                episodes = int(r.test_at_episodes[hits[0]])
+                steps, secs = r.at_episode(episodes)
+                first = (f"{steps:.0f}" if steps is not None else "-", str(episodes),
+                         f"{secs:.0f}" if secs is not None and np.isfinite(secs) else "-")
+                got["episodes"].append(episodes)
+                if steps is not None:
+                    got["env_steps"].append(steps)
+                if secs is not None and np.isfinite(secs):
+                    got["seconds"].append(secs)
+            lines.append(f"| {METHOD_TITLES.get(method, method)} | {r.wind_level} | {r.seed} | "
+                         f"{r.test_walking_rate.size} | " + " | ".join(first) +
+                         f" | {r.test_walking_rate.max():.0%} | {r.test_walking_rate[-1]:.0%} |")
+    lines += [
+        "",
+        "| Method | Wind level | Seeds that walk | Episodes then | Env steps then | Training s then |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for (method, level), got in summary.items():
+        lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | "
+                     f"{len(got['episodes'])}/{got['seeds']} | {_mean_std(got['episodes'])} | "
+                     f"{_mean_std(got['env_steps'])} | {_mean_std(got['seconds'])} |")
+    return "\n".join(lines) + "\n"
+
+
 def table3(runs: list[RunData], threshold: float, window: int,
            wind_level: int = TABLE3_WIND_LEVEL) -> list[Table3Row]:
     rows = []

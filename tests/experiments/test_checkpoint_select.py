@@ -45,3 +45,9 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     best = max(m.value for m in tests)
     assert any(abs(k["test_score"] - best) < 1e-9 for k in kept), ([k["test_score"] for k in kept], best)
     assert all(k["test_score"] is not None for k in kept)
+    # The report tells when the tested policy first walked (the tiny net does not: "not yet").
+    out = gustwind("report", "select", "--out", "report", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    md = (tmp_path / "report" / "checkpoint_tests.md").read_text()
+    row = [line for line in md.splitlines() if line.startswith("| proposed method (D) | 3 | 0 |")]
+    assert len(row) == 1 and row[0].split(" | ")[3] == "3", md  # three checkpoints tested

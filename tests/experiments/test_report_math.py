@@ -78,3 +78,24 @@ def test_table3_gives_env_steps_and_seconds_to_threshold_and_where_each_seed_got
     md = table3_markdown(rows, 135.0, 10)
     assert "| 1/2 | 109 | 0 | 109 | 109 | 2269 | 5000 | 60 |" in md
     assert "| proposed method (D) | 2 | 75.00 +- 75.00 | 160 +- 40 | 6500 +- 2500 | 70 +- 30 |" in md
+
+
+def test_checkpoint_tests_give_when_each_seed_first_walks_8_of_10():
+    from gustrun.report import checkpoint_tests_markdown
+
+    iters = dict(iter_episodes=np.array([100.0, 200.0, 300.0]),
+                 iter_env_steps=np.array([10000.0, 20000.0, 30000.0]),
+                 iter_seconds=np.array([100.0, 200.0, 300.0]))
+    walks = RunData("a", "ddpg-D", 3, 0, np.zeros(300), **iters,
+                    test_at_episodes=np.array([100.0, 200.0, 300.0]),
+                    test_walking_rate=np.array([0.0, 0.8, 0.6]))  # 8/10 counts; 7/10 would not
+    never = RunData("b", "ddpg-D", 3, 1, np.zeros(300), **iters,
+                    test_at_episodes=np.array([100.0, 200.0, 300.0]),
+                    test_walking_rate=np.array([0.0, 0.7, 0.1]))
+    untested = RunData("c", "ddpg-B", 3, 0, np.zeros(300), **iters)
+    md = checkpoint_tests_markdown([walks, never, untested])
+    assert "| proposed method (D) | 3 | 0 | 3 | 20000 | 200 | 200 | 80% | 60% |" in md
+    assert "| proposed method (D) | 3 | 1 | 3 | not yet | - | - | 70% | 10% |" in md
+    assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 |" in md
+    assert "reshaping" not in md  # B tested no checkpoint: not in the table
+    assert checkpoint_tests_markdown([untested]) is None
