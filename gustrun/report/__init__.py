@@ -94,26 +94,19 @@ def make_report(
     dist = plot_distance(runs, out_dir)
     if dist:
         paths.append(dist)
-    fig12 = figure12_markdown(runs)
-    if fig12:
-        path = os.path.join(out_dir, "figure12.md")
-        with open(path, "w") as f:
-            f.write(fig12)
-        paths.append(path)
-    tests = checkpoint_tests_markdown(runs)
-    if tests:
-        path = os.path.join(out_dir, "checkpoint_tests.md")
-        with open(path, "w") as f:
-            f.write(tests)
-        paths.append(path)
     rows = table3(runs, threshold, window)
-    md = os.path.join(out_dir, "table3.md")
-    with open(md, "w") as f:
-        if rows:
-            f.write(table3_markdown(rows, threshold, window))
-        else:
-            f.write(f"# Table 3\n\nNo trial ran at wind level {TABLE3_WIND_LEVEL}.\n")
-    paths.append(md)
+    tables = {
+        "figure12.md": figure12_markdown(runs),
+        "checkpoint_tests.md": checkpoint_tests_markdown(runs),
+        "table3.md": (table3_markdown(rows, threshold, window) if rows else
+                      f"# Table 3\n\nNo trial ran at wind level {TABLE3_WIND_LEVEL}.\n"),
+    }
+    for filename, text in tables.items():
+        if text:  # a table with nothing to show is not written
+            path = os.path.join(out_dir, filename)
+            with open(path, "w") as f:
+                f.write(text)
+            paths.append(path)
     if log_to_mlflow:
         target = parent
         if target is None:
