@@ -46,7 +46,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 from dataclasses import dataclass, field
-from typing import Optional, Union
+from typing import Any, Dict, Optional, Union
 
 import numpy as np
 
@@ -101,6 +101,10 @@ class SACSettings:
     her_window: int = HERSettings.her_window
     her_bonus: float = HERSettings.her_bonus
     fall_info_key: str = HERSettings.fall_info_key
+    store_buffer_in_checkpoints: bool = True
+    """With flat_replay: save the filled part of the replay buffer with each checkpoint (as
+    DDPG does; about 40 MB per 100k transitions), so a resumed trial keeps its experience.
+    RLlib's episode buffers (flat_replay: false) are never saved."""
 
     # --- SAC's own ---------------------------------------------------------------------------
     alpha_lr: float = 3e-4
@@ -158,6 +162,7 @@ class SACSettings:
         check.positive_int("rollout_fragment_length", self.rollout_fragment_length)
         check.one_of("critic_layout", self.critic_layout, CRITIC_LAYOUTS)
         check.boolean("async_sampling", self.async_sampling)
+        check.boolean("store_buffer_in_checkpoints", self.store_buffer_in_checkpoints)
         if self.async_sampling and not self.flat_replay:
             check.fail("async_sampling", self.async_sampling,
                        "false with flat_replay: false (the async loop is the flat buffer's)")
@@ -185,6 +190,8 @@ class GustSACConfig(SACConfig):
         #: The flat buffer's HER settings (HERSettings.as_dict(); a dict survives Tune's
         #: to_dict() round trip of the config).
         self.flat_replay_her = {}
+        #: With flat_replay: save the flat buffer with checkpoints (GustSAC.get_state).
+        self.store_buffer_in_checkpoints = True
 
     def get_default_learner_class(self):
         from algos.sac.fast_learner import GustSACTorchLearner
@@ -293,6 +300,21 @@ class GustSAC(SAC):
                                   batch_size=int(cfg.total_train_batch_size),
                                   async_sampling=bool(cfg.async_sampling))
 
+    # --- checkpoints: the flat buffer too (DDPG's pattern, algos/ddpg/ddpg.py) ------------
+    def get_state(self, *args, **kwargs) -> Dict[str, Any]:
+        state = super().get_state(*args, **kwargs)
+        if self._flat_buffer is not None and self.config.store_buffer_in_checkpoints:
+            state["sac_replay_buffer"] = self._flat_buffer.get_state()
+        state["sac_update_credit"] = self._update_credit
+        return state
+
+    def set_state(self, state: Dict[str, Any]) -> None:
+        buffer_state = state.pop("sac_replay_buffer", None)
+        self._update_credit = state.pop("sac_update_credit", 0.0)
+        if buffer_state is not None and self._flat_buffer is not None:
+            self._flat_buffer.set_state(buffer_state)
+        super().set_state(state)
+
 
 def her_buffer_type(prioritized: bool = False) -> str:
     """Dotted path of the modified HER buffer; ValueError if it is not importable."""
@@ -369,6 +391,7 @@ def make_config(**settings) -> GustSACConfig:
     config.flat_replay = bool(s.flat_replay)
     config.async_sampling = bool(s.async_sampling)
     config.flat_replay_her = HERSettings.of(s).as_dict()
+    config.store_buffer_in_checkpoints = bool(s.store_buffer_in_checkpoints)
     config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
     # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
     # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.

@@ -172,6 +172,41 @@ def test_sac_with_her_trains_and_counts_relabels(ray_local, flat_replay):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("store", [True, False])
+def test_a_restored_sac_has_its_flat_buffer_back(ray_local, tmp_path, store):
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    config = _tiny(
+        make_config(
+            her=True, actor_hiddens=[16], critic_hiddens=[16], train_batch_size=32,
+            num_steps_sampled_before_learning_starts=50, replay_buffer_capacity=2000,
+            updates_per_step=0.3, rollout_fragment_length=25, store_buffer_in_checkpoints=store,
+        )
+    )
+    algo = config.build_algo()
+    try:
+        algo.train()
+        path = algo.save_to_path(str(tmp_path / "ckpt"))
+        buffered, relabeled = len(algo._flat_buffer), algo._flat_buffer.num_relabeled
+        credit = algo._update_credit
+    finally:
+        algo.stop()
+    assert buffered >= 100
+    restored = Algorithm.from_checkpoint(path)
+    try:
+        if store:
+            assert len(restored._flat_buffer) == buffered
+            assert restored._flat_buffer.num_relabeled == relabeled
+            assert restored._update_credit == pytest.approx(credit)
+        else:
+            assert len(restored._flat_buffer) == 0
+        result = restored.train()
+        assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 2 * 100
+    finally:
+        restored.stop()
+
+
+@pytest.mark.slow
 def test_sac_async_sampling_keeps_the_update_ratio_and_bounds_the_lag(ray_local):
     config = _tiny(
         make_config(
