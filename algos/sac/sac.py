@@ -303,7 +303,8 @@ class GustSAC(SAC):
     # --- checkpoints: the flat buffer too (DDPG's pattern, algos/ddpg/ddpg.py) ------------
     def get_state(self, *args, **kwargs) -> Dict[str, Any]:
         state = super().get_state(*args, **kwargs)
-        if self._flat_buffer is not None and self.config.store_buffer_in_checkpoints:
+        # getattr: a config pickled before the setting existed (a resumed grid) saves it.
+        if self._flat_buffer is not None and getattr(self.config, "store_buffer_in_checkpoints", True):
             state["sac_replay_buffer"] = self._flat_buffer.get_state()
         state["sac_update_credit"] = self._update_credit
         return state
