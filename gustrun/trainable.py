@@ -45,6 +45,10 @@ SCORE = "episode_return_mean_100"
 #: stage always ranks above an earlier one (its returns, in stronger wind, are lower), so
 #: the checkpoint tested after training is one trained at the curriculum's last wind.
 CHECKPOINT_SCORE = "checkpoint_score"
+#: CHECKPOINT_SCORE as reported before there is one (no test yet, or a curriculum stage
+#: without an episode): finite, below any real score, so Tune ranks it last and its loggers
+#: (TensorBoard, result.json) get a number, not -inf.
+UNSCORED = -1e9
 #: How far each stage still ahead puts a curriculum checkpoint's score below the last stage's.
 STAGE_SCORE_OFFSET = 1e4
 #: First env seed of the checkpoint tests of ``checkpoint.select: test`` (the evaluation
@@ -162,6 +166,11 @@ def _finite(value) -> float | None:
     except (TypeError, ValueError):
         return None
     return v if math.isfinite(v) else None
+
+
+def _reported(score: float) -> float:
+    """CHECKPOINT_SCORE for Tune: ``UNSCORED`` while there is no score yet (-inf)."""
+    return score if score > UNSCORED else UNSCORED
 
 
 def _restore_candidates(checkpoint_dir: str) -> list[str]:
@@ -325,7 +334,8 @@ class GustTrial(tune.Trainable):
             # A finished trial restored by a --resume whose budget it already meets: done,
             # without training one more iteration.
             return {SCORE: self._mean_100(),
-                    CHECKPOINT_SCORE: self._checkpoint_score(getattr(self, "_wind_level_now", None)),
+                    CHECKPOINT_SCORE: _reported(
+                        self._checkpoint_score(getattr(self, "_wind_level_now", None))),
                     "episodes_total": self.episodes,
                     "env_steps_total": self.env_steps, "first_episode": self.episodes + 1,
                     "tracked": {}, "per_episode": {}, "done": True,
@@ -403,7 +413,7 @@ class GustTrial(tune.Trainable):
             self.best = score
         return {
             SCORE: mean_100,
-            CHECKPOINT_SCORE: score,
+            CHECKPOINT_SCORE: _reported(score),
             "episodes_total": self.episodes,
             "env_steps_total": self.env_steps,
             "env_steps_this_iter": new_steps,

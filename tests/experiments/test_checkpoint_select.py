@@ -1,10 +1,12 @@
 """checkpoint.select: test: the best checkpoint is the one whose deterministic test returned
 most, not the one with the best training return(100) (noise and falls included)."""
 import json
+import math
 
 import pytest
 from mlflow.tracking import MlflowClient
 
+from gustrun.trainable import UNSCORED
 from gw_exp_helpers import gustwind
 
 pytestmark = pytest.mark.slow
@@ -45,6 +47,12 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     best = max(m.value for m in tests)
     assert any(abs(k["test_score"] - best) < 1e-9 for k in kept), ([k["test_score"] for k in kept], best)
     assert all(k["test_score"] is not None for k in kept)
+    # Before the first test Tune got a finite checkpoint score (no TensorBoard NaN/Inf noise).
+    (result_file,) = tmp_path.glob("runs/select/*/ddpg-D_*/result.json")
+    scores = [json.loads(line)["checkpoint_score"] for line in result_file.read_text().splitlines()]
+    assert len(scores) == 6 and all(math.isfinite(x) for x in scores), scores
+    assert scores[0] == UNSCORED and scores[1] > UNSCORED, scores
+    assert "NaN or Inf found" not in out.stdout + out.stderr
     # The report tells when the tested policy first walked (the tiny net does not: "not yet").
     out = gustwind("report", "select", "--out", "report", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
