@@ -11,6 +11,10 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
   checkpoints were tested at: ``eval/level<L>/...`` where the grid set
   ``evaluation.wind_levels`` (trained at one level, tested at several), else each trial's
   own level (``eval/...``, one grid per level as in the paper);
+- ``methods_env_steps.png`` (with two or more methods): every method in one plot against
+  env steps (an ablation's curves side by side), the mean over seeds of the 100-episode
+  return with the seeds' range shaded, and each seed's checkpoint-test walking rate where
+  checkpoints were tested; one row per training wind level;
 - ``figure12.md``: the same numbers as a table, with the share of evaluation episodes that
   are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed;
 - ``checkpoint_tests.md``, where the trials tested their periodic checkpoints
@@ -34,10 +38,11 @@ from __future__ import annotations
 import os
 from typing import Optional
 
-from gustrun.report.plots import plot_distance, plot_reward_curves, plot_run_curve
+from gustrun.report.plots import plot_distance, plot_methods, plot_reward_curves, plot_run_curve
 from gustrun.report.runs import (
     DEFAULT_THRESHOLD, DEFAULT_WINDOW, METHOD_TITLES, PAPER_TABLE3, TABLE3_WIND_LEVEL,
-    ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, load_runs, running_mean,
+    ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, load_runs, return_band,
+    running_mean,
 )
 from gustrun.report.tables import (
     WALKING_MARK, Table3Row, checkpoint_tests_markdown, figure12_markdown, table3, table3_markdown,
@@ -47,8 +52,8 @@ __all__ = [
     "DEFAULT_THRESHOLD", "DEFAULT_WINDOW", "METHOD_TITLES", "PAPER_TABLE3", "TABLE3_WIND_LEVEL",
     "ReportError", "RunData", "Table3Row", "WALKING_MARK", "checkpoint_tests_markdown",
     "episodes_to_threshold", "eval_metrics_by_level",
-    "figure12_markdown", "load_runs", "make_report", "plot_distance", "plot_reward_curves",
-    "plot_run_curve", "running_mean", "table3", "table3_markdown",
+    "figure12_markdown", "load_runs", "make_report", "plot_distance", "plot_methods",
+    "plot_reward_curves", "plot_run_curve", "return_band", "running_mean", "table3", "table3_markdown",
 ]
 
 
@@ -91,9 +96,9 @@ def make_report(
 
     paths = plot_reward_curves(runs, out_dir, window)
     paths += plot_reward_curves(runs, out_dir, window, x_axis="env_steps")
-    dist = plot_distance(runs, out_dir)
-    if dist:
-        paths.append(dist)
+    for figure in (plot_methods(runs, out_dir, window), plot_distance(runs, out_dir)):
+        if figure:
+            paths.append(figure)
     rows = table3(runs, threshold, window)
     tables = {
         "figure12.md": figure12_markdown(runs),

@@ -9,7 +9,7 @@ import numpy as np
 from gustrun import metric_names as N
 from gustrun.report.runs import (
     DEFAULT_WINDOW, METHOD_TITLES, RunData, by_method_level, env_steps_of_episodes,
-    methods_in_order, metric_history, running_mean,
+    methods_in_order, metric_history, return_band, running_mean,
 )
 
 
@@ -81,6 +81,62 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int,
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_methods(runs: list[RunData], out_dir: str, window: int) -> Optional[str]:
+    """Every method in one plot against env steps (an ablation's curves side by side): the
+    mean over seeds of the ``window``-episode return, the seeds' range shaded; and, where
+    checkpoints were tested (checkpoint.select: test), each seed's tested walking rate.
+    One row per training wind level; None with fewer than two methods."""
+    methods = methods_in_order(runs)
+    if len(methods) < 2:
+        return None
+    levels = sorted({r.wind_level for r in runs})
+    tested = any(r.test_walking_rate.size for r in runs)
+    plt = _pyplot()
+    cols = 2 if tested else 1
+    fig, axes = plt.subplots(len(levels), cols, figsize=(6.2 * cols, 3.8 * len(levels)),
+                             squeeze=False)
+    for row, level in zip(axes, levels):
+        at_level = [r for r in runs if r.wind_level == level]
+        reached = max((float(r.iter_env_steps[-1]) for r in at_level if r.iter_env_steps.size),
+                      default=0.0)
+        grid = np.linspace(0.0, reached, 300)
+        for k, method in enumerate(methods):
+            mine = [r for r in at_level if r.method == method]
+            if not mine:
+                continue
+            color = f"C{k % 10}"
+            label = f"{METHOD_TITLES.get(method, method)} ({len(mine)} seed{'s' * (len(mine) > 1)})"
+            band = return_band(mine, window, grid) if reached else None
+            if band is not None:
+                mean, low, high = band
+                row[0].plot(grid, mean, color=color, lw=1.6, label=label)
+                if len(mine) > 1:
+                    row[0].fill_between(grid, low, high, color=color, alpha=0.15, lw=0)
+            if tested:
+                for r in mine:
+                    x = env_steps_of_episodes(r, r.test_at_episodes)
+                    if x is not None and r.test_walking_rate.size:
+                        row[1].plot(x, r.test_walking_rate, color=color, marker="o", ms=3,
+                                    lw=1, alpha=0.8, label=label if r is mine[0] else None)
+        row[0].set_title(f"wind level {level}: {window}-episode mean return, mean over seeds "
+                         "(range shaded)", fontsize=9)
+        row[0].set_xlabel("env steps")
+        row[0].set_ylabel("episode return")
+        row[0].legend(fontsize=7, loc="upper left")
+        if tested:
+            row[1].set_title(f"wind level {level}: checkpoint tests, share of episodes "
+                             "that walked", fontsize=9)
+            row[1].set_xlabel("env steps")
+            row[1].set_ylabel("walking rate")
+            row[1].set_ylim(-0.05, 1.05)
+            row[1].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    path = os.path.join(out_dir, "methods_env_steps.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def plot_distance(runs: list[RunData], out_dir: str) -> Optional[str]:

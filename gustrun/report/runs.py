@@ -196,6 +196,27 @@ def env_steps_of_episodes(r: RunData, episodes: np.ndarray) -> Optional[np.ndarr
     return np.interp(episodes, xp, fp)
 
 
+def return_band(runs: list[RunData], window: int, grid: np.ndarray) -> Optional[tuple]:
+    """(mean, min, max) over the runs of their ``window``-episode mean return at each env
+    step of ``grid``: a run's value at a step is that of the last episode it had ended by
+    then. NaN at steps some run had not reached (or before its first episode ended); None
+    if no run has per-iteration env steps."""
+    curves = []
+    for r in runs:
+        x = env_steps_of_episodes(r, np.arange(1, r.returns.size + 1)) if r.returns.size else None
+        if x is None:
+            continue
+        y = running_mean(r.returns, window)
+        i = np.searchsorted(x, grid, side="right") - 1
+        v = np.where(i >= 0, y[np.clip(i, 0, None)], np.nan)
+        v[grid > r.iter_env_steps[-1]] = np.nan
+        curves.append(v)
+    if not curves:
+        return None
+    c = np.vstack(curves)  # NaN propagates: a step counts only where every run has a value
+    return c.mean(axis=0), c.min(axis=0), c.max(axis=0)
+
+
 def by_method_level(runs: list[RunData], name: str) -> dict:
     """{method: {tested level: [value per seed]}} of one evaluation metric."""
     out: dict = {}

@@ -99,3 +99,27 @@ def test_checkpoint_tests_give_when_each_seed_first_walks_8_of_10():
     assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 |" in md
     assert "reshaping" not in md  # B tested no checkpoint: not in the table
     assert checkpoint_tests_markdown([untested]) is None
+
+
+def test_return_band_is_each_seeds_running_mean_at_the_env_step():
+    from gustrun.report import return_band
+
+    def run(seed, returns, steps_per_episode):
+        r = RunData(f"s{seed}", "ddpg-D", 3, seed, np.array(returns, dtype=float))
+        # one iteration per two episodes
+        r.iter_episodes = np.arange(2, len(returns) + 1, 2, dtype=float)
+        r.iter_env_steps = r.iter_episodes * steps_per_episode
+        return r
+
+    a = run(0, [0.0, 2.0, 4.0, 6.0], 10)  # episodes end at 10, 20, 30, 40 env steps
+    b = run(1, [10.0, 10.0], 15)  # at 15, 30; trained 30 env steps
+    grid = np.array([5.0, 10.0, 25.0, 30.0, 40.0])
+    mean, low, high = return_band([a, b], 2, grid)
+    # at 10: a's window mean 0 (one episode), b none yet; at 25: a (0+2)/2 = 1, b 10;
+    # at 30: a (2+4)/2 = 3, b 10; at 40 b had not trained that far
+    assert np.isnan(mean[0]) and np.isnan(mean[1]) and np.isnan(mean[4])
+    assert np.allclose(mean[2:4], [5.5, 6.5]) and np.allclose(low[2:4], [1.0, 3.0])
+    assert np.allclose(high[2:4], [10.0, 10.0])
+    alone, _, _ = return_band([a], 2, grid)
+    assert np.allclose(alone, [np.nan, 0.0, 1.0, 3.0, 5.0], equal_nan=True)
+    assert return_band([RunData("x", "sac", 3, 0, np.zeros(0))], 2, grid) is None
