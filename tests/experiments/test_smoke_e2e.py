@@ -195,7 +195,7 @@ def test_report_from_the_tracked_runs(smoke_run):
     report = cwd / "reports" / "smoke"
     for name in ("reward_curves_ddpg-D.png", "reward_curves_sac.png", "reward_curves_a3c.png",
                  "reward_curves_ddpg-D_env_steps.png", "reward_curves_sac_env_steps.png",
-                 "distance.png", "table3.md", "figure12.md"):
+                 "methods_env_steps.png", "distance.png", "table3.md", "figure12.md"):
         assert (report / name).stat().st_size > 0, name
     fig12 = (report / "figure12.md").read_text()
     assert "| proposed method (D) | 3 | 1 |" in fig12 and "| A3C | 3 | 1 |" in fig12
@@ -213,6 +213,7 @@ def test_report_from_the_tracked_runs(smoke_run):
     parent = client.search_runs([exp.experiment_id], filter_string="tags.role = 'grid'")[0]
     logged = {a.path for a in client.list_artifacts(parent.info.run_id, "report")}
     assert "report/table3.md" in logged and "report/distance.png" in logged
+    assert "report/methods_env_steps.png" in logged
 
 
 def test_unreachable_tracking_server_fails_before_training(tmp_path):
