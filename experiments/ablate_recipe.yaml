@@ -4,8 +4,8 @@
 # defaults: OU exploration (theta 1, sigma 0.1) instead of Gaussian 0.1; gamma 0.99 instead
 # of 0.98; lr 1e-3 instead of 7e-4; L2 weight decay 1e-5 / 2e-4 with a gradient clip of 1
 # instead of neither; batch 256 instead of 100; learning from 1,000 env steps instead of
-# 5,000 (the uniform random warm-up stays, as long as learning has not started). `recipe-D`
-# is the control. TD3's three changes, the concat critic and the random warm-up stay in every
+# 5,000 (the uniform random warm-up stays, as long as learning has not started); `paperhp`
+# sets all six back at once. `recipe-D` is the control. TD3's three changes, the concat critic and the random warm-up stay in every
 # method but the last four, which take TD3's changes out, each alone and all together
 # (section 0.6 of docs/results/README.md measured that D does not step without the concat
 # critic and the warm-up; section 0.1, that TD3's changes alone do not make it step).
@@ -14,7 +14,7 @@
 # (with the recipe D first walked 8/10 at 55-70k in 3 of 3 seeds, sections 0.6 and 0.8).
 # Every periodic checkpoint (10k env steps) is tested on 10 deterministic episodes at level 3
 # (checkpoint_test/walking_rate in MLflow): "walks" is the first checkpoint at 0.8 or more.
-# Core-hours: 11 trials x 100k env steps / 75 env steps/s = about 4 (batch 256 is slower).
+# Core-hours: 12 trials x 100k env steps / 90 env steps/s = about 3.7 (batch 256 is slower).
 #   nice -n 19 .venv/bin/gustwind train experiments/ablate_recipe.yaml --local \
 #       --only method=recipe-D,ou-D --set resources.max_concurrent_trials=2 \
 #       --set resources.local_num_cpus=2 --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
@@ -73,6 +73,15 @@ algorithms:
     label: start1000
     variants: [D]
     settings: {<<: *recipe, num_steps_sampled_before_learning_starts: 1000}
+  # All six groups above set back to the paper's at once: whether the recipe needs any of
+  # the reference's hyper-parameters, or only TD3's changes, the concat critic and the warm-up.
+  - name: ddpg
+    label: paperhp
+    variants: [D]
+    settings: {<<: *recipe, exploration_noise: ou, ou_theta: 1.0, ou_sigma: 0.1, gamma: 0.99,
+               actor_lr: 1.0e-3, critic_lr: 1.0e-3, actor_weight_decay: 1.0e-5,
+               critic_weight_decay: 2.0e-4, grad_clip: 1.0, train_batch_size: 256,
+               num_steps_sampled_before_learning_starts: 1000}
   # TD3's three changes taken out of the recipe, each alone and all together (then the
   # update is the paper's DDPG one, with the recipe's critic, warm-up and hyper-parameters).
   - name: ddpg
@@ -120,7 +129,7 @@ evaluation:
 tracking:
   log_per_episode: true
 
-# `--smoke`: the same eleven trials on a budget that runs in minutes (no update is made).
+# `--smoke`: the same twelve trials on a budget that runs in minutes (no update is made).
 smoke:
   budget: {env_steps: 200, iteration_env_steps: 100}
   checkpoint: {every_iterations: 1, test_episodes: 1}
