@@ -97,6 +97,8 @@ def plot_methods(runs: list[RunData], out_dir: str, window: int) -> Optional[str
     cols = 2 if tested else 1
     fig, axes = plt.subplots(len(levels), cols, figsize=(6.2 * cols, 3.8 * len(levels)),
                              squeeze=False)
+    # distinct colours for up to 20 methods (an ablation has many)
+    palette = plt.get_cmap("tab10" if len(methods) <= 10 else "tab20")
     for row, level in zip(axes, levels):
         at_level = [r for r in runs if r.wind_level == level]
         reached = max((float(r.iter_env_steps[-1]) for r in at_level if r.iter_env_steps.size),
@@ -106,7 +108,7 @@ def plot_methods(runs: list[RunData], out_dir: str, window: int) -> Optional[str
             mine = [r for r in at_level if r.method == method]
             if not mine:
                 continue
-            color = f"C{k % 10}"
+            color = palette(k)
             label = f"{METHOD_TITLES.get(method, method)} ({len(mine)} seed{'s' * (len(mine) > 1)})"
             band = return_band(mine, window, grid) if reached else None
             if band is not None:
