@@ -14,7 +14,7 @@
 # (with the recipe D first walked 8/10 at 55-70k in 3 of 3 seeds, sections 0.6 and 0.8).
 # Every periodic checkpoint (10k env steps) is tested on 10 deterministic episodes at level 3
 # (checkpoint_test/walking_rate in MLflow): "walks" is the first checkpoint at 0.8 or more.
-# Core-hours: 12 trials x 100k env steps / 90 env steps/s = about 3.7 (batch 256 is slower).
+# Core-hours: 17 trials x 100k env steps / 90 env steps/s = about 5.2 (batch 256 is slower).
 #   nice -n 19 .venv/bin/gustwind train experiments/ablate_recipe.yaml --local \
 #       --only method=recipe-D,ou-D --set resources.max_concurrent_trials=2 \
 #       --set resources.local_num_cpus=2 --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
@@ -30,7 +30,7 @@ env:
 algorithms:
   - name: ddpg
     label: recipe
-    variants: [D]
+    variants: [D, B]
     settings: &recipe
       her_bonus: 0.1
       train_batch_size: 100
@@ -83,22 +83,23 @@ algorithms:
                critic_weight_decay: 2.0e-4, grad_clip: 1.0, train_batch_size: 256,
                num_steps_sampled_before_learning_starts: 1000}
   # TD3's three changes taken out of the recipe, each alone and all together (then the
-  # update is the paper's DDPG one, with the recipe's critic, warm-up and hyper-parameters).
+  # update is the paper's DDPG one, with the recipe's critic, warm-up and hyper-parameters),
+  # on D and on B (recipe-B is B's control).
   - name: ddpg
     label: noTD3
-    variants: [D]
+    variants: [D, B]
     settings: {<<: *recipe, twin_q: false, target_policy_noise: 0.0, policy_delay: 1}
   - name: ddpg
     label: notwin
-    variants: [D]
+    variants: [D, B]
     settings: {<<: *recipe, twin_q: false}
   - name: ddpg
     label: nosmooth
-    variants: [D]
+    variants: [D, B]
     settings: {<<: *recipe, target_policy_noise: 0.0}
   - name: ddpg
     label: nodelay
-    variants: [D]
+    variants: [D, B]
     settings: {<<: *recipe, policy_delay: 1}
 
 seeds: [0]
@@ -129,7 +130,7 @@ evaluation:
 tracking:
   log_per_episode: true
 
-# `--smoke`: the same twelve trials on a budget that runs in minutes (no update is made).
+# `--smoke`: the same seventeen trials on a budget that runs in minutes (no update is made).
 smoke:
   budget: {env_steps: 200, iteration_env_steps: 100}
   checkpoint: {every_iterations: 1, test_episodes: 1}
