@@ -1,7 +1,7 @@
 """Cost of one gradient update: SAC's against DDPG's, same process, same nets (issue 12 item 5).
 
     nice -n 19 .venv/bin/python benchmarks/update_cost.py [--batches 64 256] [--updates 64] \
-        [--repeats 3] [--threads 1]
+        [--repeats 3] [--threads 1] [--rows recipe recipe-l2 recipe-clip recipe-l2clip]
 
 Builds each algorithm on GustyBiped (level 3, the paper's 400-300 nets, num_env_runners=0)
 and times its learner's ``update_from_arrays`` (the flat-replay path the trials use) on the
@@ -69,6 +69,19 @@ ROWS = {
     "sac": ("sac", {}),
     "sac-multi_stream": ("sac", {"critic_layout": "multi_stream"}),  # RLlib's own critic
 }
+#: The walking recipe's update (experiments/ablate_recipe.yaml) without and with MathWorks'
+#: L2 weight decay and gradient clip, alone and together (``--rows recipe ...``).
+_RECIPE = {"twin_q": True, "target_policy_noise": 0.2, "policy_delay": 2,
+           "critic_layout": "concat", "actor_weight_decay": 0.0, "critic_weight_decay": 0.0,
+           "grad_clip": None}
+_L2 = {"actor_weight_decay": 1e-5, "critic_weight_decay": 2e-4}
+ROWS.update({
+    "recipe": ("ddpg", _RECIPE),
+    "recipe-l2": ("ddpg", {**_RECIPE, **_L2}),
+    "recipe-clip": ("ddpg", {**_RECIPE, "grad_clip": 1.0}),
+    "recipe-l2clip": ("ddpg", {**_RECIPE, **_L2, "grad_clip": 1.0}),
+})
+DEFAULT_ROWS = ["ddpg", "ddpg-td3", "sac", "sac-multi_stream"]
 
 
 def main(argv=None) -> None:
@@ -77,6 +90,8 @@ def main(argv=None) -> None:
     ap.add_argument("--updates", type=int, default=64)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--rows", nargs="+", choices=sorted(ROWS), default=DEFAULT_ROWS,
+                    help="which updates to time (default: the SAC/DDPG comparison)")
     args = ap.parse_args(argv)
     import torch
 
@@ -85,7 +100,8 @@ def main(argv=None) -> None:
 
     quiet_known_notices()
     learners = {}
-    for row, (name, settings) in ROWS.items():
+    for row in args.rows:
+        name, settings = ROWS[row]
         learners[row] = _learner(name, settings)[1]
     params = {row: sum(p.numel() for p in lr.module["default_policy"].parameters())
               for row, lr in learners.items()}
@@ -96,9 +112,14 @@ def main(argv=None) -> None:
         ms = {row: 1e3 * t for row, t in time_updates(learners, arrays, args.repeats).items()}
         print(f"batch {batch}: " + ", ".join(f"{row} {v:.2f} ms" for row, v in ms.items())
               + " per update", flush=True)
-        print(f"ratio sac/ddpg batch={batch}: {ms['sac'] / ms['ddpg']:.2f}  "
-              f"(sac/ddpg-td3: {ms['sac'] / ms['ddpg-td3']:.2f}; RLlib's multi-stream "
-              f"critics: sac/ddpg {ms['sac-multi_stream'] / ms['ddpg']:.2f})", flush=True)
+        if set(DEFAULT_ROWS) <= set(ms):
+            print(f"ratio sac/ddpg batch={batch}: {ms['sac'] / ms['ddpg']:.2f}  "
+                  f"(sac/ddpg-td3: {ms['sac'] / ms['ddpg-td3']:.2f}; RLlib's multi-stream "
+                  f"critics: sac/ddpg {ms['sac-multi_stream'] / ms['ddpg']:.2f})", flush=True)
+        if "recipe" in ms:
+            print(f"ratio to recipe batch={batch}: " + ", ".join(
+                f"{row} {v / ms['recipe']:.2f}" for row, v in ms.items() if row != "recipe"),
+                flush=True)
 
 
 if __name__ == "__main__":
