@@ -142,6 +142,39 @@ def check_async_sampling(num_env_runners: int) -> None:
             "core while the learner updates), or async_sampling: false")
 
 
+class FlatReplayCheckpoints:
+    """Checkpoints that carry the flat replay buffer and the update credit, so that a
+    resumed trial (``--resume``) goes on learning from the transitions it had, not from an
+    empty buffer. Mixed in ahead of the RLlib algorithm class (DDPG, GustSAC); each names
+    its two state keys (kept per algorithm: checkpoints written before the mixin existed
+    use them) and says where its buffer is (:meth:`flat_replay_buffer`, None if it uses
+    RLlib's own). The buffer is saved when ``config.store_buffer_in_checkpoints`` is on
+    (read with getattr: a config pickled before the setting existed, in a resumed grid,
+    saves it)."""
+
+    BUFFER_STATE_KEY: str
+    CREDIT_STATE_KEY: str
+
+    def flat_replay_buffer(self):
+        raise NotImplementedError
+
+    def get_state(self, *args, **kwargs):
+        state = super().get_state(*args, **kwargs)
+        buffer = self.flat_replay_buffer()
+        if buffer is not None and getattr(self.config, "store_buffer_in_checkpoints", True):
+            state[self.BUFFER_STATE_KEY] = buffer.get_state()
+        state[self.CREDIT_STATE_KEY] = self._update_credit
+        return state
+
+    def set_state(self, state) -> None:
+        buffer_state = state.pop(self.BUFFER_STATE_KEY, None)
+        self._update_credit = state.pop(self.CREDIT_STATE_KEY, 0.0)
+        buffer = self.flat_replay_buffer()
+        if buffer_state is not None and buffer is not None:
+            buffer.set_state(buffer_state)
+        super().set_state(state)
+
+
 def flat_replay_training_step(algorithm, buffer, *, updates_per_step: float,
                               batch_size: int, async_sampling: bool = False) -> int:
     """One training step of an off-policy algorithm on ``buffer``; returns the updates run."""

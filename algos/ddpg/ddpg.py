@@ -53,7 +53,12 @@ from algos.ddpg.exploration import (
     set_uniform_actions,
 )
 from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import check_async_sampling, flat_replay_training_step, sampled_lifetime
+from algos.off_policy import (
+    FlatReplayCheckpoints,
+    check_async_sampling,
+    flat_replay_training_step,
+    sampled_lifetime,
+)
 from algos.replay.her import HERSettings, check_her
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 from algos.settings import SettingChecker, set_provided
@@ -370,8 +375,11 @@ class DDPGConfig(AlgorithmConfig):
         return pipeline
 
 
-class DDPG(Algorithm):
+class DDPG(FlatReplayCheckpoints, Algorithm):
     """Deep Deterministic Policy Gradient (Lillicrap et al. 2016; paper Algorithm 2)."""
+
+    BUFFER_STATE_KEY = "ddpg_replay_buffer"
+    CREDIT_STATE_KEY = "ddpg_update_credit"
 
     @classmethod
     @override(Algorithm)
@@ -426,19 +434,6 @@ class DDPG(Algorithm):
                                   async_sampling=bool(cfg.async_sampling))
         self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled, window=1)
 
-    # --- checkpoints: optionally include the replay buffer ----------------------------
-    @override(Algorithm)
-    def get_state(self, *args, **kwargs) -> Dict[str, Any]:
-        state = super().get_state(*args, **kwargs)
-        if self.config.store_buffer_in_checkpoints:
-            state["ddpg_replay_buffer"] = self.replay_buffer.get_state()
-        state["ddpg_update_credit"] = self._update_credit
-        return state
-
-    @override(Algorithm)
-    def set_state(self, state: Dict[str, Any]) -> None:
-        buffer_state = state.pop("ddpg_replay_buffer", None)
-        self._update_credit = state.pop("ddpg_update_credit", 0.0)
-        if buffer_state is not None:
-            self.replay_buffer.set_state(buffer_state)
-        super().set_state(state)
+    # --- checkpoints: the replay buffer too (algos.off_policy.FlatReplayCheckpoints) -------
+    def flat_replay_buffer(self) -> HERTransitionReplayBuffer:
+        return self.replay_buffer

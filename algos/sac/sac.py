@@ -46,14 +46,14 @@ from __future__ import annotations
 import dataclasses
 import importlib
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Union
+from typing import Optional, Union
 
 import numpy as np
 
 from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import check_async_sampling, flat_replay_training_step
+from algos.off_policy import FlatReplayCheckpoints, check_async_sampling, flat_replay_training_step
 from algos.replay.her import HERSettings, check_her
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
 from algos.settings import SettingChecker
@@ -244,12 +244,15 @@ class GustSACConfig(SACConfig):
             super().validate()
 
 
-class GustSAC(SAC):
+class GustSAC(FlatReplayCheckpoints, SAC):
     """RLlib's SAC, with ``GustSACConfig`` as its default config class.
 
     With the HER buffer it also reports HER_RELABELED_TRANSITIONS (lifetime) at the top
     level of the result, as DDPG does (algos/metrics.py).
     """
+
+    BUFFER_STATE_KEY = "sac_replay_buffer"
+    CREDIT_STATE_KEY = "sac_update_credit"
 
     @classmethod
     def get_default_config(cls) -> GustSACConfig:
@@ -300,21 +303,9 @@ class GustSAC(SAC):
                                   batch_size=int(cfg.total_train_batch_size),
                                   async_sampling=bool(cfg.async_sampling))
 
-    # --- checkpoints: the flat buffer too (DDPG's pattern, algos/ddpg/ddpg.py) ------------
-    def get_state(self, *args, **kwargs) -> Dict[str, Any]:
-        state = super().get_state(*args, **kwargs)
-        # getattr: a config pickled before the setting existed (a resumed grid) saves it.
-        if self._flat_buffer is not None and getattr(self.config, "store_buffer_in_checkpoints", True):
-            state["sac_replay_buffer"] = self._flat_buffer.get_state()
-        state["sac_update_credit"] = self._update_credit
-        return state
-
-    def set_state(self, state: Dict[str, Any]) -> None:
-        buffer_state = state.pop("sac_replay_buffer", None)
-        self._update_credit = state.pop("sac_update_credit", 0.0)
-        if buffer_state is not None and self._flat_buffer is not None:
-            self._flat_buffer.set_state(buffer_state)
-        super().set_state(state)
+    # --- checkpoints: the flat buffer too (algos.off_policy.FlatReplayCheckpoints) -------
+    def flat_replay_buffer(self):
+        return self._flat_buffer
 
 
 def her_buffer_type(prioritized: bool = False) -> str:
