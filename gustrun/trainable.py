@@ -79,8 +79,13 @@ ENV_FACTS = {
 
 
 def make_env(env_config: dict):
-    """Tune env creator: the biped with the trial's env settings (wind level, reward, ...)."""
+    """Tune env creator: the biped with the trial's env settings (wind level, reward, ...).
+    It runs in every env runner, on the thread that later runs the policy's forward pass,
+    so it also flushes subnormal floats there (algos.subnormals)."""
+    from algos.subnormals import flush_subnormals
     from gustwind.env import GustyBipedEnv
+
+    flush_subnormals()
 
     return GustyBipedEnv(**dict(env_config))
 

@@ -29,6 +29,7 @@ from ray.rllib.evaluation.postprocessing import Postprocessing
 from ray.rllib.utils.torch_utils import explained_variance
 
 from algos.a3c.n_step_returns import NStepAdvantages
+from algos.subnormals import flush_subnormals
 
 #: Learner metric: mean advantage of the batch (before any standardisation: the raw A_t).
 ADVANTAGE_MEAN_KEY = "advantage_mean"
@@ -45,6 +46,7 @@ class A3CTorchLearner(TorchLearner):
     """Applies the A3C loss to each batch it is handed."""
 
     def build(self) -> None:
+        flush_subnormals()
         super().build()
         if (
             self._learner_connector is not None

@@ -37,6 +37,8 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.framework import try_import_torch
 from ray.rllib.utils.typing import ModuleID
 
+from algos.subnormals import flush_subnormals
+
 torch, nn = try_import_torch()
 
 QF_LOSS_KEY = "qf_loss"
@@ -81,6 +83,7 @@ def _adam(params, weight_decay: float):
 class DDPGTorchLearner(TorchLearner):
     @override(TorchLearner)
     def build(self) -> None:
+        flush_subnormals()
         super().build()
         self.module.foreach_module(
             lambda mid, mod: mod.make_target_networks()

@@ -42,6 +42,8 @@ from ray.rllib.utils.metrics import (LAST_TARGET_UPDATE_TS, NUM_ENV_STEPS_SAMPLE
                                      NUM_TARGET_UPDATES)
 from ray.rllib.utils.torch_utils import clip_gradients
 
+from algos.subnormals import flush_subnormals
+
 torch, nn = try_import_torch()
 
 def _huber(pred, target):
@@ -78,6 +80,10 @@ def _fused_adam(params, eps):
 class GustSACTorchLearner(SACTorchLearner):
     """SACTorchLearner plus ``update_from_arrays`` (the flat-replay fast path), with fused
     Adam optimizers (RLlib's four: qf, qf_twin, policy, alpha; same settings)."""
+
+    def build(self) -> None:
+        flush_subnormals()
+        super().build()
 
     def configure_optimizers_for_module(self, module_id, config=None) -> None:
         module = self._module[module_id]
