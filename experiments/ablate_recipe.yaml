@@ -6,15 +6,15 @@
 # instead of neither; batch 256 instead of 100; learning from 1,000 env steps instead of
 # 5,000 (the uniform random warm-up stays, as long as learning has not started); `paperhp`
 # sets all six back at once. `recipe-D` is the control. TD3's three changes, the concat critic and the random warm-up stay in every
-# method but the last four, which take TD3's changes out, each alone and all together
-# (section 0.6 of docs/results/README.md measured that D does not step without the concat
+# method but the last five, which take TD3's changes out, each alone and all together, or keep
+# only the twin critics (section 0.6 of docs/results/README.md measured that D does not step without the concat
 # critic and the warm-up; section 0.1, that TD3's changes alone do not make it step).
 # her_bonus 0 against 0.1 is compare_walking's B against D (section 0.9).
 # The mathworks profile, level 3, seed 0 (the seed of the reference learner), 100k env steps
 # (with the recipe D first walked 8/10 at 55-70k in 3 of 3 seeds, sections 0.6 and 0.8).
 # Every periodic checkpoint (10k env steps) is tested on 10 deterministic episodes at level 3
 # (checkpoint_test/walking_rate in MLflow): "walks" is the first checkpoint at 0.8 or more.
-# Core-hours: 17 trials x 100k env steps / 90 env steps/s = about 5.2 (batch 256 is slower).
+# Core-hours: 19 trials x 100k env steps / 90 env steps/s = about 5.9 (batch 256 is slower).
 #   nice -n 19 .venv/bin/gustwind train experiments/ablate_recipe.yaml --local \
 #       --only method=recipe-D,ou-D --set resources.max_concurrent_trials=2 \
 #       --set resources.local_num_cpus=2 --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
@@ -101,6 +101,12 @@ algorithms:
     label: nodelay
     variants: [D, B]
     settings: {<<: *recipe, policy_delay: 1}
+  # The one TD3 change that taking out stopped D walking (notwin-D; nosmooth-D and nodelay-D
+  # walked), alone: twin critics without target smoothing and with an actor step every update.
+  - name: ddpg
+    label: twinonly
+    variants: [D, B]
+    settings: {<<: *recipe, target_policy_noise: 0.0, policy_delay: 1}
 
 seeds: [0]
 
@@ -130,7 +136,7 @@ evaluation:
 tracking:
   log_per_episode: true
 
-# `--smoke`: the same seventeen trials on a budget that runs in minutes (no update is made).
+# `--smoke`: the same nineteen trials on a budget that runs in minutes (no update is made).
 smoke:
   budget: {env_steps: 200, iteration_env_steps: 100}
   checkpoint: {every_iterations: 1, test_episodes: 1}
