@@ -38,9 +38,9 @@ def subnormal_counts(learner) -> dict:
 
     with torch.no_grad():
         out = {"weights": count(p.detach() for p in learner.module[DEFAULT_MODULE_ID].parameters())}
-        for name, optimizer in learner._named_optimizers.items():
+        for name, optimizer in learner.get_optimizers_for_module(DEFAULT_MODULE_ID):
             for key in ("exp_avg", "exp_avg_sq"):
-                out[f"{name.replace('default_policy_', '')} {key}"] = count(
+                out[f"{name} {key}"] = count(
                     s[key] for s in optimizer.state.values() if key in s)
     return out
 
