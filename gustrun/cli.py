@@ -17,6 +17,8 @@ import argparse
 import os
 import sys
 
+from gustwind.config import REWARD_NAMES
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -56,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
     e.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     e.add_argument("--video", help="write one episode as mp4 to this path")
-    e.add_argument("--reward", choices=["standard", "reshaped"],
+    e.add_argument("--reward", choices=REWARD_NAMES,
                    help="env reward (default: the trial's own)")
     e.add_argument("--json", action="store_true",
                    help="print only one JSON summary line per wind level (machine-readable)")

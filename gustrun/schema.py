@@ -59,7 +59,7 @@ class EnvSpec:
 
     wind_levels: list[int] = field(default_factory=lambda: [3])
     """Beaufort wind levels to train at, 0..12 (paper: 3, 4, 5, 6); one trial per level."""
-    reward: Literal["standard", "reshaped"] = "reshaped"
+    reward: Literal["standard", "standard_10joint", "reshaped"] = "reshaped"
     """The env's reward (paper 2.5); a DDPG variant or an algorithm's `reward` overrides it."""
     settings: dict[str, Any] = field(default_factory=dict)
     """Overrides of gustwind.config fields by name (e.g. max_torque_nm: 0.45), SI units."""
@@ -80,7 +80,7 @@ class AlgorithmSpec:
     """DDPG only: paper variants A-D (each one method of the grid); null = settings as given."""
     label: Optional[str] = None
     """Method name in runs and the report (default: name, or name-variant, e.g. ddpg-D)."""
-    reward: Optional[Literal["standard", "reshaped"]] = None
+    reward: Optional[Literal["standard", "standard_10joint", "reshaped"]] = None
     """Env reward for this algorithm (default: env.reward; a variant sets its own)."""
     settings: dict[str, Any] = field(default_factory=dict)
     """The algorithm's make_config settings (algos/<name>/ documents them)."""

@@ -189,17 +189,31 @@ class WindConfig:
 class RewardConfig:
     """Weights of the reward terms; a weight of 0 removes a term (paper 2.5, MathWorks)."""
 
-    # --- reward="standard": MathWorks r = vx - 3 y^2 - 50 zdot^2 + 25 Ts/Tf - 0.02 sum u^2 ---
+    # --- reward="standard": MathWorks' toolbox biped (rlWalkingBipedRobot.slx, "Calculate
+    # Reward"): r = vx - 3 y^2 - 50 (z - h)^2 + 25 Ts/Tf - 0.02 sum u_{t-1}^2 ----------------
     std_forward_velocity: float = 1.0
     """Weight of forward speed vx (m/s) in the standard reward."""
     std_lateral_deviation: float = -3.0
     """Weight of y^2 (m^2), lateral offset from the path, in the standard reward."""
-    std_vertical_velocity: float = -50.0
-    """Weight of zdot^2 ((m/s)^2), torso vertical speed, in the standard reward."""
+    std_vertical_offset: float = -50.0
+    """Weight of (z - h)^2 (m^2), the torso's height minus its height at reset, no dead band
+    (MathWorks' z-hat), in the standard reward."""
     std_alive: float = 25.0
     """Weight of Ts/Tf (per-step survival bonus 25 x 0.025/10 = 0.0625) in the standard reward."""
     std_action: float = -0.02
     """Weight of sum of the previous step's actions squared (normalised, in [-1, 1])."""
+    # --- reward="standard_10joint": MathWorks' 10-joint biped (msra-walking-robot
+    # walkingRobotRL3D.slx): r = vx - 1.5 y^2 - 25 (z - h)^2 + 25 Ts/Tf - 0.03 sum u_{t-1}^2 --
+    std10_forward_velocity: float = 1.0
+    """Weight of forward speed vx (m/s) in the standard_10joint reward."""
+    std10_lateral_deviation: float = -1.5
+    """Weight of y^2 (m^2) in the standard_10joint reward."""
+    std10_vertical_offset: float = -25.0
+    """Weight of (z - h)^2 (m^2) in the standard_10joint reward."""
+    std10_alive: float = 25.0
+    """Weight of Ts/Tf in the standard_10joint reward (0.0625 a step)."""
+    std10_action: float = -0.03
+    """Weight of sum of the previous step's actions squared in the standard_10joint reward."""
     # --- reward="reshaped": paper 2.5 ---------------------------------------------------------
     rs_forward_velocity: float = 0.8
     """Weight of forward speed vx (m/s) in the reshaped reward (paper 2.5.1)."""
@@ -292,7 +306,8 @@ class EnvConfig:
     wind_level: int = 3
     """Beaufort level of the wind, 0 (calm) .. 12."""
     reward: str = "reshaped"
-    """Which reward: "standard" (MathWorks) or "reshaped" (paper 2.5)."""
+    """Which reward: "standard" (MathWorks' toolbox biped), "standard_10joint" (MathWorks'
+    10-joint biped's weights) or "reshaped" (paper 2.5); docs/env.md gives each."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
@@ -320,7 +335,7 @@ def stored_env_settings(spec: dict) -> dict:
     return settings
 
 
-REWARD_NAMES = ("standard", "reshaped")
+REWARD_NAMES = ("standard", "standard_10joint", "reshaped")
 RESET_MODES = ("joint_noise", "split_stance")
 
 #: Field values of each dynamics profile; fields not listed keep the dataclass defaults.

@@ -88,9 +88,16 @@ REWARD_TERMS = {
     "standard": (
         ("forward_velocity", "std_forward_velocity"),
         ("lateral_deviation", "std_lateral_deviation"),
-        ("vertical_velocity", "std_vertical_velocity"),
+        ("vertical_offset", "std_vertical_offset"),
         ("alive", "std_alive"),
         ("action", "std_action"),
+    ),
+    "standard_10joint": (
+        ("forward_velocity", "std10_forward_velocity"),
+        ("lateral_deviation", "std10_lateral_deviation"),
+        ("vertical_offset", "std10_vertical_offset"),
+        ("alive", "std10_alive"),
+        ("action", "std10_action"),
     ),
     "reshaped": (
         ("forward_velocity", "rs_forward_velocity"),
@@ -496,9 +503,11 @@ class GustyBipedEnv(gym.Env):
         """Squared lateral offset from the path y^2, m^2 (paper 2.5.3; MathWorks)."""
         return float(self._pos[1] ** 2)
 
-    def _term_vertical_velocity(self) -> float:
-        """Squared torso vertical speed zdot^2, (m/s)^2 (MathWorks)."""
-        return float(self._vel[2] ** 2)
+    def _term_vertical_offset(self) -> float:
+        """(z - h)^2 in m^2, z the torso height, h its height at reset, no dead band: MathWorks'
+        z-hat ("normalized vertical translation displacement"; its 0.05 m scale is the
+        observation's, not the reward's)."""
+        return float((self._pos[2] - self._reference_z) ** 2)
 
     def _term_vertical_displacement(self) -> float:
         """dz^2 in m^2 when |dz| exceeds the dead band, else 0; dz = torso height minus its

@@ -3,7 +3,7 @@ actions (and a trained policy), on each dynamics profile.
 
     .venv/bin/python scripts/reward_terms.py [--profiles geared mathworks] [--episodes 3] \
         [--gait docs/results/gaits/mathworks.json] [--set joint_accel_unit_rad_s2=300] \
-        [--reward reshaped|standard] [--policy docs/results/policies/POLICY.pt]
+        [--reward reshaped|standard|standard_10joint] [--policy docs/results/policies/POLICY.pt]
 
 Policies: ``stand`` holds the start crouch with joint PD (1 N m/rad, as tests/env does);
 ``gait`` is the scripted gait of gustwind.sanity (or an optimised gait file, --gait);
@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 
 from gustwind.rollout import run_episode
-from gustwind.config import parse_settings
+from gustwind.config import REWARD_NAMES, parse_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import GaitConfig, ScriptedGait
 
@@ -51,7 +51,7 @@ def main(argv=None):
     ap.add_argument("--level", type=int, default=3)
     ap.add_argument("--gait", help="an optimised gait file (gustwind.gaits) for the gait row")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    ap.add_argument("--reward", choices=["reshaped", "standard"], default="reshaped")
+    ap.add_argument("--reward", choices=REWARD_NAMES, default="reshaped")
     ap.add_argument("--policy", help="an exported policy file (gustwind export) for a policy row")
     args = ap.parse_args(argv)
     overrides = parse_settings(args.set)

@@ -203,22 +203,69 @@ def _ballistic_env(reward):
     return e
 
 
-def test_standard_reward_terms_match_hand_computed_values():
-    e = _ballistic_env("standard")
+#: MathWorks' weights (vx, y^2, (z - h)^2, Ts/Tf, sum u^2), read from the "Calculate Reward"
+#: subsystems of rlWalkingBipedRobot.slx (standard) and walkingRobotRL3D.slx (standard_10joint).
+MATHWORKS_WEIGHTS = {"standard": (1.0, -3.0, -50.0, 25.0, -0.02),
+                     "standard_10joint": (1.0, -1.5, -25.0, 25.0, -0.03)}
+
+
+@pytest.mark.parametrize("reward", sorted(MATHWORKS_WEIGHTS))
+def test_mathworks_reward_terms_match_hand_computed_values(reward):
+    w_vx, w_y, w_z, w_alive, w_u = MATHWORKS_WEIGHTS[reward]
+    e = _ballistic_env(reward)
     try:
-        action = np.zeros(10, np.float32)
-        _, reward, _, _, info = e.step(action)
-        y = 0.1 + 0.2 * TS
+        h = e.reference_height_m
+        _, r, _, _, info = e.step(np.zeros(10, np.float32))  # zero torques: the torso coasts
+        y, z = 0.1 + 0.2 * TS, 0.5 - 0.4 * TS  # coasting at (0.5, 0.2, -0.4) m/s from y 0.1, z 0.5
         expected = {
-            "forward_velocity": 1.0 * 0.5,
-            "lateral_deviation": -3.0 * y ** 2,
-            "vertical_velocity": -50.0 * 0.4 ** 2,
-            "alive": 25.0 * TS / 10.0,
+            "forward_velocity": w_vx * 0.5,
+            "lateral_deviation": w_y * y ** 2,
+            "vertical_offset": w_z * (z - h) ** 2,   # a displacement from the start height
+            "alive": w_alive * TS / 10.0,
             "action": 0.0,
         }
+        assert set(info) >= {"reward/" + name for name in expected}
+        assert "reward/vertical_velocity" not in info  # the zdot^2 misreading is gone
         for name, value in expected.items():
             assert info["reward/" + name] == pytest.approx(value, rel=1e-4, abs=1e-7), name
-        assert reward == pytest.approx(sum(expected.values()), rel=1e-4)
+        assert expected["vertical_offset"] < 0 and expected["lateral_deviation"] < 0
+        assert expected["forward_velocity"] > 0
+        assert r == pytest.approx(sum(expected.values()), rel=1e-4)
+        action = np.linspace(-0.6, 0.3, 10).astype(np.float32)
+        _, _, _, _, info = e.step(action)
+        assert info["reward/action"] == pytest.approx(
+            w_u * float(np.sum(action.astype(float) ** 2)), rel=1e-6)
+    finally:
+        e.close()
+
+
+@pytest.mark.parametrize("reward", sorted(MATHWORKS_WEIGHTS))
+def test_mathworks_reward_weights_are_the_model_files(reward):
+    e = GustyBipedEnv(wind_level=0, reward=reward)
+    try:
+        weights = dict(e._terms)
+        assert tuple(weights[name] for name in ("forward_velocity", "lateral_deviation",
+                                                "vertical_offset", "alive", "action")) \
+            == MATHWORKS_WEIGHTS[reward]
+        assert set(weights) == {"forward_velocity", "lateral_deviation", "vertical_offset",
+                                "alive", "action"}
+    finally:
+        e.close()
+
+
+def test_vertical_offset_is_zero_at_the_start_pose_and_has_no_dead_band():
+    e = GustyBipedEnv(wind_level=0, reward="standard")
+    try:
+        for seed in range(3):
+            e.reset(seed=seed)
+            assert e._term_vertical_offset() == 0.0  # z-hat at the start pose
+        # 1 cm lower: inside the reshaped reward's 2 cm dead band, still penalised here.
+        cid, robot = e.physics_client, e.robot_id
+        pos, orn = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
+        p.resetBasePositionAndOrientation(robot, [pos[0], pos[1], pos[2] - 0.01], orn,
+                                          physicsClientId=cid)
+        e.resync_state()
+        assert e._term_vertical_offset() == pytest.approx(0.01 ** 2, rel=1e-6)
     finally:
         e.close()
 
