@@ -28,7 +28,8 @@ from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evalua
 
 __all__ = [
     "WALKING", "CheckpointError", "EvaluationSummary", "WalkingCriteria", "evaluate_checkpoint",
-    "evaluate_policy", "export_policy", "find_checkpoint", "is_policy_file", "load_policy",
+    "evaluate_policy", "export_policy", "find_checkpoint", "is_policy_file", "load_any_policy",
+    "load_policy",
     "module_policy",
     "load_policy_file", "walks",
 ]
@@ -223,6 +224,14 @@ def trial_env_kwargs(spec: dict, reward: Optional[str] = None) -> dict:
     return env_kwargs
 
 
+def load_any_policy(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
+    """(obs -> action, trial spec) from an exported policy file, a checkpoint or a trial
+    directory (its best checkpoint)."""
+    if is_policy_file(path):
+        return load_policy_file(path)
+    return load_policy(find_checkpoint(path))
+
+
 def evaluate_checkpoint(
     path: str,
     *,
@@ -242,11 +251,7 @@ def evaluate_checkpoint(
         raise CheckpointError(str(e)) from None
     if episodes < 1:
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
-    if is_policy_file(path):
-        policy, spec = load_policy_file(path)
-    else:
-        checkpoint = find_checkpoint(path)
-        policy, spec = load_policy(checkpoint)
+    policy, spec = load_any_policy(path)
     from gustwind.env import GustyBipedEnv
     env_kwargs = trial_env_kwargs(spec, reward)
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
