@@ -18,6 +18,7 @@ the progress and the time left.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -58,13 +59,20 @@ class Cell:
     return_mean: float
 
 
+@functools.lru_cache(maxsize=1)
+def _policy(path: str):
+    """The policy, loaded once per process (it does not pickle, so each worker loads it)."""
+    from gustrun.evaluate import load_any_policy
+
+    return load_any_policy(path)[0]
+
+
 def _run_cell(path: str, env_kwargs: dict, level: int, direction: str, episodes: int,
               seed: int) -> Cell:
-    """One cell, in a worker process (the policy is loaded there: it does not pickle)."""
-    from gustrun.evaluate import load_any_policy
+    """One cell's episodes, in this process or a worker."""
     from gustwind.rollout import evaluate_policy
 
-    policy, _ = load_any_policy(path)
+    policy = _policy(path)
     summary = evaluate_policy(policy, {**env_kwargs, **DIRECTIONS[direction]}, wind_level=level,
                               episodes=episodes, seed=seed)
     v = summary.verdict()

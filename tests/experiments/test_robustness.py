@@ -1,0 +1,71 @@
+"""The robustness map (gustrun.robustness): cells over wind level x direction, its files, its
+input checks, and that each named direction blows where its name says."""
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from gw_exp_helpers import ROOT
+from gustrun.robustness import DIRECTIONS, main_robustness, parse_levels, robustness_map, write_map
+from gustwind import info_keys as K
+from gustwind.env import GustyBipedEnv
+
+POLICY = str(ROOT / "docs" / "results" / "policies" / "d_td3_mathworks_level3_seed0_151k.pt")
+
+
+@pytest.mark.parametrize("name, sign_x, sign_y", [
+    ("to_left", 0, 1), ("to_right", 0, -1), ("head", -1, 0), ("tail", 1, 0)])
+def test_each_direction_pushes_the_torso_where_its_name_says(name, sign_x, sign_y):
+    env = GustyBipedEnv(wind_level=5, **DIRECTIONS[name])
+    try:
+        env.reset(seed=0)
+        force = np.mean([env.step(np.zeros(10, np.float32))[4][K.WIND_FORCE_VEC_N][:2]
+                         for _ in range(10)], axis=0)
+        along = np.array([sign_x, sign_y], float)
+        assert float(force @ along) > 0.9 * float(np.linalg.norm(force)) > 0
+    finally:
+        env.close()
+
+
+def test_map_cells_files_and_calm_air_ignores_direction(tmp_path):
+    from gustrun.evaluate import load_any_policy, trial_env_kwargs
+
+    _, spec = load_any_policy(POLICY)
+    lines = []
+    cells = robustness_map(POLICY, trial_env_kwargs(spec), levels=[0, 3],
+                           directions=["to_left", "head"], episodes=1, workers=1,
+                           progress=lines.append)
+    assert [(c.wind_level, c.direction) for c in cells] == [
+        (0, "to_left"), (0, "head"), (3, "to_left"), (3, "head")]
+    assert len(lines) == 4 and lines[-1].startswith("[4/4] ")
+    calm = [c for c in cells if c.wind_level == 0]
+    assert calm[0].distance_m_mean == calm[1].distance_m_mean  # no wind, no direction
+    trained = next(c for c in cells if c.wind_level == 3 and c.direction == "to_left")
+    assert trained.walked_fraction == 1.0  # the wind it was trained in
+    paths = write_map(cells, str(tmp_path), title="test")
+    assert sorted(p.rsplit(".", 1)[1] for p in paths) == ["csv", "json", "md", "png"]
+    rows = list(csv.DictReader(open(tmp_path / "robustness.csv")))
+    assert len(rows) == 4 and float(rows[2]["walked_fraction"]) == 1.0
+    assert len(json.load(open(tmp_path / "robustness.json"))["cells"]) == 4
+    assert "| 3 | 1 / 1," in (tmp_path / "robustness.md").read_text()
+
+
+def test_bad_input_is_one_line_before_any_episode(capsys):
+    assert main_robustness(POLICY, levels=["13"], directions=["head"], episodes=1, seed=0,
+                           workers=1, out_dir=None) == 2
+    assert "--levels" in capsys.readouterr().err
+    assert main_robustness(POLICY, levels=["0-2"], directions=["sideways"], episodes=1, seed=0,
+                           workers=1, out_dir=None) == 2
+    assert "sideways" in capsys.readouterr().err
+    assert main_robustness("/no/such/policy.pt", levels=["0"], directions=["head"], episodes=1,
+                           seed=0, workers=1, out_dir=None) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_parse_levels():
+    assert parse_levels(["0-3", "6"]) == [0, 1, 2, 3, 6]
+    with pytest.raises(ValueError, match="--levels"):
+        parse_levels(["x"])
+    assert math.isclose(DIRECTIONS["head"]["wind_direction_rad"], math.pi)
