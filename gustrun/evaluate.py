@@ -37,6 +37,8 @@ __all__ = [
 #: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
 MODULE_SUBDIR = os.path.join("learner_group", "learner", "rl_module", "default_policy")
 STATE_FILE = "gustrun_trial.json"
+#: Env settings that draw each training episode's wind; a test fixes the wind instead.
+RANDOMISED_WIND_SETTINGS = ("episode_wind_levels", "episode_wind_directions_rad")
 
 
 class CheckpointError(ValueError):
@@ -221,6 +223,9 @@ def trial_env_kwargs(spec: dict, reward: Optional[str] = None) -> dict:
     or ``reward``), without the wind level."""
     env_kwargs = stored_env_settings(spec)
     env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
+    # A test blows the wind it is asked for: no per-episode draw of level or direction.
+    for name in RANDOMISED_WIND_SETTINGS:
+        env_kwargs.pop(name, None)
     return env_kwargs
 
 

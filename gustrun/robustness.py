@@ -42,9 +42,9 @@ DIRECTIONS: dict[str, dict] = {
 DEFAULT_LEVELS = tuple(range(10))
 """Beaufort 0 (calm) .. 9 (strong gale, 22.6 m/s)."""
 DEFAULT_EPISODES = 10
-DEFAULT_SEED = 20_000
-"""First episode seed of every cell: away from the 10,000s that training's checkpoint tests
-and `gustwind evaluate` use, so the map tests on seeds no selection saw."""
+DEFAULT_SEED = 30_000
+"""First episode seed of every cell: apart from `gustwind evaluate`'s (10,000 on) and the
+checkpoint tests' (20,000 on), so the map tests on seeds that no checkpoint choice saw."""
 
 
 @dataclass(frozen=True)

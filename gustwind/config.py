@@ -164,6 +164,13 @@ class WindConfig:
     pi/2 (default) blows along +y, straight across the path."""
     wind_direction_sigma_rad: float = 0.0
     """OU volatility of the wind direction, rad/sqrt(s); 0 keeps the direction fixed."""
+    episode_wind_levels: tuple = ()
+    """Beaufort levels each episode's wind is drawn from, uniformly, with the env's seeded
+    generator at reset (one policy for every wind); empty: every episode blows at wind_level."""
+    episode_wind_directions_rad: tuple = ()
+    """Directions (as wind_direction_rad) each episode's wind is drawn from, uniformly, at
+    reset; empty: every episode blows towards wind_direction_rad. With
+    wind_direction_sigma_rad > 0 the drawn direction wanders during the episode."""
     wind_direction_theta_per_s: float = 0.15
     """OU mean-reversion rate of the wind direction, 1/s (used when direction varies)."""
     gust_theta_per_s: float = 0.15
@@ -479,6 +486,17 @@ def validate_config(config: EnvConfig) -> None:
                          f"{p.control_period_s!r} and {p.physics_timestep_s!r}")
     if p.solver_iterations < 1:
         raise ValueError(f"solver_iterations must be >= 1, got {p.solver_iterations!r}")
+    w = config.wind
+    try:
+        for level in w.episode_wind_levels:
+            check_wind_level(level, "episode_wind_levels")
+        directions = [float(d) for d in w.episode_wind_directions_rad]
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{e}; episode_wind_levels must be a list of Beaufort levels, e.g. "
+                         "[0, 3, 6], and episode_wind_directions_rad a list of angles in rad")
+    if not all(math.isfinite(d) for d in directions):
+        raise ValueError(f"episode_wind_directions_rad must be finite angles in rad, got "
+                         f"{list(w.episode_wind_directions_rad)!r}")
     if config.wind.gust_theta_per_s <= 0:
         raise ValueError(f"gust_theta_per_s must be > 0 1/s, got {config.wind.gust_theta_per_s!r}")
     r = config.robot

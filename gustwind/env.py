@@ -14,6 +14,7 @@ Action (10 float32 in [-1, 1]): commanded joint torques / max_torque_nm, same jo
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -290,8 +291,17 @@ class GustyBipedEnv(gym.Env):
         p.setJointMotorControlArray(self._robot, self._joints, p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * N_JOINTS, forces=[0.0] * N_JOINTS,
                                     physicsClientId=cid)
-        self._episode_wind_level = self.wind_level
-        self._wind = WindModel(cfg.wind, self.wind_level, rng)
+        # Domain randomisation of the wind: this episode's level and direction drawn from the
+        # configured choices (the draws come last, so without them the stream is unchanged).
+        wind, level = cfg.wind, self.wind_level
+        if wind.episode_wind_levels:
+            level = int(wind.episode_wind_levels[rng.integers(len(wind.episode_wind_levels))])
+        if wind.episode_wind_directions_rad:
+            choices = wind.episode_wind_directions_rad
+            wind = dataclasses.replace(
+                wind, wind_direction_rad=float(choices[rng.integers(len(choices))]))
+        self._episode_wind_level = level
+        self._wind = WindModel(wind, level, rng)
         self._wind.reset()
         self._step = 0
         self._action = np.zeros(N_JOINTS)

@@ -102,3 +102,55 @@ def test_same_seed_same_wind():
 def test_bad_level_raises_naming_the_range(level):
     with pytest.raises(ValueError, match=r"wind_level .*0\.\.12"):
         WindModel(WindConfig(), level, np.random.default_rng(0))
+
+
+def test_episode_wind_is_drawn_from_the_choices_and_seeded():
+    from gustwind import info_keys as K
+    from gustwind.env import GustyBipedEnv
+
+    env = GustyBipedEnv(wind_level=3, episode_wind_levels=[0, 2, 6],
+                        episode_wind_directions_rad=[0.0, math.pi])
+    try:
+        drawn = []
+        for seed in range(30):
+            _, info = env.reset(seed=seed)
+            drawn.append((info[K.WIND_LEVEL], round(info[K.WIND_DIRECTION_RAD], 6)))
+        assert {lv for lv, _ in drawn} == {0, 2, 6}
+        assert {d for _, d in drawn} == {0.0, round(math.pi, 6)}
+        again = [(env.reset(seed=seed)[1][K.WIND_LEVEL]) for seed in range(30)]
+        assert again == [lv for lv, _ in drawn]  # a seed gives the same episode wind
+        # The drawn level is the wind that blows: a level-6 episode's mean force is larger.
+        forces = {}
+        for seed in range(30):
+            _, info = env.reset(seed=seed)
+            f = [np.linalg.norm(env.step(np.zeros(10, np.float32))[4][K.WIND_FORCE_VEC_N])
+                 for _ in range(5)]
+            forces.setdefault(info[K.WIND_LEVEL], []).append(np.mean(f))
+        assert np.mean(forces[6]) > 5 * np.mean(forces[2]) and max(forces[0]) == 0.0
+    finally:
+        env.close()
+
+
+def test_episode_wind_choices_off_keep_the_random_stream():
+    from gustwind.env import GustyBipedEnv
+
+    plain, drawn = GustyBipedEnv(wind_level=3), GustyBipedEnv(wind_level=3, episode_wind_levels=[3])
+    try:
+        a, _ = plain.reset(seed=4)
+        b, _ = drawn.reset(seed=4)
+        np.testing.assert_array_equal(a, b)  # draws come after the start pose's
+    finally:
+        plain.close()
+        drawn.close()
+
+
+@pytest.mark.parametrize("settings, field", [
+    ({"episode_wind_levels": [3, 13]}, "episode_wind_levels"),
+    ({"episode_wind_levels": 3}, "episode_wind_levels"),
+    ({"episode_wind_directions_rad": [0.0, "north"]}, "episode_wind_directions_rad")])
+def test_bad_episode_wind_choices_name_the_field(settings, field):
+    from gustwind.env import GustyBipedEnv
+
+    with pytest.raises(ValueError, match=field):
+        GustyBipedEnv(**settings)
+

@@ -69,3 +69,11 @@ def test_parse_levels():
     with pytest.raises(ValueError, match="--levels"):
         parse_levels(["x"])
     assert math.isclose(DIRECTIONS["head"]["wind_direction_rad"], math.pi)
+
+
+def test_tests_fix_the_wind_of_a_randomised_trial():
+    from gustrun.evaluate import trial_env_kwargs
+
+    spec = {"env": {"reward": "reshaped", "settings": {
+        "profile": "mathworks", "episode_wind_levels": [0, 6], "episode_wind_directions_rad": [0]}}}
+    assert trial_env_kwargs(spec) == {"profile": "mathworks", "reward": "reshaped"}
