@@ -11,7 +11,7 @@
 #   of the 400-300 nets is most of the time; measured side by side, batch 64 ran 1.8x the
 #   env steps an hour of batch 256;
 # - her_bonus 0.1 (the reshaped reward's survival bonus) instead of 10: with 10 the paper's
-#   rule pays a forward dive 90 and standing 10 s nothing (docs/results/PROGRESS.md, 2-4);
+#   rule pays a forward dive 90 and standing 10 s nothing (docs/results/log/PROGRESS.md, 2-4);
 # - the best checkpoint is tested at wind levels 3-6 (Figure 12) instead of training a grid
 #   per level.
 name: compare_level3

@@ -2,7 +2,7 @@
 # learn to walk at wind level 3 on this robot, with the paper's / MathWorks' settings?
 #   nice -n 19 .venv/bin/gustwind train experiments/walk_d_level3.yaml --local \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
-# One seed, one trial, one CPU (the machine's 2 cores are shared). Findings: docs/results/PROGRESS.md.
+# One seed, one trial, one CPU (the machine's 2 cores are shared). Findings: docs/results/log/PROGRESS.md.
 name: walk_d_level3
 description: DDPG variant D at wind level 3, paper settings, env defaults (0.45 N m DC motors).
 

@@ -6,7 +6,7 @@
 #   standing still (40) out-earns every stepping gait we ran; with 300 it pays 1-7 while
 #   uniform random actions still lose ~0.25 a step, 2.5x the survival bonus
 #   (scripts/probe_gait_speed.py, docs/results/README.md);
-# - her_bonus 0.1 instead of 10 (docs/results/PROGRESS.md, sections 2-4: 10 pays a dive);
+# - her_bonus 0.1 instead of 10 (docs/results/log/PROGRESS.md, sections 2-4: 10 pays a dive);
 # - train_batch_size 64 (Lillicrap et al.'s DDPG) instead of 256: 1.8x the env steps an
 #   hour on this machine.
 #   nice -n 19 .venv/bin/gustwind train experiments/walk_d_level3_acc300.yaml --local \

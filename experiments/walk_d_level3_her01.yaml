@@ -1,6 +1,6 @@
 # Issue 7, second probe: variant D at wind level 3 with one departure from walk_d_level3.yaml:
 # her_bonus 10 -> 0.1 (the reshaped reward's per-step survival bonus, 40 Ts/Tf).
-# Why (docs/results/PROGRESS.md): the paper's modified HER adds +10 to every transition more
+# Why (docs/results/log/PROGRESS.md): the paper's modified HER adds +10 to every transition more
 # than 20 steps before a FALL and nothing to an episode that survives the 10 s. On our reward
 # (0.1 a step for staying up, 0.8 vx) that makes a forward dive that falls at step 29 worth
 # 6.8 (real) + 90 (HER), while standing 10 s is worth 40 and gets no bonus: the learner of
