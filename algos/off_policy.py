@@ -3,7 +3,8 @@
 As SB3 keeps collection, replay and learning-starts once (``OffPolicyAlgorithm``) and each
 algorithm implements only its update, :func:`flat_replay_training_step` is the loop around
 the flat replay buffer (``algos.replay.HERTransitionReplayBuffer``) and each algorithm's
-learner provides ``update_from_arrays(arrays, sampled_lifetime)``:
+learner provides ``update_from_arrays(arrays, sampled_lifetime)``
+(``algos.flat_replay_learner.FlatReplayLearner``, whose subclasses implement only the update):
 
   1. sample ``rollout_fragment_length`` steps per sub-env from the env runners;
   2. append the episode chunks to the buffer (HER relabels falls);
@@ -19,12 +20,23 @@ weights current when it is sent. A training step waits for a fragment, at once s
 runner its next request (it samples while the learner updates here), then stores and
 updates as above. The update-to-data ratio is the synchronous one (the same credit per new
 env step); the policy that sampled a fragment is at most one training step's updates behind
-the learner (the lag is logged under :data:`OFF_POLICY_RESULTS`).
+the learner (the lag is logged under :data:`OFF_POLICY_RESULTS`; the sampler is
+``algos.async_sampling``'s, A3C's too).
+
+A new off-policy algorithm plugs in with four pieces (DDPG, ``algos/ddpg/``, is the model):
+
+- a learner subclassing ``FlatReplayLearner`` (its update, its optimizers);
+- an ``AlgorithmConfig`` subclass whose ``get_default_learner_class`` returns it, holding
+  ``updates_per_step``, ``async_sampling``, ``store_buffer_in_checkpoints`` and the replay
+  settings (``algos.ddpg.DDPGConfig`` shows them);
+- an ``Algorithm`` subclass with :class:`FlatReplayCheckpoints` first in its bases, a
+  ``HERTransitionReplayBuffer`` made in ``setup`` (and ``self._update_credit = 0.0``), and a
+  ``training_step`` that calls :func:`flat_replay_training_step`;
+- a ``make_config(**settings)`` in its package and a line in ``algos.registry``.
 """
 from __future__ import annotations
 
-import ray
-from ray.rllib.core import COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID
+from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.utils.metrics import (
     ALL_MODULES,
@@ -40,6 +52,9 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
+from algos.async_sampling import AsyncSampler, log_policy_lag
+from algos.flat_replay_learner import COUNT_PREFIX, NUM_UPDATES
+
 #: Most updates whose batches are sampled and converted to torch at once (memory bound:
 #: 64 x 256 x 2 obs x 44 floats ~ 11 MB).
 UPDATES_PER_CHUNK = 64
@@ -51,81 +66,28 @@ OFF_POLICY_RESULTS = "off_policy"
 UPDATES_PER_ENV_STEP = "updates_per_env_step"
 #: Env steps that earned updates (those of the fragments stored once learning started).
 CREDITED_ENV_STEPS = "env_steps_credited_lifetime"
-POLICY_LAG_MEAN = "policy_lag_updates_mean"
-POLICY_LAG_MAX = "policy_lag_updates_max"
 _SAMPLE_TAG = "off_policy_sample"
 #: Seconds one wait for a ready fragment blocks before it looks again (runner health).
 _POLL_S = 1.0
 
 
-def set_weights_and_sample(env_runner, *, weights_ref, weights_version):
-    """Runs on an env runner: take the given weights, sample one fragment, report (A3C's
-    asynchronous runners use it too)."""
-    if weights_ref is not None:
-        env_runner.set_state({COMPONENT_RL_MODULE: weights_ref})
-    episodes = env_runner.sample()
-    return episodes, env_runner.get_metrics(), weights_version
-
-
-class _AsyncSampling:
-    """The in-flight requests of one algorithm (runner id -> the weights version sent)."""
-
-    def __init__(self):
-        self.version = 0          # learner updates applied; the version of the weights sent next
-        self.weights_ref = None   # object-store copy of those weights (None: take them anew)
-        self.in_flight: dict[int, int] = {}
-
-    def weights(self, algorithm):
-        if self.weights_ref is None:
-            state = algorithm.learner_group.get_state(
-                components=COMPONENT_LEARNER + "/" + COMPONENT_RL_MODULE, inference_only=True,
-            )[COMPONENT_LEARNER][COMPONENT_RL_MODULE]
-            self.weights_ref = ray.put(state)
-        return self.weights_ref
-
-    def request(self, algorithm, runner_ids) -> None:
-        if not runner_ids:
-            return
-        sent = self.weights(algorithm)
-        algorithm.env_runner_group.foreach_env_runner_async(
-            lambda runner, w=sent, v=self.version: set_weights_and_sample(
-                runner, weights_ref=w, weights_version=v),
-            tag=_SAMPLE_TAG, remote_worker_ids=list(runner_ids))
-        for runner_id in runner_ids:
-            self.in_flight[runner_id] = self.version
-
-    def sample(self, algorithm, timeout_s: float):
-        """Wait for the next fragments; send their runners their next requests at once."""
-        group = algorithm.env_runner_group
-        healthy = set(group.healthy_env_runner_ids())
-        if not healthy:
+def _sample_async(algorithm, timeout_s: float):
+    """Wait for the next fragments (algos.async_sampling); send their runners their next
+    requests at once, so that they sample while the learner updates here."""
+    sampler = algorithm.__dict__.get("_async_sampling")
+    if sampler is None:
+        sampler = algorithm._async_sampling = AsyncSampler(_SAMPLE_TAG)
+    waited, ready = 0.0, []
+    while not ready:
+        if not sampler.fill(algorithm):
             raise RuntimeError("async_sampling: no healthy remote env runner is left")
-        for runner_id in list(self.in_flight):
-            if runner_id not in healthy:
-                del self.in_flight[runner_id]
-        self.request(algorithm, sorted(healthy - set(self.in_flight)))
-        waited, ready = 0.0, []
-        while not ready:
-            ready = group.fetch_ready_async_reqs(tags=_SAMPLE_TAG, timeout_seconds=_POLL_S)
-            waited += _POLL_S
-            if not ready and timeout_s and waited >= timeout_s:
-                raise TimeoutError(f"async_sampling: no fragment in {timeout_s:.0f} s "
-                                   "(sample_timeout_s)")
-        episodes, metrics, lags = [], [], []
-        for runner_id, (eps, runner_metrics, version) in ready:
-            self.in_flight.pop(runner_id, None)
-            episodes.extend(eps)
-            metrics.append(runner_metrics)
-            lags.append(self.version - version)
-        self.request(algorithm, sorted(runner_id for runner_id, _ in ready))
-        return episodes, metrics, lags
-
-    def updated(self, algorithm, num_updates: int) -> None:
-        self.version += num_updates
-        self.weights_ref = None
-        # Keep the driver's own env runner current (get_module, evaluation, checkpoints).
-        if algorithm.env_runner is not None:
-            algorithm.env_runner.set_state({COMPONENT_RL_MODULE: self.weights(algorithm)})
+        ready = sampler.collect(algorithm, _POLL_S)
+        waited += _POLL_S
+        if not ready and timeout_s and waited >= timeout_s:
+            raise TimeoutError(f"async_sampling: no fragment in {timeout_s:.0f} s "
+                               "(sample_timeout_s)")
+    sampler.request(algorithm, sorted(runner_id for runner_id, *_ in ready))
+    return sampler, ready
 
 
 def sampled_lifetime(algorithm) -> int:
@@ -183,13 +145,11 @@ def flat_replay_training_step(algorithm, buffer, *, updates_per_step: float,
     pipeline = None
     with metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
         if async_sampling:
-            pipeline = algorithm.__dict__.get("_async_sampling")
-            if pipeline is None:
-                pipeline = algorithm._async_sampling = _AsyncSampling()
-            episodes, env_runner_results, lags = pipeline.sample(algorithm, cfg.sample_timeout_s)
-            for lag in lags:
-                metrics.log_value((OFF_POLICY_RESULTS, POLICY_LAG_MEAN), lag, reduce="mean")
-                metrics.log_value((OFF_POLICY_RESULTS, POLICY_LAG_MAX), lag, reduce="max")
+            pipeline, ready = _sample_async(algorithm, cfg.sample_timeout_s)
+            episodes = [episode for _, eps, _, _ in ready for episode in eps]
+            env_runner_results = [runner_metrics for _, _, runner_metrics, _ in ready]
+            for *_, lag in ready:
+                log_policy_lag(metrics, OFF_POLICY_RESULTS, lag)
         else:
             episodes, env_runner_results = synchronous_parallel_sample(
                 worker_set=algorithm.env_runner_group,
@@ -202,7 +162,8 @@ def flat_replay_training_step(algorithm, buffer, *, updates_per_step: float,
     total = _store_and_update(algorithm, buffer, episodes, updates_per_step=updates_per_step,
                               batch_size=batch_size, sync=pipeline is None)
     if pipeline is not None and total:
-        pipeline.updated(algorithm, total)
+        pipeline.updated(total)
+        pipeline.sync_driver_runner(algorithm)
     # Updates per env step owed updates (the update-to-data ratio that was run).
     updates = metrics.peek((LEARNER_RESULTS, ALL_MODULES, "num_updates_lifetime"), default=0)
     credited = metrics.peek((OFF_POLICY_RESULTS, CREDITED_ENV_STEPS), default=0)
@@ -239,9 +200,9 @@ def _store_and_update(algorithm, buffer, episodes, *, updates_per_step: float, b
                 lambda learner, a=arrays, t=lifetime: learner.update_from_arrays(a, t)
             )
             results.append(next(iter(out)).get())
-    total = sum(r["num_updates"] for r in results)
-    means = {k: sum(r[k] * r["num_updates"] for r in results) / total
-             for k in results[0] if k not in ("num_updates", "num_actor_updates")}
+    total = sum(r[NUM_UPDATES] for r in results)
+    means = {k: sum(r[k] * r[NUM_UPDATES] for r in results) / total
+             for k in results[0] if not k.startswith(COUNT_PREFIX)}
     metrics.log_dict(means, key=(LEARNER_RESULTS, DEFAULT_MODULE_ID), window=1)
     metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME),
                       total * batch_size, reduce="lifetime_sum")

@@ -3,7 +3,9 @@
 Each entry's module provides ``make_config(**settings) -> ray.rllib AlgorithmConfig``, which
 takes the algorithm's training settings (the YAML's ``algorithm.settings``) and raises
 ValueError naming any setting it does not know. The runner then adds environment, env
-runners, resources, seeds and callbacks.
+runners, resources, seeds and callbacks. A new algorithm is one line in
+:data:`ALGORITHM_MODULES` (the experiment schema's ``algorithms[].name`` takes its names from
+here); an off-policy one builds on ``algos.off_policy`` and ``algos.flat_replay_learner``.
 """
 from __future__ import annotations
 

@@ -83,3 +83,28 @@ def set_provided(config, **values) -> None:
     for name, value in values.items():
         if value is not NotProvided:
             setattr(config, name, value)
+
+
+def check_info_keys(algorithm, needed: dict, algo_name: str) -> None:
+    """A misspelled info key would silently turn HER off or freeze sigma: check that the
+    env emits the keys (``needed``: setting name -> info key) that the switched-on features
+    read, before any training; raise a one-line error listing the keys it does emit."""
+    creator = getattr(algorithm, "env_creator", None)
+    if not needed or creator is None:
+        return
+    try:
+        env = creator(algorithm.config.env_config)
+    except Exception:  # noqa: BLE001  (the env runners made it; their error is clearer)
+        return
+    try:
+        _, info = env.reset(seed=0)
+        keys = set(info)
+        *_, info = env.step(env.action_space.sample())
+        keys |= set(info)
+    finally:
+        env.close()
+    for setting, key in needed.items():
+        if key not in keys:
+            raise ValueError(
+                f"{algo_name} setting `{setting}` = {key!r}: the env emits no such info key; "
+                f"it emits {sorted(keys)}; set {setting} to one of them")

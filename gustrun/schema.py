@@ -35,6 +35,11 @@ from typing import Any, Literal, Optional
 
 import yaml
 
+from algos.registry import ALGORITHM_MODULES
+
+#: The algorithms an experiment may name (algos.registry's).
+ALGORITHM_NAMES = tuple(ALGORITHM_MODULES)
+
 #: The paper's DDPG variants (section 3.2) as switches: the env's reward and two DDPG
 #: settings. A = standard DDPG, B = + reward reshaping, C = + adaptive exploration + HER,
 #: D = all three (the proposed method).
@@ -74,8 +79,8 @@ class EnvSpec:
 class AlgorithmSpec:
     """One entry of the method axis: an algorithm, optionally its variants, its settings."""
 
-    name: Literal["ddpg", "sac", "a3c"] = "ddpg"
-    """Algorithm (algos.registry)."""
+    name: Literal[ALGORITHM_NAMES] = "ddpg"
+    """Algorithm (algos.registry: a new algorithm is one line there)."""
     variants: Optional[list[str]] = None
     """DDPG only: paper variants A-D (each one method of the grid); null = settings as given."""
     label: Optional[str] = None

@@ -24,8 +24,8 @@ from typing import Any
 from ray import tune
 
 from algos import metrics as M
-from algos.off_policy import (OFF_POLICY_RESULTS, POLICY_LAG_MAX, POLICY_LAG_MEAN,
-                              UPDATES_PER_ENV_STEP)
+from algos.async_sampling import POLICY_LAG_MAX, POLICY_LAG_MEAN
+from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
 from gustwind.config import stored_env_settings
 from gustrun import metric_names as N
 from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec, curriculum_level

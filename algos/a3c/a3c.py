@@ -28,21 +28,20 @@ request. Between sending those weights and the fragment's update, the learner ap
 update per batch of every other runner that arrives in between. With R runners of equal
 speed that is about R - 1 updates (and never more than the number of batches delivered
 meanwhile). Logged every iteration as ``result["a3c"][POLICY_LAG_MEAN]`` /
-``[POLICY_LAG_MAX]`` (in learner updates; 0 = exactly on-policy).
+``[POLICY_LAG_MAX]`` (in learner updates; 0 = exactly on-policy). The requests, weights
+versions and lags are ``algos.async_sampling``'s (the off-policy loop's async mode uses it
+too).
 """
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Optional
 
-import ray
 from typing_extensions import Self
 
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
-from ray.rllib.core import COMPONENT_LEARNER, COMPONENT_RL_MODULE
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils.metrics import (
     ALL_MODULES,
@@ -54,7 +53,8 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
-from algos.off_policy import set_weights_and_sample
+from algos.async_sampling import (  # noqa: F401  (POLICY_LAG_*: A3C's result keys too)
+    POLICY_LAG_MAX, POLICY_LAG_MEAN, AsyncSampler, log_policy_lag)
 from algos.a3c.a3c_rl_module import (
     MODEL_ACTOR_HIDDENS,
     MODEL_CRITIC_HIDDENS,
@@ -67,11 +67,7 @@ from algos.settings import SettingChecker, set_provided
 # --- metric names (result["a3c"][...]) -------------------------------------------------------
 #: Group key of A3C's own metrics in the training result.
 A3C_RESULTS = "a3c"
-#: Mean, over the batches learned from this iteration, of the batch's policy lag: learner
-#: updates applied between handing the runner its weights and learning from its batch.
-POLICY_LAG_MEAN = "policy_lag_updates_mean"
-#: Largest policy lag of a batch learned from this iteration.
-POLICY_LAG_MAX = "policy_lag_updates_max"
+# POLICY_LAG_MEAN / POLICY_LAG_MAX (algos.async_sampling): the batches' policy lags.
 #: Learner updates (= batches learned from) this iteration.
 NUM_UPDATES = "num_learner_updates"
 #: Sub-dict: runner id (str) -> batches learned from that runner this iteration.
@@ -189,53 +185,16 @@ class A3C(Algorithm):
 
     def setup(self, config) -> None:
         super().setup(config)
-        # Learner updates applied so far; the version of the weights that go out next.
-        self._weights_version = 0
-        self._weights_ref = None
-        # Runner id -> weights version its in-flight request carries.
-        self._in_flight = {}
-
-    def _current_weights_ref(self):
-        if self._weights_ref is None:
-            state = self.learner_group.get_state(
-                components=COMPONENT_LEARNER + "/" + COMPONENT_RL_MODULE,
-                inference_only=True,
-            )[COMPONENT_LEARNER][COMPONENT_RL_MODULE]
-            # One object-store copy per weights version, shared by all runners sent it.
-            self._weights_ref = ray.put(state)
-        return self._weights_ref
-
-    def _request_samples(self, runner_ids: List[int]) -> None:
-        if not runner_ids:
-            return
-        fn = functools.partial(
-            set_weights_and_sample,
-            weights_ref=self._current_weights_ref(),
-            weights_version=self._weights_version,
-        )
-        self.env_runner_group.foreach_env_runner_async(
-            fn, tag=_SAMPLE_TAG, remote_worker_ids=list(runner_ids)
-        )
-        for runner_id in runner_ids:
-            self._in_flight[runner_id] = self._weights_version
+        # The in-flight requests and the weights version (learner updates applied so far).
+        self._sampler = AsyncSampler(_SAMPLE_TAG)
 
     def training_step(self) -> None:
-        healthy = set(self.env_runner_group.healthy_env_runner_ids())
-        # Forget requests of runners that died (a restarted one needs a new request).
-        for runner_id in list(self._in_flight):
-            if runner_id not in healthy:
-                del self._in_flight[runner_id]
-        self._request_samples(sorted(healthy - set(self._in_flight)))
-
-        ready = self.env_runner_group.fetch_ready_async_reqs(
-            tags=_SAMPLE_TAG, timeout_seconds=self.config.poll_timeout_s
-        )
-        for runner_id, (episodes, env_runner_metrics, weights_version) in ready:
-            self._in_flight.pop(runner_id, None)
+        sampler = self._sampler
+        sampler.fill(self)
+        ready = sampler.collect(self, self.config.poll_timeout_s)
+        for runner_id, episodes, env_runner_metrics, lag in ready:
             self.metrics.aggregate([env_runner_metrics], key=ENV_RUNNER_RESULTS)
-            lag = self._weights_version - weights_version
-            self.metrics.log_value((A3C_RESULTS, POLICY_LAG_MEAN), lag, reduce="mean")
-            self.metrics.log_value((A3C_RESULTS, POLICY_LAG_MAX), lag, reduce="max")
+            log_policy_lag(self.metrics, A3C_RESULTS, lag)
             self.metrics.log_value((A3C_RESULTS, NUM_UPDATES), 1, reduce="sum")
             self.metrics.log_value(
                 (A3C_RESULTS, BATCHES_BY_RUNNER, str(runner_id)), 1, reduce="sum"
@@ -258,18 +217,13 @@ class A3C(Algorithm):
                     minibatch_size=None,
                 )
             self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
-            self._weights_version += 1
-            self._weights_ref = None
+            sampler.updated(1)
             # The new weights go back to the runner that delivered this batch, with its
             # next request; the other runners are not touched (no barrier).
-            self._request_samples([runner_id])
-        self.metrics.log_value(
-            (A3C_RESULTS, WEIGHTS_VERSION), self._weights_version, reduce="max"
-        )
-        # Keep the driver's own (non-sampling) env runner current, so get_module(),
-        # checkpoints' env-runner state and evaluation see the newest policy.
-        if ready and self.env_runner is not None:
-            self.env_runner.set_state({COMPONENT_RL_MODULE: self._current_weights_ref()})
+            sampler.request(self, [runner_id])
+        self.metrics.log_value((A3C_RESULTS, WEIGHTS_VERSION), sampler.version, reduce="max")
+        if ready:
+            sampler.sync_driver_runner(self)
 
 
 # --- the registry's entry point ---------------------------------------------------------------

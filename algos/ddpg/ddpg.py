@@ -61,7 +61,7 @@ from algos.off_policy import (
 )
 from algos.replay.her import HERSettings, check_her
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
-from algos.settings import SettingChecker, set_provided
+from algos.settings import SettingChecker, check_info_keys, set_provided
 
 # gustwind.info_keys is pure constants (no physics behind them): the one gustwind import
 # algos may make. It gives the default info keys of the wind force and the fall flag.
@@ -89,31 +89,6 @@ _BOUNDS = (
 
 #: DDPG's own callbacks; kept first in config.callbacks_class whatever else is added.
 DDPG_CALLBACKS = (AdaptiveExplorationCallback,)
-
-
-def check_info_keys(algorithm, needed: Dict[str, str], algo_name: str) -> None:
-    """A misspelled info key would silently turn HER off or freeze sigma: check that the
-    env emits the keys (``needed``: setting name -> info key) that the switched-on features
-    read, before any training; raise a one-line error listing the keys it does emit."""
-    creator = getattr(algorithm, "env_creator", None)
-    if not needed or creator is None:
-        return
-    try:
-        env = creator(algorithm.config.env_config)
-    except Exception:  # noqa: BLE001  (the env runners made it; their error is clearer)
-        return
-    try:
-        _, info = env.reset(seed=0)
-        keys = set(info)
-        *_, info = env.step(env.action_space.sample())
-        keys |= set(info)
-    finally:
-        env.close()
-    for setting, key in needed.items():
-        if key not in keys:
-            raise ValueError(
-                f"{algo_name} setting `{setting}` = {key!r}: the env emits no such info key; "
-                f"it emits {sorted(keys)}; set {setting} to one of them")
 
 
 def with_ddpg_callbacks(callbacks_class) -> list:

@@ -19,16 +19,15 @@ Algorithm 2 and of Lillicrap et al.). The actor and the critic(s) each have an A
 (MathWorks' GradientThreshold 1; None turns clipping off). With all three switches on and
 no weight decay or clipping this is SB3's / Fujimoto's TD3 update.
 
-``update_from_arrays`` (what the DDPG Algorithm calls) runs many updates in one call on numpy
-batches sampled from the flat replay buffer, moved to torch once, with none of RLlib's
-per-update batch / connector / metrics machinery. RLlib's generic ``Learner.update`` path is
-not used and not supported.
+``update_from_arrays`` (what the DDPG Algorithm calls; algos.flat_replay_learner's, which
+also moves the batches to torch and stops on a non-finite loss) runs many updates in one call
+on numpy batches sampled from the flat replay buffer, with none of RLlib's per-update batch /
+connector / metrics machinery; :meth:`DDPGTorchLearner.train_on_batches` is the update.
+RLlib's generic ``Learner.update`` path is not used and not supported.
 """
 from __future__ import annotations
 
 from typing import Dict
-
-import numpy as np
 
 from ray.rllib.core.learner.learner import POLICY_LOSS_KEY
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
@@ -37,7 +36,7 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.framework import try_import_torch
 from ray.rllib.utils.typing import ModuleID
 
-from algos.subnormals import flush_subnormals
+from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
 
 torch, nn = try_import_torch()
 
@@ -63,27 +62,14 @@ def actor_loss(q_of_policy_action):
     return -torch.mean(q_of_policy_action)
 
 
-@torch.no_grad()
-def soft_update(online: nn.Module, target: nn.Module, tau: float) -> None:
-    """target <- tau online + (1 - tau) target, for every parameter (line 20)."""
-    t = list(target.parameters())
-    torch._foreach_lerp_(t, list(online.parameters()), tau)
+class DDPGTorchLearner(FlatReplayLearner):
+    """DDPG's (and TD3's) update on the flat replay buffer's batches (algos.flat_replay_learner)."""
 
+    ALGORITHM = "DDPG"
+    NON_FINITE_FIX = "a lower actor_lr / critic_lr or grad_clip set"
 
-def _adam(params, weight_decay: float):
-    """Adam with its fused kernel where torch has one for these tensors (CPU since torch 2.4):
-    the same update as the per-tensor loop, about 25 % less time per 400-300 critic step
-    here (algos/ddpg/NOTES.md)."""
-    try:
-        return torch.optim.Adam(params, weight_decay=weight_decay, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, weight_decay=weight_decay)
-
-
-class DDPGTorchLearner(TorchLearner):
     @override(TorchLearner)
     def build(self) -> None:
-        flush_subnormals()
         super().build()
         self.module.foreach_module(
             lambda mid, mod: mod.make_target_networks()
@@ -92,47 +78,34 @@ class DDPGTorchLearner(TorchLearner):
         )
         #: Critic updates so far: the actor and the targets step every ``policy_delay``-th.
         self._num_critic_updates = 0
-        #: The last update chunk's finite losses (for the error message of a non-finite one).
-        self._last_finite: Dict[str, float] = {}
-        seed = getattr(self.config, "seed", None)
-        self._noise_generator = torch.Generator(device=self._device)
-        self._noise_generator.manual_seed(
-            int(seed) + 7919 if seed is not None
-            else int(np.random.SeedSequence().entropy % (2 ** 63)))
+        #: TD3's target-policy noise: its own seeded stream.
+        self._noise_generator = self.seeded_generator(7919)
 
     @override(TorchLearner)
     def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
         module = self._module[module_id]
-        for name, net, lr, wd in (
+        for name, params, lr, wd in (
             (CRITIC_OPTIMIZER, module.critic_params(), config.critic_lr, config.critic_weight_decay),
             (ACTOR_OPTIMIZER, list(module.actor.parameters()), config.actor_lr, config.actor_weight_decay),
         ):
-            params = net
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=name,
-                optimizer=_adam(params, weight_decay=wd),
+                optimizer=fused_adam(params, weight_decay=wd),
                 params=params,
                 lr_or_lr_schedule=lr,
             )
 
     # --- the update ----------------------------------------------------------------------
-    def update_from_arrays(self, arrays: Dict[str, np.ndarray], sampled_lifetime: int = 0,
-                           module_id: ModuleID = None) -> Dict[str, float]:
-        """Run ``U`` sequential updates on arrays shaped (U, batch, ...).
-
-        Keys: obs, actions, rewards, next_obs, terminateds. Returns the mean losses (the
-        actor's over the updates that stepped it).
-        """
-        from ray.rllib.core import DEFAULT_MODULE_ID
-
-        module_id = module_id or DEFAULT_MODULE_ID
+    def train_on_batches(self, module_id: ModuleID, batches, sampled_lifetime: int) -> Dict[str, float]:
+        """Run ``U`` sequential updates (batches shaped (U, batch, ...)); the mean losses
+        (the actor's over the updates that stepped it)."""
         module = self._module[module_id].unwrapped()
         config = self.config.get_config_for_module(module_id)
         critic_opt = self.get_optimizer(module_id, CRITIC_OPTIMIZER)
         actor_opt = self.get_optimizer(module_id, ACTOR_OPTIMIZER)
         dev = self._device
-        t = {k: torch.from_numpy(np.ascontiguousarray(v)).to(dev) for k, v in arrays.items()}
+        t = batches
         n_updates = t["obs"].shape[0]
         critic_params = module.critic_params()
         actor_params = list(module.actor.parameters())
@@ -183,30 +156,11 @@ class DDPGTorchLearner(TorchLearner):
             actor_opt.step()
             sum_mu_loss += lmu.detach()
             n_actor += 1
-            for online, target in pairs:
-                soft_update(online, target, tau)
+            polyak_update(pairs, tau, rounding="lerp")  # soft targets (line 20)
         n = max(n_updates, 1)
-        if not (torch.isfinite(sum_q_loss) and torch.isfinite(sum_mu_loss) and torch.isfinite(sum_q)):
-            raise FloatingPointError(
-                f"DDPG update {self._num_critic_updates - n_updates + 1}-{self._num_critic_updates}: "
-                f"non-finite loss (critic loss sum {float(sum_q_loss)}, actor loss sum "
-                f"{float(sum_mu_loss)}); last finite losses {self._last_finite}; the weights "
-                "are no longer trusted: resume from the last checkpoint (gustwind train --resume) "
-                "with a lower actor_lr / critic_lr or grad_clip set")
-        out = {
+        return {
             QF_LOSS_KEY: float(sum_q_loss) / n,
             POLICY_LOSS_KEY: float(sum_mu_loss) / max(n_actor, 1),
             QF_MEAN_KEY: float(sum_q) / n,
-            "num_updates": n_updates,
             "num_actor_updates": n_actor,
         }
-        self._last_finite = {k: round(out[k], 6) for k in (QF_LOSS_KEY, POLICY_LOSS_KEY, QF_MEAN_KEY)}
-        return out
-
-    # RLlib's generic Learner.update(batch=...) path: abstract in TorchLearner, not used here.
-    @override(TorchLearner)
-    def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
-        raise NotImplementedError(
-            "DDPGTorchLearner trains through update_from_arrays (the DDPG Algorithm's "
-            "training_step), not Learner.update(batch=...)"
-        )

@@ -2,7 +2,7 @@
 
 RLlib's ``SACTorchLearner`` builds one graph per update and backpropagates it three times
 (``retain_graph=True``, once per optimizer: critic, twin critic, policy) and logs a dozen
-tensors per update. :meth:`GustSACTorchLearner.update_from_arrays` runs the same update
+tensors per update. :meth:`GustSACTorchLearner.train_on_batches` runs the same update
 (same module, same optimizers and learning rates, the same losses as
 ``SACTorchLearner._compute_loss_for_module_continuous``, the same per-optimizer gradient
 clipping and target updates) on numpy batches for many updates in one call, with one
@@ -30,10 +30,8 @@ from __future__ import annotations
 
 from typing import Dict
 
-import numpy as np
 
 from ray.rllib.algorithms.sac.torch.sac_torch_learner import SACTorchLearner
-from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.models.base import ENCODER_OUT
 from ray.rllib.utils.framework import try_import_torch
@@ -42,48 +40,24 @@ from ray.rllib.utils.metrics import (LAST_TARGET_UPDATE_TS, NUM_ENV_STEPS_SAMPLE
                                      NUM_TARGET_UPDATES)
 from ray.rllib.utils.torch_utils import clip_gradients
 
-from algos.subnormals import flush_subnormals
+from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
 
 torch, nn = try_import_torch()
+
 
 def _huber(pred, target):
     """RLlib's SAC critic loss (HuberLoss, delta 1, mean; its batch weights are all 1 here)."""
     return torch.nn.functional.huber_loss(pred, target, reduction="mean", delta=1.0)
 
 
-def polyak_update(pairs, tau: float) -> None:
-    """target <- tau online + (1 - tau) target for every tensor of every (online, target)
-    pair, in the arithmetic of RLlib's ``update_target_network`` (the two products rounded,
-    then summed) with one foreach op per step instead of a state-dict rebuild per net."""
-    online, target = [], []
-    for main_net, target_net in pairs:
-        main_sd = main_net.state_dict()
-        for k, v in target_net.state_dict().items():
-            if v.is_floating_point():
-                online.append(main_sd[k])
-                target.append(v)
-    with torch.no_grad():
-        scaled = torch._foreach_mul(online, tau)
-        torch._foreach_mul_(target, 1 - tau)
-        torch._foreach_add_(target, scaled)
+class GustSACTorchLearner(SACTorchLearner, FlatReplayLearner):
+    """SACTorchLearner plus the flat-replay fast path (algos.flat_replay_learner: its
+    ``update_from_arrays``, with :meth:`train_on_batches` the update), with fused Adam
+    optimizers (RLlib's four: qf, qf_twin, policy, alpha; same settings). RLlib's own
+    ``Learner.update`` path (``flat_replay: false``) is SACTorchLearner's, unchanged."""
 
-
-def _fused_adam(params, eps):
-    """Adam with torch's fused CPU kernel where available: the same update as RLlib's
-    per-tensor loop (eps 1e-7 as RLlib's), much less Python per step."""
-    try:
-        return torch.optim.Adam(params, eps=eps, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, eps=eps)
-
-
-class GustSACTorchLearner(SACTorchLearner):
-    """SACTorchLearner plus ``update_from_arrays`` (the flat-replay fast path), with fused
-    Adam optimizers (RLlib's four: qf, qf_twin, policy, alpha; same settings)."""
-
-    def build(self) -> None:
-        flush_subnormals()
-        super().build()
+    ALGORITHM = "SAC"
+    NON_FINITE_FIX = "lower actor_lr / critic_lr / alpha_lr or grad_clip set"
 
     def configure_optimizers_for_module(self, module_id, config=None) -> None:
         module = self._module[module_id]
@@ -96,8 +70,9 @@ class GustSACTorchLearner(SACTorchLearner):
                        + self.get_parameters(module.pi), config.actor_lr))
         groups.append(("alpha", [self.curr_log_alpha[module_id]], config.alpha_lr))
         for name, params, lr in groups:
+            # eps 1e-7: RLlib's SAC optimizers'.
             self.register_optimizer(module_id=module_id, optimizer_name=name,
-                                    optimizer=_fused_adam(params, eps=1e-7), params=params,
+                                    optimizer=fused_adam(params, eps=1e-7), params=params,
                                     lr_or_lr_schedule=lr)
 
     def _clip(self, params, config) -> None:
@@ -105,13 +80,10 @@ class GustSACTorchLearner(SACTorchLearner):
             clip_gradients({i: p.grad for i, p in enumerate(params) if p.grad is not None},
                            grad_clip=config.grad_clip, grad_clip_by=config.grad_clip_by)
 
-    def update_from_arrays(self, arrays: Dict[str, np.ndarray], sampled_lifetime: int = 0,
-                           module_id=None) -> Dict[str, float]:
-        """Run ``U`` sequential SAC updates on arrays shaped (U, batch, ...).
-
-        Keys: obs, actions, rewards, next_obs, terminateds. Returns mean losses and alpha.
-        """
-        mid = module_id or DEFAULT_MODULE_ID
+    def train_on_batches(self, module_id, batches, sampled_lifetime: int) -> Dict[str, float]:
+        """Run ``U`` sequential SAC updates on batches shaped (U, batch, ...); the mean
+        losses, alpha and Q."""
+        mid = module_id
         module = self._module[mid].unwrapped()
         config = self.config.get_config_for_module(mid)
         if not isinstance(config.grad_clip, (int, float, type(None))):
@@ -120,7 +92,7 @@ class GustSACTorchLearner(SACTorchLearner):
         groups = {name: list(self.filter_param_dict_for_optimizer(self._params, opt).values())
                   for name, opt in optims.items()}
         dev = self._device
-        t = {k: torch.from_numpy(np.ascontiguousarray(v)).to(dev) for k, v in arrays.items()}
+        t = batches
         n_updates = int(t["obs"].shape[0])
         dist_cls = module.get_train_action_dist_cls()
         log_alpha = self.curr_log_alpha[mid]
@@ -176,22 +148,25 @@ class GustSACTorchLearner(SACTorchLearner):
                 self._clip(groups[name], config)
                 optims[name].step()
             if timestep - self.last_update_ts_by_mid[mid] >= config.target_network_update_freq:
-                polyak_update(pairs, float(config.tau))
+                polyak_update(pairs, float(config.tau), rounding="rllib")
                 self.last_update_ts_by_mid[mid] = timestep
                 target_updates += 1
             sums += torch.stack([lq1.detach(), lpi.detach(), lalpha.detach(), alpha[0] if alpha.ndim else alpha,
                                  q_pi.detach().mean()])
         means = (sums / max(n_updates, 1)).tolist()
-        if not all(np.isfinite(means)):
-            raise FloatingPointError(
-                f"SAC update: non-finite loss (critic {means[0]}, policy {means[1]}, alpha "
-                f"{means[2]}); resume from the last checkpoint with lower learning rates")
-        # RLlib's hook without its target part (done above): learning-rate schedules, metrics.
-        TorchLearner.after_gradient_based_update(
-            self, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: timestep})
-        if target_updates:
-            self.metrics.log_value((mid, NUM_TARGET_UPDATES), target_updates, reduce="lifetime_sum")
-            self.metrics.log_value((mid, LAST_TARGET_UPDATE_TS), timestep, reduce="max")
-        self.metrics.reduce()  # keep what the metrics hold bounded
         return {"qf_loss": means[0], "policy_loss": means[1], "alpha_loss": means[2],
-                "alpha_value": means[3], "qf_mean": means[4], "num_updates": n_updates}
+                "alpha_value": means[3], "qf_mean": means[4],
+                "num_target_updates": target_updates}
+
+    def after_updates(self, module_id, sampled_lifetime: int, stats) -> None:
+        """RLlib's per-update hook without its target part (done in the updates): the
+        learning-rate schedules and metrics, once per call (every update of a call has the
+        same env-step count, so the schedules give each the same learning rate)."""
+        TorchLearner.after_gradient_based_update(
+            self, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime})
+        if stats["num_target_updates"]:
+            self.metrics.log_value((module_id, NUM_TARGET_UPDATES), stats["num_target_updates"],
+                                   reduce="lifetime_sum")
+            self.metrics.log_value((module_id, LAST_TARGET_UPDATE_TS), sampled_lifetime,
+                                   reduce="max")
+        self.metrics.reduce()  # keep what the metrics hold bounded

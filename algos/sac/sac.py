@@ -56,7 +56,7 @@ from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.off_policy import FlatReplayCheckpoints, check_async_sampling, flat_replay_training_step
 from algos.replay.her import HERSettings, check_her
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
-from algos.settings import SettingChecker
+from algos.settings import SettingChecker, check_info_keys
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
@@ -260,8 +260,6 @@ class GustSAC(FlatReplayCheckpoints, SAC):
 
     def setup(self, config) -> None:
         super().setup(config)
-        from algos.ddpg.ddpg import check_info_keys
-
         her = HERSettings.of(dict(self.config.flat_replay_her))
         if her.her:
             check_info_keys(self, {"fall_info_key": her.fall_info_key}, "SAC")

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from algos.ddpg.ddpg_learner import actor_loss, critic_loss, soft_update, td_target
+from algos.ddpg.ddpg_learner import actor_loss, critic_loss, td_target
+from algos.flat_replay_learner import polyak_update
 from algos.ddpg.ddpg_rl_module import DDPGActor, DDPGCritic
 
 
@@ -26,14 +27,15 @@ def test_critic_and_actor_loss_hand_values():
     assert actor_loss(torch.tensor([2.0, -4.0])).item() == pytest.approx(1.0)
 
 
-def test_soft_update_hand_values():
+@pytest.mark.parametrize("rounding", ["lerp", "rllib"])
+def test_soft_update_hand_values(rounding):
     online, target = torch.nn.Linear(2, 1), torch.nn.Linear(2, 1)
     with torch.no_grad():
         online.weight[:] = torch.tensor([[1.0, 2.0]])
         online.bias[:] = 4.0
         target.weight[:] = torch.tensor([[0.0, -2.0]])
         target.bias[:] = 0.0
-    soft_update(online, target, tau=0.25)
+    polyak_update([(online, target)], 0.25, rounding=rounding)
     np.testing.assert_allclose(target.weight.detach().numpy(), [[0.25, -1.0]])
     np.testing.assert_allclose(target.bias.detach().numpy(), [1.0])
 
