@@ -20,6 +20,12 @@ import sys
 from gustwind.config import REWARD_NAMES
 
 
+#: What `evaluate` and `export` take: a path (relative, absolute or ~) or a tracked trial run.
+_CHECKPOINT_HELP = ("a trial checkpoint directory (or a trial directory: its best checkpoint), "
+                    "relative, absolute or ~, or an MLflow trial run, runs:/RUN_ID (its logged "
+                    "best checkpoint)")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="gustwind",
@@ -48,11 +54,12 @@ def _parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
                                         "10 s, survival, stable walking")
-    e.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its "
-                                      "best), an exported policy file (.pt), or an MLflow trial "
-                                      "run, runs:/RUN_ID (its logged best checkpoint)")
+    e.add_argument("checkpoint", nargs="?", metavar="CHECKPOINT",
+                   help=_CHECKPOINT_HELP + ", an exported policy file (.pt)")
     e.add_argument("--tracking-uri", help="with runs:/RUN_ID: the store the run is in (as for train)")
-    e.add_argument("--wind-level", type=int, nargs="+",
+    # Strings, checked after parsing: nargs="+" also takes a path written after the levels
+    # (`--wind-level 3 PATH`), which _wind_levels gives back to the positional.
+    e.add_argument("--wind-level", nargs="+", metavar="L",
                    help="Beaufort level(s) 0..12; several give Figure 12's row for this "
                         "checkpoint (default: the level it was trained at)")
     e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
@@ -79,7 +86,8 @@ def _parser() -> argparse.ArgumentParser:
                         "not those still training or interrupted")
 
     x = sub.add_parser("export", help="write a DDPG checkpoint's actor as a small policy file")
-    x.add_argument("checkpoint", help="a trial checkpoint directory (or a trial directory: its best)")
+    x.add_argument("checkpoint", metavar="CHECKPOINT", help=_CHECKPOINT_HELP)
+    x.add_argument("--tracking-uri", help="with runs:/RUN_ID: the store the run is in (as for train)")
     x.add_argument("--out", required=True, help="policy file to write (.pt)")
     x.add_argument("--note", default="", help="a line of text stored in the file")
 
@@ -140,8 +148,144 @@ def _missing_training_stack() -> str:
     return ", ".join(missing)
 
 
+class _UsageError(ValueError):
+    """A command-line value that cannot be used; the message names the option and the fix."""
+
+
+def _wind_levels(args) -> "list[int] | None":
+    """--wind-level's values as checked Beaufort levels (None: not given). argparse's
+    nargs="+" also takes a path written after the levels (`--wind-level 3 PATH`); a last value
+    that is no integer, with no positional given, is that path and goes back to it."""
+    from gustwind.config import check_wind_level
+
+    if args.wind_level is None:
+        return None
+    values = list(args.wind_level)
+    if args.checkpoint is None and values and not _is_int(values[-1]):
+        args.checkpoint = values.pop()
+    levels = []
+    for value in values:
+        if not _is_int(value):
+            raise _UsageError(f"--wind-level {value}: not a Beaufort level; give integers 0..12, "
+                              "e.g. --wind-level 3 5")
+        try:
+            levels.append(check_wind_level(int(value), "--wind-level"))
+        except ValueError as e:
+            raise _UsageError(str(e)) from None
+    if not levels:
+        raise _UsageError("--wind-level: give at least one Beaufort level 0..12, e.g. --wind-level 3")
+    return levels
+
+
+def _is_int(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _checkpoint_source(arg: str, tracking_uri, tmp_dir: str) -> str:
+    """The absolute local path that ``arg`` names: a path (relative, ./, ~ or absolute; "no such
+    file or directory" if nothing is there), or runs:/RUN_ID's logged checkpoint, downloaded
+    into ``tmp_dir``."""
+    from gustrun.evaluate import RUN_URI_PREFIX, fetch_mlflow_checkpoint, local_path
+
+    if arg.startswith(RUN_URI_PREFIX):
+        return fetch_mlflow_checkpoint(arg, tracking_uri, tmp_dir)
+    return local_path(arg)
+
+
+def _export(args) -> int:
+    import tempfile
+
+    from gustrun.evaluate import CheckpointError, export_policy
+
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
+            path = export_policy(source, args.out, note=args.note)
+        except CheckpointError as e:
+            return _fail(str(e))
+    print(f"{path}: {os.path.getsize(path) / 1e6:.2f} MB")
+    return 0
+
+
+def _evaluate(args) -> int:
+    """`gustwind evaluate`: every input checked (levels, episodes, the path) before a policy
+    is loaded or an env built."""
+    import json
+    import tempfile
+
+    from gustrun.evaluate import (
+        CheckpointError,
+        default_wind_level,
+        evaluate_checkpoint,
+        find_checkpoint,
+        is_policy_file,
+    )
+
+    levels = args.wind_level  # checked by _wind_levels in main
+    if args.checkpoint is None:
+        return _fail("evaluate: give a checkpoint or trial directory, a policy file (.pt) or "
+                     "runs:/RUN_ID")
+    if args.episodes < 1:
+        return _fail(f"--episodes must be >= 1, got {args.episodes}")
+    video = os.path.expanduser(args.video) if args.video else None
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
+            if not levels:
+                level = default_wind_level(source)
+                if level is None:
+                    return _fail(f"{args.checkpoint}: its training wind level is unknown; give "
+                                 "--wind-level L")
+                levels = [int(level)]
+            used = source if is_policy_file(source) else find_checkpoint(source)
+        except CheckpointError as e:
+            return _fail(str(e))
+        if not args.json:
+            print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}")
+        for level in levels:
+            out = video
+            if out and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
+                stem, ext = os.path.splitext(out)
+                out = f"{stem}_level{level}{ext or '.mp4'}"
+            try:
+                summary = evaluate_checkpoint(used, wind_level=level, episodes=args.episodes,
+                                              seed=args.seed, video=out, reward=args.reward)
+            except CheckpointError as e:
+                return _fail(str(e))
+            if not args.json:
+                print("\n".join(summary.lines()))
+                if out:
+                    print(f"video: {out}")
+            print(json.dumps(summary.verdict()))
+    return 0
+
+
+def _expand_user(args) -> None:
+    """``~`` in the paths a command takes, for a path the shell did not expand (quoted, or
+    from a script); URIs (s3://, sqlite:///) stay as given."""
+    for name in ("file", "storage", "out", "experiment"):
+        value = getattr(args, name, None)
+        if isinstance(value, str) and "://" not in value:
+            setattr(args, name, os.path.expanduser(value))
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    _expand_user(args)
+    if args.command in ("evaluate", "export"):  # cheap checks first: nothing loaded yet
+        from gustrun.evaluate import RUN_URI_PREFIX, CheckpointError, local_path
+
+        try:
+            if args.command == "evaluate":
+                args.wind_level = _wind_levels(args)
+            if args.checkpoint and not args.checkpoint.startswith(RUN_URI_PREFIX):
+                local_path(args.checkpoint)
+        except (_UsageError, CheckpointError) as e:
+            return _fail(str(e))
     if getattr(args, "verbose", False):
         os.environ["GUSTWIND_VERBOSE"] = "1"  # read by the runner and every trial process
     missing = _missing_training_stack()
@@ -186,68 +330,9 @@ def main(argv=None) -> int:
             except (RunError, TrackingError) as e:
                 return _fail(str(e))
         if args.command == "export":
-            from gustrun.evaluate import CheckpointError, export_policy
-
-            try:
-                path = export_policy(args.checkpoint, args.out, note=args.note)
-            except CheckpointError as e:
-                return _fail(str(e))
-            print(f"{path}: {os.path.getsize(path) / 1e6:.2f} MB")
-            return 0
+            return _export(args)
         if args.command == "evaluate":
-            import json
-
-            from gustrun.evaluate import (
-                CheckpointError,
-                default_wind_level,
-                evaluate_checkpoint,
-                find_checkpoint,
-                is_policy_file,
-            )
-
-            import tempfile
-
-            tmp = None
-            if args.checkpoint.startswith("runs:/"):
-                from gustrun.evaluate import fetch_mlflow_checkpoint
-
-                tmp = tempfile.TemporaryDirectory()
-                try:
-                    args.checkpoint = fetch_mlflow_checkpoint(args.checkpoint, args.tracking_uri,
-                                                              tmp.name)
-                except CheckpointError as e:
-                    return _fail(str(e))
-            levels = args.wind_level
-            if not levels:
-                level = default_wind_level(args.checkpoint)
-                if level is None:
-                    return _fail(f"{args.checkpoint}: its training wind level is unknown; give "
-                                 "--wind-level L")
-                levels = [int(level)]
-            if not args.json:
-                try:
-                    used = (args.checkpoint if is_policy_file(args.checkpoint)
-                            else find_checkpoint(args.checkpoint))
-                except CheckpointError as e:
-                    return _fail(str(e))
-                print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}")
-            for level in levels:
-                video = args.video
-                if video and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
-                    stem, ext = os.path.splitext(video)
-                    video = f"{stem}_level{level}{ext or '.mp4'}"
-                try:
-                    summary = evaluate_checkpoint(args.checkpoint, wind_level=level,
-                                                  episodes=args.episodes, seed=args.seed,
-                                                  video=video, reward=args.reward)
-                except CheckpointError as e:
-                    return _fail(str(e))
-                if not args.json:
-                    print("\n".join(summary.lines()))
-                    if video:
-                        print(f"video: {video}")
-                print(json.dumps(summary.verdict()))
-            return 0
+            return _evaluate(args)
         if args.command == "report":
             from gustrun.report import ReportError, make_report
             from gustrun.tracking import TrackingError

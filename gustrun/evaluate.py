@@ -42,10 +42,24 @@ class CheckpointError(ValueError):
     """The path is not a usable checkpoint; the message says what was expected."""
 
 
+#: How a command names a trial run of the tracking store instead of a path.
+RUN_URI_PREFIX = "runs:/"
+
+
+def local_path(path: str) -> str:
+    """``path`` as the absolute local path it names (``~`` expanded, relative to the working
+    directory), or CheckpointError if nothing is there. RLlib and pyarrow read a path
+    without a scheme as a URI, so only absolute paths go on to them."""
+    resolved = os.path.abspath(os.path.expanduser(path))
+    if not os.path.exists(resolved):
+        raise CheckpointError(f"{path}: no such file or directory")
+    return resolved
+
+
 def find_checkpoint(path: str) -> str:
-    """``path`` itself if it is a checkpoint, else its best checkpoint_* (trial directory)."""
-    if not os.path.exists(path):
-        raise CheckpointError(f"checkpoint {path}: no such file or directory")
+    """The absolute path of ``path`` itself if it is a checkpoint, else of its best
+    checkpoint_* (a trial directory)."""
+    path = local_path(path)
     if os.path.isdir(os.path.join(path, MODULE_SUBDIR)):
         return path
     candidates = []
@@ -112,7 +126,7 @@ POLICY_SUFFIX = ".pt"
 
 def is_policy_file(path: str) -> bool:
     """An exported policy (``gustwind export``), as opposed to a checkpoint or trial folder."""
-    return os.path.isfile(path) and path.endswith(POLICY_SUFFIX)
+    return os.path.isfile(os.path.expanduser(path)) and path.endswith(POLICY_SUFFIX)
 
 
 def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
@@ -147,6 +161,7 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
         "checkpoint": os.path.abspath(checkpoint),
         "note": note,
     }
+    out = os.path.expanduser(out)
     if not out.endswith(POLICY_SUFFIX):
         out += POLICY_SUFFIX
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
@@ -159,6 +174,7 @@ def load_policy_file(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dic
     import torch
 
     extra = {POLICY_META: ""}
+    path = local_path(path)
     try:
         actor = torch.jit.load(path, map_location="cpu", _extra_files=extra)
     except (RuntimeError, ValueError) as e:
@@ -183,7 +199,7 @@ def fetch_mlflow_checkpoint(uri: str, tracking_uri: Optional[str], dst: str) -> 
 
     from gustrun.tracking import resolve_tracking_uri
 
-    run_id = uri[len("runs:/"):].strip("/").split("/")[0]
+    run_id = uri[len(RUN_URI_PREFIX):].strip("/").split("/")[0]
     store = resolve_tracking_uri(tracking_uri)
     if store.startswith("sqlite:///") and not os.path.exists(store[len("sqlite:///"):]):
         raise CheckpointError(f"{uri}: no tracking store at {store[len('sqlite:///'):]}; give "

@@ -1,4 +1,9 @@
-"""The command line's small promises: --version, plain help, no store made by a report."""
+"""The command line's small promises: --version, plain help, no store made by a report, paths
+and --wind-level checked in one line before anything runs."""
+import json
+
+import pytest
+
 from gw_exp_helpers import gustwind
 
 
@@ -66,3 +71,34 @@ def test_an_unusable_tracking_store_is_one_line_naming_the_fix_before_ray_starts
     assert out.returncode == 2
     assert "cannot reach the MLflow server" in out.stderr and "mlflow server --host" in out.stderr
     assert not (tmp_path / "ray").exists()
+
+
+#: A committed policy, given as the README gives it: relative to the repository root.
+POLICY = "docs/results/policies/d_td3_mathworks_level3_seed0_151k.pt"
+
+
+@pytest.mark.parametrize("command", ["evaluate", "export"])
+@pytest.mark.parametrize("path", ["nope/checkpoint_000001", "~/nope"])
+def test_a_missing_path_is_no_such_file_in_one_line(tmp_path, command, path):
+    from gw_exp_helpers import clean_env
+
+    extra = ["--out", "p.pt"] if command == "export" else []
+    out = gustwind(command, path, *extra, cwd=tmp_path, env=clean_env(HOME=str(tmp_path)))
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.strip() == f"gustwind: error: {path}: no such file or directory"
+    assert out.stdout == ""
+
+
+def test_wind_level_is_checked_before_anything_runs_and_keeps_the_path():
+    from gw_exp_helpers import ROOT
+
+    out = gustwind("evaluate", POLICY, "--wind-level", "13", cwd=ROOT)
+    assert out.returncode == 2 and out.stdout == ""  # no "evaluating ..." before the error
+    assert out.stderr.strip() == "gustwind: error: --wind-level must be a Beaufort level 0..12, got 13"
+    out = gustwind("evaluate", "--wind-level", "3", "x", POLICY, cwd=ROOT)
+    assert out.returncode == 2 and "--wind-level x: not a Beaufort level" in out.stderr
+    # --wind-level before the path: the path is still the path
+    out = gustwind("evaluate", "--wind-level", "4", POLICY, "--episodes", "1", "--json", cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    verdict = json.loads(out.stdout.strip().splitlines()[-1])
+    assert verdict["wind_level"] == 4 and verdict["episodes"] == 1

@@ -181,6 +181,47 @@ def test_evaluate_an_mlflow_trial_run_by_its_id(smoke_run, tmp_path):
     assert bad.returncode == 2 and "no such run" in bad.stderr
 
 
+#: How a user names the DDPG trial's checkpoint (issue 29: relative paths crashed in pyarrow).
+CHECKPOINT_FORMS = ("relative", "dot-relative", "absolute", "home", "trial-dir", "mlflow-run")
+
+
+def _checkpoint_argument(form: str, smoke_run) -> tuple[list[str], dict]:
+    """The command-line arguments naming the smoke run's DDPG checkpoint in ``form``, and the
+    environment to run with (the smoke directory is the working directory and, for ``~``, HOME)."""
+    from gw_exp_helpers import clean_env
+
+    cwd, _, _, _, runs = smoke_run
+    trial = next((cwd / "runs" / "smoke").glob("*/ddpg-D_wind3_seed0_*"))
+    checkpoint = sorted(trial.glob("checkpoint_*"))[-1]
+    relative = str(checkpoint.relative_to(cwd))
+    args = {"relative": [relative], "dot-relative": ["./" + relative],
+            "absolute": [str(checkpoint)], "home": ["~/" + relative],
+            "trial-dir": [str(trial.relative_to(cwd))],
+            "mlflow-run": [f"runs:/{runs['ddpg'].info.run_id}",
+                           "--tracking-uri", f"sqlite:///{cwd}/mlflow.db"]}[form]
+    return args, clean_env(HOME=str(cwd))
+
+
+@pytest.mark.parametrize("form", CHECKPOINT_FORMS)
+def test_evaluate_takes_every_form_of_checkpoint_path(smoke_run, form):
+    import json
+
+    args, env = _checkpoint_argument(form, smoke_run)
+    out = gustwind("evaluate", *args, "--episodes", "1", "--json", cwd=smoke_run[0], env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    verdict = json.loads(out.stdout.strip().splitlines()[-1])
+    assert verdict["wind_level"] == 3 and verdict["episodes"] == 1  # the trial's own level
+
+
+@pytest.mark.parametrize("form", CHECKPOINT_FORMS)
+def test_export_takes_every_form_of_checkpoint_path(smoke_run, form):
+    cwd = smoke_run[0]
+    args, env = _checkpoint_argument(form, smoke_run)
+    out = gustwind("export", *args, "--out", f"exported/{form}.pt", cwd=cwd, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert (cwd / "exported" / f"{form}.pt").stat().st_size > 1000
+
+
 def test_evaluate_missing_checkpoint_is_one_line(tmp_path):
     out = gustwind("evaluate", str(tmp_path / "nope"), "--wind-level", "3", cwd=tmp_path)
     assert out.returncode == 2
