@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import importlib
 
+from algos.env_runner_group import pass_config_by_value
+
 #: name in YAML -> module providing make_config
 ALGORITHM_MODULES = {
     "ddpg": "algos.ddpg",
@@ -28,4 +30,7 @@ def build_algorithm_config(name: str, settings: dict | None = None):
             f"algorithm.name: unknown algorithm {name!r}; choose one of {known_algorithms()}"
         )
     module = importlib.import_module(ALGORITHM_MODULES[name])
+    # The Algorithm built from it gives its remote env runners the config by value, so
+    # that Ray can restart them (algos/env_runner_group.py).
+    pass_config_by_value()
     return module.make_config(**(settings or {}))
