@@ -63,12 +63,22 @@ def _parser() -> argparse.ArgumentParser:
                    help="Beaufort level(s) 0..12; several give Figure 12's row for this "
                         "checkpoint (default: the level it was trained at)")
     e.add_argument("--episodes", type=int, default=10, help="seeded episodes (default 10)")
-    e.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
+    e.add_argument("--seed", type=int, default=None,
+                   help="seed of the first episode (default 10000; 30000 for --robustness)")
     e.add_argument("--video", help="write one episode as mp4 to this path")
     e.add_argument("--reward", choices=REWARD_NAMES,
                    help="env reward (default: the trial's own)")
     e.add_argument("--json", action="store_true",
                    help="print only one JSON summary line per wind level (machine-readable)")
+    e.add_argument("--robustness", action="store_true",
+                   help="the robustness map: every wind level (--wind-level, default 0..9) x "
+                        "wind direction (--directions), a table, CSV, JSON and heat maps in --out")
+    e.add_argument("--directions", nargs="+", metavar="D",
+                   help="with --robustness: to_left to_right head tail wandering (default all)")
+    e.add_argument("--workers", type=int, default=1,
+                   help="with --robustness: processes to run the cells in (default 1)")
+    e.add_argument("--out", help="with --robustness: output directory "
+                                 "(default reports/robustness/<policy>)")
 
     r = sub.add_parser("report", help="the paper's figures and Table 3 from the tracked runs")
     r.add_argument("experiment", help="MLflow experiment name, or the experiment YAML")
@@ -232,6 +242,23 @@ def _evaluate(args) -> int:
     if args.episodes < 1:
         return _fail(f"--episodes must be >= 1, got {args.episodes}")
     video = os.path.expanduser(args.video) if args.video else None
+    if args.robustness:
+        from gustrun import robustness
+
+        if args.workers < 1:
+            return _fail(f"--workers must be >= 1, got {args.workers}")
+        with tempfile.TemporaryDirectory() as tmp:
+            try:
+                source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
+            except CheckpointError as e:
+                return _fail(str(e))
+            return robustness.main_robustness(
+                source, levels=levels or list(robustness.DEFAULT_LEVELS),
+                directions=args.directions or list(robustness.DIRECTIONS),
+                episodes=args.episodes,
+                seed=robustness.DEFAULT_SEED if args.seed is None else args.seed,
+                workers=args.workers, out_dir=args.out, reward=args.reward)
+    seed = 10_000 if args.seed is None else args.seed
     with tempfile.TemporaryDirectory() as tmp:
         try:
             source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
@@ -253,7 +280,7 @@ def _evaluate(args) -> int:
                 out = f"{stem}_level{level}{ext or '.mp4'}"
             try:
                 summary = evaluate_checkpoint(used, wind_level=level, episodes=args.episodes,
-                                              seed=args.seed, video=out, reward=args.reward)
+                                              seed=seed, video=out, reward=args.reward)
             except CheckpointError as e:
                 return _fail(str(e))
             if not args.json:

@@ -1,6 +1,7 @@
 """The robustness map: one policy tested over Beaufort levels x wind directions.
 
-``gustwind evaluate POLICY --robustness [--levels 0-9] [--directions ...] --out DIR`` runs,
+``gustwind evaluate POLICY --robustness [--wind-level 0 1 ...] [--directions ...] [--out DIR]``
+runs,
 in every cell (wind level, direction), N seeded deterministic episodes through the one
 evaluation rollout (:func:`gustwind.rollout.evaluate_policy`), with the policy's own env
 settings and reward, and writes:
@@ -193,29 +194,16 @@ def write_map(cells: list[Cell], out_dir: str, *, title: str) -> list[str]:
     return paths
 
 
-def parse_levels(text: Sequence[str]) -> list[int]:
-    """``["0-9"]`` or ``["0", "3", "6"]`` -> levels, each checked (0..12)."""
-    from gustwind.config import check_wind_level
-
-    levels: list[int] = []
-    for item in text:
-        lo, _, hi = str(item).partition("-")
-        try:
-            span = range(int(lo), int(hi or lo) + 1)
-        except ValueError:
-            raise ValueError(f"--levels: {item!r} is not a level or a range like 0-9") from None
-        levels += [check_wind_level(level, "--levels") for level in span]
-    return list(dict.fromkeys(levels))
-
-
-def main_robustness(path: str, *, levels: Sequence[str], directions: Sequence[str],
+def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[str],
                     episodes: int, seed: int, workers: int, out_dir: Optional[str],
                     reward: Optional[str] = None) -> int:
-    """The CLI's ``--robustness``: checks its input, runs the map, writes it; exit status."""
+    """`gustwind evaluate PATH --robustness`: checks its input, runs the map, writes it;
+    returns the exit status (2 with a one-line error before any episode)."""
     from gustrun.evaluate import CheckpointError, load_any_policy, trial_env_kwargs
+    from gustwind.config import check_wind_level
 
     try:
-        level_list = parse_levels(levels)
+        level_list = [check_wind_level(level, "--wind-level") for level in levels]
         if episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {episodes}")
         bad = [d for d in directions if d not in DIRECTIONS]
@@ -225,14 +213,13 @@ def main_robustness(path: str, *, levels: Sequence[str], directions: Sequence[st
     except (ValueError, CheckpointError) as e:
         print(f"gustwind evaluate: {e}", file=sys.stderr)
         return 2
-    out_dir = out_dir or os.path.join("reports", "robustness",
-                                      os.path.splitext(os.path.basename(os.path.normpath(path)))[0])
-    env_kwargs = trial_env_kwargs(spec, reward)
-    print(f"robustness map of {path}: levels {level_list[0]}-{level_list[-1]} x "
-          f"{len(directions)} directions, {episodes} episodes a cell, {workers} worker(s)",
-          flush=True)
-    cells = robustness_map(path, env_kwargs, levels=level_list, directions=directions,
-                           episodes=episodes, seed=seed, workers=workers)
-    for written in write_map(cells, out_dir, title=os.path.basename(os.path.normpath(path))):
+    name = os.path.splitext(os.path.basename(os.path.normpath(path)))[0]
+    out_dir = out_dir or os.path.join("reports", "robustness", name)
+    print(f"robustness map of {path}: wind levels {', '.join(map(str, level_list))} x "
+          f"{', '.join(directions)}, {episodes} episodes a cell (seeds {seed} on), "
+          f"{workers} worker(s)", flush=True)
+    cells = robustness_map(path, trial_env_kwargs(spec, reward), levels=level_list,
+                           directions=directions, episodes=episodes, seed=seed, workers=workers)
+    for written in write_map(cells, out_dir, title=name):
         print(f"wrote {written}")
     return 0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gw_exp_helpers import ROOT
-from gustrun.robustness import DIRECTIONS, main_robustness, parse_levels, robustness_map, write_map
+from gustrun.robustness import DIRECTIONS, main_robustness, robustness_map, write_map
 from gustwind import info_keys as K
 from gustwind.env import GustyBipedEnv
 
@@ -53,23 +53,37 @@ def test_map_cells_files_and_calm_air_ignores_direction(tmp_path):
 
 
 def test_bad_input_is_one_line_before_any_episode(capsys):
-    assert main_robustness(POLICY, levels=["13"], directions=["head"], episodes=1, seed=0,
+    assert main_robustness(POLICY, levels=[13], directions=["head"], episodes=1, seed=0,
                            workers=1, out_dir=None) == 2
-    assert "--levels" in capsys.readouterr().err
-    assert main_robustness(POLICY, levels=["0-2"], directions=["sideways"], episodes=1, seed=0,
+    assert "--wind-level" in capsys.readouterr().err
+    assert main_robustness(POLICY, levels=[0, 2], directions=["sideways"], episodes=1, seed=0,
                            workers=1, out_dir=None) == 2
     assert "sideways" in capsys.readouterr().err
-    assert main_robustness("/no/such/policy.pt", levels=["0"], directions=["head"], episodes=1,
+    assert main_robustness("/no/such/policy.pt", levels=[0], directions=["head"], episodes=1,
                            seed=0, workers=1, out_dir=None) == 2
     assert "no such file" in capsys.readouterr().err
 
 
-def test_parse_levels():
-    assert parse_levels(["0-3", "6"]) == [0, 1, 2, 3, 6]
-    with pytest.raises(ValueError, match="--levels"):
-        parse_levels(["x"])
-    assert math.isclose(DIRECTIONS["head"]["wind_direction_rad"], math.pi)
+def test_cli_robustness_writes_the_map_from_a_relative_path(tmp_path):
+    """`gustwind evaluate PATH --robustness`, two workers, the policy given relative to cwd."""
+    import os
+    import shutil
 
+    from gw_exp_helpers import gustwind
+
+    shutil.copy(POLICY, tmp_path / "policy.pt")
+    out = gustwind("evaluate", "policy.pt", "--robustness", "--wind-level", "0", "6",
+                   "--directions", "tail", "to_right", "--episodes", "1", "--workers", "2",
+                   "--out", "map", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "[4/4] level" in out.stdout
+    assert sorted(os.listdir(tmp_path / "map")) == [
+        "robustness.csv", "robustness.json", "robustness.md", "robustness.png"]
+    cells = json.load(open(tmp_path / "map" / "robustness.json"))["cells"]
+    assert {(c["wind_level"], c["direction"]) for c in cells} == {
+        (0, "tail"), (0, "to_right"), (6, "tail"), (6, "to_right")}
+    bad = gustwind("evaluate", "policy.pt", "--robustness", "--wind-level", "13", cwd=tmp_path)
+    assert bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1
 
 def test_tests_fix_the_wind_of_a_randomised_trial():
     from gustrun.evaluate import trial_env_kwargs
