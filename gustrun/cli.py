@@ -116,8 +116,10 @@ def _resume_command(argv) -> str:
     method by method resumes only with the selection it was started with)."""
     import shlex
 
+    from gustrun.console import runnable
+
     argv = list(sys.argv[1:] if argv is None else argv)
-    return "gustwind " + shlex.join(argv + ([] if "--resume" in argv else ["--resume"]))
+    return runnable("gustwind") + " " + shlex.join(argv + ([] if "--resume" in argv else ["--resume"]))
 
 
 def _load(args):
@@ -287,7 +289,7 @@ def main(argv=None) -> int:
         except (_UsageError, CheckpointError) as e:
             return _fail(str(e))
     if getattr(args, "verbose", False):
-        os.environ["GUSTWIND_VERBOSE"] = "1"  # read by the runner and every trial process
+        os.environ["GUSTWIND_VERBOSE"] = "1"  # gustrun.console.VERBOSE_ENV: every process reads it
     missing = _missing_training_stack()
     if missing:
         return _fail(f"the training stack is not installed ({missing} missing): "
@@ -297,6 +299,9 @@ def main(argv=None) -> int:
     # stack!", "RLModule(config=...) has been deprecated") are not the user's business:
     # algos.console drops the known-harmless ones (--verbose keeps them); warnings of other
     # libraries still show.
+    from gustrun import console
+
+    console.quiet_driver()
     if args.command in ("check", "train", "export", "evaluate"):
         from algos.console import quiet_known_notices
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import math
 import os
 import tempfile
 import time
@@ -25,7 +24,11 @@ from typing import Callable, Iterable, Optional
 
 from ray import tune
 
+from gustrun import console, progress
 from gustrun import metric_names as N
+# ProgressCallback stays importable from here: Tune's pickled experiments (--resume) name it so.
+from gustrun.progress import ProgressCallback
+from gustrun.progress import fmt_value as _fmt
 from gustrun.schema import Experiment
 
 #: Default directory for Tune's experiment state and checkpoints (relative to the cwd).
@@ -35,20 +38,6 @@ LOCAL_SUFFIX = "-local"
 #: Suffix of the Tune directory of a --smoke run: its grid is the file's `smoke:` one, so
 #: --resume keeps smoke and full runs of one file apart.
 SMOKE_SUFFIX = "-smoke"
-
-
-def _error_line(trial) -> str:
-    """The last line of a failed trial's error that says what went wrong (the exception)."""
-    path = os.path.join(str(trial.path), "error.txt")
-    try:
-        with open(path) as fh:
-            lines = [ln.strip() for ln in fh if ln.strip()]
-    except OSError:
-        return "see error.txt"
-    for line in reversed(lines):
-        if "Error" in line.split(":")[0] or "Exception" in line.split(":")[0]:
-            return line[:400]
-    return lines[-1][:400] if lines else "see error.txt"
 
 
 class RunError(RuntimeError):
@@ -220,11 +209,12 @@ def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
 
     address = address or (None if local else os.environ.get("RAY_ADDRESS"))
     if address:
-        ray.init(address=address, log_to_driver=True)
+        ray.init(address=address, log_to_driver=True, logging_level=console.ray_logging_level())
         return f"attached to the Ray cluster at {address}"
     num_cpus = exp.resources.local_num_cpus or os.cpu_count() or 1
     # An isolated cluster, never whatever else runs on this machine (address="local").
-    ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
+    ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=True,
+             logging_level=console.ray_logging_level())
     return f"started a local Ray with {num_cpus} CPUs"
 
 
@@ -315,56 +305,6 @@ def check_storage_shared(storage_root: str, timeout_s: float = 60.0) -> None:
             "ReadWriteMany volume) or a bucket URI, e.g. --storage s3://bucket/gustwind")
 
 
-class ProgressCallback(tune.Callback):
-    """One line per trial result: what a person watches while it trains."""
-
-    def __init__(self):
-        self._seen: dict = {}
-
-    def on_trial_result(self, iteration, trials, trial, result, **info):
-        from gustrun.trainable import read_budget_override
-
-        spec = trial.config["trial"]
-        # The run's budget (the file's; a --resume may have raised the trials' own).
-        b = read_budget_override(spec["experiment"]) or spec["budget"]
-        if b.get("episodes"):
-            done, total, unit = result.get("episodes_total", 0), b["episodes"], "episodes"
-        else:
-            done, total, unit = result.get("env_steps_total", 0), b["env_steps"], "env steps"
-        # Rate and ETA over this session's iterations of the trial (a resume starts afresh).
-        now, steps = time.time(), result.get("env_steps_total", 0)
-        # getattr: a callback pickled by an older gustwind (restored by --resume) has no _seen.
-        seen = self.__dict__.setdefault("_seen", {})
-        first = seen.setdefault(trial.trial_id, (now - result.get("time_this_iter_s", 0.0),
-                                                       steps - result.get("env_steps_this_iter", 0),
-                                                       done))
-        elapsed = max(now - first[0], 1e-9)
-        rate = (steps - first[1]) / elapsed
-        left = (total - done) * elapsed / max(done - first[2], 1e-9) if done > first[2] else float("nan")
-        eta = _duration(left) if math.isfinite(left) else "?"
-        print(f"[{spec['trial']}] iter {result.get('training_iteration', 0):>4}  "
-              f"{done}/{total} {unit} ({100 * done / max(total, 1):.0f}%)  "
-              f"return(100) {_fmt(result.get('episode_return_mean_100')):>8}  "
-              f"{rate:.0f} env steps/s  ETA {eta}", flush=True)
-
-    def on_trial_start(self, iteration, trials, trial, **info):
-        print(f"[{trial.config['trial']['trial']}] started", flush=True)
-
-    def on_trial_complete(self, iteration, trials, trial, **info):
-        done = sum(t.status == "TERMINATED" for t in trials) + 1
-        print(f"[{trial.config['trial']['trial']}] finished ({min(done, len(trials))}/{len(trials)} "
-              f"trials)", flush=True)
-
-    def on_trial_error(self, iteration, trials, trial, **info):
-        name = trial.config['trial']['trial']
-        print(f"[{name}] FAILED: {_error_line(trial)}", flush=True)
-        checkpoint = getattr(getattr(trial, "checkpoint", None), "path", None)
-        if checkpoint:
-            print(f"[{name}] last good checkpoint: {checkpoint} (continue with "
-                  "`gustwind train FILE --resume`)", flush=True)
-        print(f"[{name}] details: {trial.path}/error.txt", flush=True)
-
-
 def run_experiment(
     exp: Experiment,
     *,
@@ -384,6 +324,7 @@ def run_experiment(
     --resume continues only smoke runs then, only full runs otherwise)."""
     from gustrun import tracking
 
+    console.quiet_driver()  # other tools' chatter only with --verbose, from the first line on
     uri = tracking.resolve_tracking_uri(tracking_uri)
     tracking.check_reachable(uri)  # before Ray: an unreachable store is a one-line error
 
@@ -405,17 +346,9 @@ def run_experiment(
          f"{len(exp.seeds)} seeds); tracking to {uri}")
     echo(f"gustwind: trial state and checkpoints in {grid_dir}" + (" (resuming)" if resume else ""))
 
-    import logging
-
-    logging.getLogger("ray.rllib").setLevel(logging.ERROR)  # "new API stack" notices per config
     from gustrun.trainable import quiet_known_notices
 
     quiet_known_notices()  # the same harmless notices in this driver process
-    if not os.environ.get("GUSTWIND_VERBOSE"):
-        # ray.init's "Token authentication is enabled ..." hint, on every run.
-        logging.getLogger("ray._private.authentication").setLevel(logging.ERROR)
-    # Tiny trials checkpoint every iteration on purpose (resume); Tune's warning about it is noise.
-    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     import ray
 
     from gustrun.trainable import CHECKPOINT_SCORE, GustTrial
@@ -484,19 +417,24 @@ def run_experiment(
             )
         if not resume:
             write_grid_trials(grid_dir, [t.name for t in trials])
+        progress.set_active(progress.GridProgress(
+            [(t.name, t.method.label) for t in trials], dataclasses.asdict(exp.budget)))
         started = time.time()
-        results = tuner.fit()
+        try:
+            results = tuner.fit()
+        finally:
+            progress.set_active(None)  # its last line, before anything else prints
         echo(f"gustwind: training took {time.time() - started:.1f} s")
         failed, unfinished = _after_training(
             exp, results, tracker, echo, retrained=bool(resume and extended),
-            resume_command=resume_command or f"gustwind train {exp.path} --resume")
+            resume_command=resume_command or f"{console.runnable('gustwind')} train {exp.path} --resume")
         tracker.finish("FAILED" if failed else "KILLED" if unfinished else "FINISHED")
         experiment_id = tracker.experiment_id
     finally:
         tracking.set_active_tracker(None)
         ray.shutdown()
     if uri.startswith("sqlite:///"):
-        echo(f"gustwind: see the runs with: mlflow ui --backend-store-uri {uri}  "
+        echo(f"gustwind: see the runs with: {console.runnable('mlflow')} ui --backend-store-uri {uri}  "
              f"(experiment {exp.experiment_name}, #/experiments/{experiment_id}/runs)")
     return 1 if (failed or unfinished) else 0
 
@@ -588,20 +526,6 @@ def _evaluate_trial(exp: Experiment, result, trial_id: str, spec: dict, tracker,
     if not done:
         _log_curve(tracker, trial_id, spec)
     return summary
-
-
-def _duration(seconds: float) -> str:
-    seconds = max(0, int(seconds))
-    h, rest = divmod(seconds, 3600)
-    return f"{h}h{rest // 60:02d}m" if h else f"{rest // 60}m{rest % 60:02d}s"
-
-
-def _fmt(v) -> str:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return "-"
-    return "-" if math.isnan(f) else f"{f:.2f}"
 
 
 def _log_curve(tracker, trial_id: str, spec: dict) -> None:

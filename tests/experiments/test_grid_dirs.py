@@ -102,11 +102,13 @@ def test_the_resume_hint_keeps_the_selection():
     """An interrupted run says how to continue it: the same command with its --only, --seed
     and --set (a plain `FILE --resume` would select another grid and be refused)."""
     from gustrun.cli import _resume_command
+    from gustrun.console import runnable
 
+    gustwind = runnable("gustwind")  # the command as the user's shell runs it
     argv = ["train", "experiments/compare_walking.yaml", "--local", "--only", "method=ddpg-B",
             "--set", "resources.max_concurrent_trials=2"]
-    assert _resume_command(argv) == ("gustwind train experiments/compare_walking.yaml --local "
+    assert _resume_command(argv) == (f"{gustwind} train experiments/compare_walking.yaml --local "
                                      "--only method=ddpg-B --set resources.max_concurrent_trials=2 "
                                      "--resume")
     assert _resume_command(argv + ["--resume"]).count("--resume") == 1
-    assert _resume_command(["train", "my file.yaml"]) == "gustwind train 'my file.yaml' --resume"
+    assert _resume_command(["train", "my file.yaml"]) == f"{gustwind} train 'my file.yaml' --resume"

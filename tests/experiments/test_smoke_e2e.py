@@ -2,6 +2,7 @@
 the embedded default store (sqlite:///mlflow.db in the working directory), every algorithm
 (DDPG variant D, SAC, A3C) as one trial each; then `evaluate` and `report` on what it left."""
 import os
+import re
 
 import numpy as np
 import pytest
@@ -23,14 +24,57 @@ def smoke_run(tmp_path_factory):
     return cwd, out, client, exp, {r.data.tags["algorithm"]: r for r in runs}
 
 
-def test_the_console_shows_gustwind_lines_not_known_library_noise(smoke_run):
+#: Other tools' lines that every run printed before issue 29 (and that --verbose still shows).
+LIBRARY_CHATTER = (
+    "Creating initial MLflow database tables", "Updating database tables",  # MLflow
+    "Started a local Ray instance",  # Ray
+    "Configuration for experiment", "Search algorithm", "View detailed results here",  # Tune
+    "tensorboard --logdir", "Wrote the latest version of all result files",
+    "core_worker.cc", "max_restarts",  # Ray's restartable-actor error, now fixed at its cause
+    "\x1b[",  # raw colour codes in a log
+    "You are running", "Install gputil", "Checkpoint successfully created",
+    "pybullet build time", "RLModule(config=", "Token authentication is enabled",
+)
+
+
+def test_the_console_shows_only_gustwind_lines(smoke_run):
     out = smoke_run[1]
     console = out.stdout + out.stderr
-    for noise in ("You are running", "Install gputil", "Checkpoint successfully created",
-                  "pybullet build time", "RLModule(config=", "Token authentication is enabled"):
-        assert noise not in console, noise
+    for chatter in LIBRARY_CHATTER:
+        assert chatter not in console, chatter
+    trials = ("ddpg-D_wind3_seed0", "sac_wind3_seed0", "a3c_wind3_seed0")
+    own = ("gustwind: ", "grid: ", "trial ") + tuple(f"[{t}] " for t in trials) + trials
+    assert [ln for ln in console.splitlines() if not ln.startswith(own)] == []
+    # The progress display, as a log gets it (no terminal): honest shares of the budget.
     progress = [ln for ln in out.stdout.splitlines() if "] iter " in ln]
     assert progress and all("env steps/s" in ln and "ETA" in ln for ln in progress)
+    shares = [int(s) for s in re.findall(r"\(\s*(\d+)%\)", out.stdout)]
+    assert shares and max(shares) == 100
+    assert all("ETA ?" not in ln for ln in progress)
+    assert re.search(r"^grid: 1/3 trials done, \d running, \d queued  training ETA \d+m\d\ds",
+                     out.stdout, re.M)
+    assert re.search(r"^grid: 3/3 trials done \(\d+m\d\ds\)$", out.stdout, re.M)
+    # The closing hint runs as printed, with or without the venv active.
+    import shutil
+
+    hint = next(ln for ln in out.stdout.splitlines() if "see the runs with:" in ln)
+    command = hint.split("see the runs with: ", 1)[1].split(" ui --backend-store-uri ", 1)[0]
+    if command.endswith(" -m mlflow"):
+        command = command[:-len(" -m mlflow")]
+    if os.sep in command:  # a path, relative to the directory the command ran in
+        assert os.access(os.path.join(smoke_run[0], command), os.X_OK), hint
+    else:
+        assert shutil.which(command), hint
+
+
+def test_verbose_shows_the_other_tools_lines(tmp_path):
+    out = gustwind("train", SMOKE, "--local", "--verbose", "--only", "method=ddpg-D",
+                   "--set", "evaluation.episodes=0", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    console = out.stdout + out.stderr
+    for chatter in ("Creating initial MLflow database tables", "Started a local Ray instance",
+                    "Configuration for experiment", "View detailed results here"):
+        assert chatter in console, chatter
 
 
 def test_the_grid_run_holds_the_resolved_experiment(smoke_run):
