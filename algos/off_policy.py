@@ -26,15 +26,19 @@ the learner (the lag is logged under :data:`OFF_POLICY_RESULTS`; the sampler is
 A new off-policy algorithm plugs in with four pieces (DDPG, ``algos/ddpg/``, is the model):
 
 - a learner subclassing ``FlatReplayLearner`` (its update, its optimizers);
-- an ``AlgorithmConfig`` subclass whose ``get_default_learner_class`` returns it, holding
-  ``updates_per_step``, ``async_sampling``, ``store_buffer_in_checkpoints`` and the replay
-  settings (``algos.ddpg.DDPGConfig`` shows them);
+- a settings dataclass subclassing :class:`OffPolicySettings` (its own settings beside the
+  shared ones), and an ``AlgorithmConfig`` subclass whose ``get_default_learner_class``
+  returns the learner and that holds the settings as attributes
+  (:meth:`OffPolicySettings.rllib_attributes`; ``algos.ddpg.DDPGConfig`` shows how);
 - an ``Algorithm`` subclass with :class:`FlatReplayCheckpoints` first in its bases, a
   ``HERTransitionReplayBuffer`` made in ``setup`` (and ``self._update_credit = 0.0``), and a
   ``training_step`` that calls :func:`flat_replay_training_step`;
 - a ``make_config(**settings)`` in its package and a line in ``algos.registry``.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
 
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
@@ -54,6 +58,8 @@ from ray.rllib.utils.metrics import (
 
 from algos.async_sampling import AsyncSampler, log_policy_lag
 from algos.flat_replay_learner import COUNT_PREFIX, NUM_UPDATES
+from algos.replay.her import HERSettings
+from algos.settings import LearnerSettings, SettingChecker, group, setting
 
 #: Most updates whose batches are sampled and converted to torch at once (memory bound:
 #: 64 x 256 x 2 obs x 44 floats ~ 11 MB).
@@ -95,13 +101,66 @@ def sampled_lifetime(algorithm) -> int:
     return algorithm.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
 
 
-def check_async_sampling(num_env_runners: int) -> None:
-    """The one-line error for ``async_sampling`` without a remote env runner."""
+def check_async_sampling(check: SettingChecker, num_env_runners: int) -> None:
+    """The error of ``async_sampling`` without a remote env runner."""
     if num_env_runners < 1:
-        raise ValueError(
-            f"async_sampling needs at least one remote env runner (num_env_runners="
-            f"{num_env_runners}): set env_runners.num_env_runners: 1 (it samples on its own "
-            "core while the learner updates), or async_sampling: false")
+        check.error("async_sampling",
+                    f"needs at least one remote env runner (num_env_runners={num_env_runners}): "
+                    "set env_runners.num_env_runners: 1 (it samples on its own core while the "
+                    "learner updates), or async_sampling: false")
+
+
+@dataclass(frozen=True)
+class OffPolicySettings(LearnerSettings):
+    """The settings of every learner on the flat-replay loop (DDPG's, SAC's): the shared
+    learner settings plus target updates, batch, replay buffer, learning starts, the update
+    ratio, async sampling and the modified HER (nested; given flat: her, her_window, ...).
+    Defaults are MathWorks' biped DDPG settings where the paper gives none."""
+
+    tau: float = setting(5e-3, "in_range", 0.0, 1.0, True)
+    """Soft target update rate, target <- tau online + (1 - tau) target."""
+    train_batch_size: int = setting(256, "positive_int")
+    """Transitions per gradient update."""
+    replay_buffer_capacity: int = setting(1_000_000, "positive_int")
+    """Transitions kept in the replay buffer."""
+    num_steps_sampled_before_learning_starts: int = setting(1000, "nonneg_int")
+    """Env steps sampled before the first update (counted over the trial's lifetime)."""
+    updates_per_step: float = setting(1.0, "positive")
+    """Gradient updates per sampled env step (the update-to-data ratio)."""
+    rollout_fragment_length: int = setting(64, "positive_int")
+    """Env steps per sub-env an env runner samples per call."""
+    async_sampling: bool = setting(False, "boolean")
+    """The remote env runners sample their next fragment while the learner updates on the
+    last one (one trial on two cores; needs env_runners.num_env_runners >= 1). The update
+    ratio stays updates_per_step; a fragment's policy is at most one training step's updates
+    old (the lag is logged)."""
+    store_buffer_in_checkpoints: bool = setting(True, "boolean")
+    """Save the filled part of the replay buffer with each checkpoint, so that a --resume
+    continues with the experience it had (100k transitions of the 44-dim obs: about 40 MB)."""
+    her_settings: HERSettings = group(HERSettings)
+    """The modified HER (paper 2.3, Algorithm 1): algos.replay.her.HERSettings."""
+
+    #: Setting name -> the RLlib config attribute that holds it, where the two differ.
+    RLLIB_NAMES: ClassVar[dict] = {"train_batch_size": "train_batch_size_per_learner"}
+
+    def check(self, check: SettingChecker) -> None:
+        super().check(check)
+        capacity, batch = self.replay_buffer_capacity, self.train_batch_size
+        if isinstance(capacity, int) and isinstance(batch, int) and 0 < capacity < batch:
+            check.fail("replay_buffer_capacity", capacity,
+                       f"an integer >= train_batch_size ({batch})")
+
+    def rllib_attributes(self) -> dict:
+        """Every setting under the name of the RLlib config attribute that holds it."""
+        return {self.RLLIB_NAMES.get(k, k): v for k, v in self.flat().items()}
+
+    @classmethod
+    def from_config(cls, config, check: SettingChecker):
+        """The settings an RLlib config holds as :meth:`rllib_attributes`, their errors added
+        to ``check`` (what a config's validate() reads back, so that a setting changed
+        through RLlib's API is checked as one from a file)."""
+        return cls.from_settings({name: getattr(config, cls.RLLIB_NAMES.get(name, name))
+                                  for name in cls.names()}, check)
 
 
 class FlatReplayCheckpoints:

@@ -796,6 +796,7 @@ def check_component_settings(exp: Experiment, err=None) -> None:
     except (ValueError, TypeError) as e:
         err("env.settings", str(e))
     from algos.registry import build_algorithm_config
+    from algos.settings import SettingsError
 
     seen = set()
     for m in exp.methods():
@@ -808,9 +809,9 @@ def check_component_settings(exp: Experiment, err=None) -> None:
             # method's env-runner count, which async_sampling needs).
             build_algorithm_config(m.algorithm, m.settings).env_runners(
                 num_env_runners=m.env_runners.num_env_runners).validate()
-        except (ValueError, TypeError) as e:
+        except SettingsError as e:
+            for name, message in e.errors:
+                err(f"{m.where}.settings.{name}", message)
+        except (ValueError, TypeError) as e:  # RLlib's own checks
             for msg in str(e).splitlines():
-                if msg.startswith("algorithm.settings: "):
-                    msg = msg[len("algorithm.settings: "):]
                 err(f"{m.where}.settings", msg)
-

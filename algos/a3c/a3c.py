@@ -34,14 +34,13 @@ too).
 """
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
-from typing import Optional
+import inspect
+from dataclasses import dataclass
 
 from typing_extensions import Self
 
 from ray.rllib.algorithms.algorithm import Algorithm
-from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils.metrics import (
     ALL_MODULES,
@@ -61,8 +60,8 @@ from algos.a3c.a3c_rl_module import (
     MODEL_INITIAL_ACTION_STD,
     A3CTorchRLModule,
 )
-from algos.replay.her import HER_SETTINGS
-from algos.settings import SettingChecker, set_provided
+from algos.replay.her import HERSettings
+from algos.settings import LearnerSettings, SettingChecker, set_attributes, setting
 
 # --- metric names (result["a3c"][...]) -------------------------------------------------------
 #: Group key of A3C's own metrics in the training result.
@@ -79,21 +78,62 @@ WEIGHTS_VERSION = "weights_version"
 _SAMPLE_TAG = "a3c_set_weights_and_sample"
 
 
+@dataclass(frozen=True)
+class A3CSettings(LearnerSettings):
+    """Every A3C setting an experiment YAML may give (``algorithm.settings``): the shared
+    learner ones (algos.settings.LearnerSettings; tanh nets here) and A3C's own."""
+
+    ALGORITHM = "A3C"
+    NOT_APPLICABLE = {name: "on-policy: no replay buffer, no target nets, no HER"
+                      for name in ("tau", "train_batch_size", "replay_buffer_capacity",
+                                   "num_steps_sampled_before_learning_starts",
+                                   "wind_force_info_key", *HERSettings.names())}
+
+    actor_lr: float = setting(3e-4, "positive")
+    """Adam learning rate of the policy net (and its log-std)."""
+    n_step: int = setting(20, "positive_int")
+    """Fragment length per sub-env = n of the n-step returns (2016 A3C's t_max), steps;
+    returns are bootstrapped from V(s_T) at its end."""
+    entropy_coeff: float = setting(1e-3, "nonneg")
+    """Weight of the entropy bonus (beta in Mnih et al. 2016)."""
+    vf_loss_coeff: float = setting(0.5, "nonneg")
+    """Weight of the value loss 0.5 (V - R)^2 in the total loss."""
+    initial_action_std: float = setting(0.5, "positive")
+    """Starting std of the Gaussian policy, in normalised action units ([-1, 1])."""
+    standardize_advantages: bool = setting(False, "boolean")
+    """Standardise advantages per batch (not in the 2016 A3C)."""
+
+    def apply(self, config: "A3CConfig") -> "A3CConfig":
+        """The one path onto the RLlib config: the nets into its model_config, every other
+        setting an attribute."""
+        attrs = self.flat()
+        config.rl_module(model_config={
+            MODEL_ACTOR_HIDDENS: [int(w) for w in attrs.pop("actor_hiddens")],
+            MODEL_CRITIC_HIDDENS: [int(w) for w in attrs.pop("critic_hiddens")],
+            MODEL_INITIAL_ACTION_STD: float(attrs.pop("initial_action_std")),
+        })
+        set_attributes(config, attrs)
+        return config
+
+
+#: A3C's settings that go into the RLlib module's model_config, not config attributes.
+_MODEL_SETTINGS = ("actor_hiddens", "critic_hiddens", "initial_action_std")
+#: A3C's settings held as config attributes.
+_ATTRIBUTE_SETTINGS = tuple(n for n in A3CSettings.names() if n not in _MODEL_SETTINGS)
+#: A3C's config attributes that RLlib's AlgorithmConfig.training() does not know.
+_OWN_ATTRIBUTES = (frozenset(_ATTRIBUTE_SETTINGS) | {"poll_timeout_s"}) - frozenset(
+    inspect.signature(AlgorithmConfig.training).parameters)
+
+
 class A3CConfig(AlgorithmConfig):
-    """Config of the A3C algorithm (asynchronous runners, central learner)."""
+    """Config of the A3C algorithm (asynchronous runners, central learner): the
+    :class:`A3CSettings` (defaults, docs and bounds there) as attributes, and
+    ``poll_timeout_s``, how long one poll for ready runner fragments may wait, s."""
 
     def __init__(self, algo_class=None):
         super().__init__(algo_class=algo_class or A3C)
-        # --- .training() ---
-        self.actor_lr = 3e-4
-        self.critic_lr = 1e-3
+        A3CSettings().apply(self)
         self.lr = None  # unused: actor_lr / critic_lr apply (two optimizers)
-        self.gamma = 0.99
-        self.n_step = 20
-        self.entropy_coeff = 1e-3
-        self.vf_loss_coeff = 0.5
-        self.standardize_advantages = False
-        self.grad_clip = 1.0
         self.poll_timeout_s = 0.01
         # --- env runners: asynchronous A3C needs several; fragments cut episodes ---
         self.num_env_runners = 2
@@ -103,36 +143,12 @@ class A3CConfig(AlgorithmConfig):
         self.min_time_s_per_iteration = 1
         self.min_sample_timesteps_per_iteration = 0
 
-    def training(
-        self,
-        *,
-        actor_lr: Optional[float] = NotProvided,
-        critic_lr: Optional[float] = NotProvided,
-        n_step: Optional[int] = NotProvided,
-        entropy_coeff: Optional[float] = NotProvided,
-        vf_loss_coeff: Optional[float] = NotProvided,
-        standardize_advantages: Optional[bool] = NotProvided,
-        poll_timeout_s: Optional[float] = NotProvided,
-        **kwargs,
-    ) -> Self:
-        """Sets A3C's training settings.
-
-        Args:
-            actor_lr: Adam learning rate of the policy net (and its log-std).
-            critic_lr: Adam learning rate of the value net.
-            n_step: Rollout fragment length per sub-env = the n of the n-step returns
-                (the 2016 A3C's t_max). Returns are bootstrapped from V(s_T) at its end.
-            entropy_coeff: Weight of the entropy bonus (beta in Mnih et al. 2016).
-            vf_loss_coeff: Weight of the value loss 0.5 (V - R)^2 in the total loss.
-            standardize_advantages: Standardise advantages per batch (not in the 2016
-                A3C; off by default).
-            poll_timeout_s: How long one poll for ready runner fragments may wait, s.
-        """
+    def training(self, **kwargs) -> Self:
+        """A3C's settings (:class:`A3CSettings`), ``poll_timeout_s`` and
+        AlgorithmConfig.training's own (gamma, grad_clip, ...)."""
+        own = {k: kwargs.pop(k) for k in list(kwargs) if k in _OWN_ATTRIBUTES}
         super().training(**kwargs)
-        set_provided(self, actor_lr=actor_lr, critic_lr=critic_lr, n_step=n_step,
-                     entropy_coeff=entropy_coeff, vf_loss_coeff=vf_loss_coeff,
-                     standardize_advantages=standardize_advantages,
-                     poll_timeout_s=poll_timeout_s)
+        set_attributes(self, own)
         return self
 
     def validate(self) -> None:
@@ -140,27 +156,20 @@ class A3CConfig(AlgorithmConfig):
         if self.in_evaluation:
             # The evaluation copy samples synchronously; A3C's loop is not used there.
             return
+        check = SettingChecker("A3C")
+        A3CSettings.from_settings({name: getattr(self, name) for name in _ATTRIBUTE_SETTINGS},
+                                  check)
         if self.num_env_runners < 1:
-            raise ValueError(
-                f"num_env_runners={self.num_env_runners}: A3C samples asynchronously on "
-                "remote env runners; set env_runners(num_env_runners=2) or more"
-            )
-        if int(self.n_step) < 1:
-            raise ValueError(f"n_step={self.n_step}: must be >= 1")
+            check.error("num_env_runners", f"{self.num_env_runners}: A3C samples "
+                        "asynchronously on remote env runners; set env_runners.num_env_runners: "
+                        "2 or more")
         if self.rollout_fragment_length not in ("auto", self.n_step):
-            raise ValueError(
-                f"rollout_fragment_length={self.rollout_fragment_length}: A3C sets it "
-                f"from n_step ({self.n_step}); leave it 'auto' and set n_step instead"
-            )
+            check.error("rollout_fragment_length", f"{self.rollout_fragment_length}: A3C sets "
+                        f"it from n_step ({self.n_step}); leave it 'auto' and set n_step instead")
         if self.batch_mode != "truncate_episodes":
-            raise ValueError(
-                f"batch_mode={self.batch_mode!r}: A3C learns from n-step fragments; "
-                "use 'truncate_episodes'"
-            )
-        if self.entropy_coeff < 0:
-            raise ValueError(f"entropy_coeff={self.entropy_coeff}: must be >= 0")
-        if self.grad_clip is not None and self.grad_clip <= 0:
-            raise ValueError(f"grad_clip={self.grad_clip}: must be > 0 or None (off)")
+            check.error("batch_mode", f"{self.batch_mode!r}: A3C learns from n-step fragments; "
+                        "use 'truncate_episodes'")
+        check.done()
 
     def get_rollout_fragment_length(self, worker_index: int = 0) -> int:
         if self.rollout_fragment_length == "auto":
@@ -227,92 +236,8 @@ class A3C(Algorithm):
 
 
 # --- the registry's entry point ---------------------------------------------------------------
-@dataclass
-class A3CSettings:
-    """Every A3C setting an experiment YAML may give (``algorithm.settings``)."""
-
-    actor_hiddens: list = field(default_factory=lambda: [400, 300])
-    """Hidden layer widths of the policy net (tanh); common name with DDPG."""
-    critic_hiddens: list = field(default_factory=lambda: [400, 300])
-    """Hidden layer widths of the state-value net (tanh); common name with DDPG."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the policy net (and its log-std)."""
-    critic_lr: float = 1e-3
-    """Adam learning rate of the value net."""
-    gamma: float = 0.99
-    """Discount factor per control step."""
-    grad_clip: Optional[float] = 1.0
-    """Clip each optimizer's gradient global norm to this (as DDPG); None = off."""
-    n_step: int = 20
-    """Fragment length per sub-env = n of the n-step returns (2016 A3C's t_max), steps."""
-    entropy_coeff: float = 1e-3
-    """Weight of the entropy bonus."""
-    vf_loss_coeff: float = 0.5
-    """Weight of the value loss in the total loss."""
-    initial_action_std: float = 0.5
-    """Starting std of the Gaussian policy, in normalised action units ([-1, 1])."""
-    standardize_advantages: bool = False
-    """Standardise advantages per batch (not in the 2016 A3C)."""
-
-    def __post_init__(self):
-        check = SettingChecker("A3C")
-        check.hiddens("actor_hiddens", self.actor_hiddens)
-        check.hiddens("critic_hiddens", self.critic_hiddens)
-        check.positive("actor_lr", self.actor_lr)
-        check.positive("critic_lr", self.critic_lr)
-        check.in_range("gamma", self.gamma, 0.0, 1.0, low_open=True)
-        check.grad_clip("grad_clip", self.grad_clip)
-        check.positive_int("n_step", self.n_step)
-        check.nonneg("entropy_coeff", self.entropy_coeff)
-        check.nonneg("vf_loss_coeff", self.vf_loss_coeff)
-        check.positive("initial_action_std", self.initial_action_std)
-        check.boolean("standardize_advantages", self.standardize_advantages)
-        check.done()
-
-
-#: Off-policy settings (DDPG's and SAC's) that have no meaning for on-policy A3C: no replay,
-#: no target nets, no HER.
-_NOT_FOR_A3C = {
-    "tau", "train_batch_size", "replay_buffer_capacity",
-    "num_steps_sampled_before_learning_starts", "wind_force_info_key", *HER_SETTINGS,
-}
-
-
 def make_config(**settings) -> A3CConfig:
-    """A3C configured from the experiment's ``algorithm.settings``.
-
-    Unknown setting -> ValueError naming it. The runner adds env, env runners (keep at
-    least 2 for asynchrony), seeds and callbacks.
-    """
-    known = {f.name for f in dataclasses.fields(A3CSettings)}
-    not_applicable = sorted(set(settings) & _NOT_FOR_A3C)
-    if not_applicable:
-        raise ValueError(
-            f"algorithm.settings: {not_applicable} do not apply to A3C (on-policy: no "
-            "replay buffer, no target nets, no HER); remove them"
-        )
-    unknown = sorted(set(settings) - known)
-    if unknown:
-        raise ValueError(
-            f"algorithm.settings: unknown A3C setting(s) {unknown}; known: {sorted(known)}"
-        )
-    s = A3CSettings(**settings)
-    config = A3CConfig()
-    config.training(
-        actor_lr=s.actor_lr,
-        critic_lr=s.critic_lr,
-        gamma=s.gamma,
-        grad_clip=s.grad_clip,
-        n_step=int(s.n_step),
-        entropy_coeff=s.entropy_coeff,
-        vf_loss_coeff=s.vf_loss_coeff,
-        standardize_advantages=s.standardize_advantages,
-    )
-    config.rl_module(
-        model_config={
-            MODEL_ACTOR_HIDDENS: [int(w) for w in s.actor_hiddens],
-            MODEL_CRITIC_HIDDENS: [int(w) for w in s.critic_hiddens],
-            MODEL_INITIAL_ACTION_STD: float(s.initial_action_std),
-        }
-    )
-    return config
+    """A3C configured from the experiment's ``algorithm.settings``; bad, unknown or
+    off-policy-only ones raise one SettingsError (a ValueError) listing them all. The runner
+    adds env, env runners (keep at least 2 for asynchrony), seeds and callbacks."""
+    return A3CSettings.from_settings(settings).apply(A3CConfig())

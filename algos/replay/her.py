@@ -17,56 +17,38 @@ Choices where the paper is silent:
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from algos.settings import SettingChecker
+from algos.settings import Settings, setting
 from gustwind.info_keys import FELL
 
 
 @dataclass(frozen=True)
-class HERSettings:
-    """The modified HER's settings: their one home (defaults, docs, bounds), used by DDPG,
-    SAC and both HER buffers (algos.replay.transition_buffer, algos.replay.her_episode_buffer).
-    The names are the experiment YAML's ``algorithm.settings`` names."""
+class HERSettings(Settings):
+    """The modified HER's settings: their one home (defaults, docs, bounds), nested in every
+    off-policy algorithm's settings (algos.off_policy.OffPolicySettings) and used by both HER
+    buffers (algos.replay.transition_buffer, algos.replay.her_episode_buffer). The names are
+    the experiment YAML's ``algorithm.settings`` names."""
 
-    her: bool = False
+    ALGORITHM = "HER"
+
+    her: bool = setting(False, "boolean")
     """Apply the modified HER rule (paper 2.3, Algorithm 1) to episodes that end in a fall."""
-    her_window: int = 20
+    her_window: int = setting(20, "nonneg_int")
     """The last this-many transitions before a fall are stored without the bonus (paper: 20)."""
-    her_bonus: float = 10.0
+    her_bonus: float = setting(10.0, "finite")
     """Reward added to each earlier transition of a fallen episode (paper: 10)."""
-    fall_info_key: str = FELL
+    fall_info_key: str = setting(FELL, "info_key")
     """Info key whose truthy value on an episode's terminating step marks a fall."""
-
-    def __post_init__(self):
-        check = SettingChecker("HER")
-        check_her(check, self)
-        check.done()
 
     @classmethod
     def of(cls, source) -> "HERSettings":
-        """The HER settings of ``source``: a mapping or an object with these attributes."""
+        """The HER settings of ``source``: a mapping or an object (an RLlib config) with
+        these attributes; missing ones take their defaults."""
         get = source.get if isinstance(source, dict) else lambda k, d: getattr(source, k, d)
         return cls(**{f.name: get(f.name, f.default) for f in fields(cls)})
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-#: The HER setting names (in DDPG's and SAC's settings alike).
-HER_SETTINGS = tuple(f.name for f in fields(HERSettings))
-
-
-def check_her(check: SettingChecker, source) -> None:
-    """Add a line to ``check`` for each bad HER setting of ``source`` (an object with the
-    HERSettings attributes: the settings themselves, or DDPG's config, whose validate()
-    reports them beside its own)."""
-    check.boolean("her", source.her)
-    check.nonneg_int("her_window", source.her_window)
-    check.finite("her_bonus", source.her_bonus)
-    check.string("fall_info_key", source.fall_info_key, "a string (an env info key)")
 
 
 def her_relabel_count(num_transitions: int, window: int) -> int:

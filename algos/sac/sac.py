@@ -43,20 +43,20 @@ Choices where the paper is silent (it gives no SAC hyper-parameters):
 """
 from __future__ import annotations
 
-import dataclasses
 import importlib
-from dataclasses import dataclass, field
-from typing import Optional, Union
+from dataclasses import dataclass
+from typing import Union
 
 import numpy as np
 
 from ray.rllib.algorithms.sac import SAC, SACConfig
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import FlatReplayCheckpoints, check_async_sampling, flat_replay_training_step
-from algos.replay.her import HERSettings, check_her
+from algos.off_policy import (FlatReplayCheckpoints, OffPolicySettings, check_async_sampling,
+                              flat_replay_training_step)
+from algos.replay.her import HERSettings
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
-from algos.settings import SettingChecker, check_info_keys
+from algos.settings import SettingChecker, check_info_keys, set_attributes, setting
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
@@ -71,102 +71,82 @@ _RLLIB_EPISODE_BUFFERS = (
 )
 
 
-@dataclass
-class SACSettings:
-    """Every SAC setting an experiment YAML may give (``algorithm.settings``)."""
+@dataclass(frozen=True)
+class SACSettings(OffPolicySettings):
+    """Every SAC setting an experiment YAML may give (``algorithm.settings``): the shared
+    off-policy ones (algos.off_policy.OffPolicySettings; same names, defaults and meaning as
+    DDPG's) and SAC's own below."""
 
-    # --- shared with DDPG (same names, same meaning; CONTRACTS "algos") ---------------------
-    actor_hiddens: list = field(default_factory=lambda: [400, 300])
-    """Hidden layer widths of the policy net (ReLU); must equal critic_hiddens for SAC."""
-    critic_hiddens: list = field(default_factory=lambda: [400, 300])
-    """Hidden layer widths of each Q net (ReLU); must equal actor_hiddens for SAC."""
-    actor_lr: float = 1e-3
-    """Adam learning rate of the policy (MathWorks DDPG value, so the two compare)."""
-    critic_lr: float = 1e-3
-    """Adam learning rate of the twin Q nets."""
-    gamma: float = 0.99
-    """Discount factor per control step."""
-    tau: float = 5e-3
-    """Soft target update rate: target <- tau * online + (1 - tau) * target."""
-    train_batch_size: int = 256
-    """Transitions per gradient step."""
-    replay_buffer_capacity: int = 1_000_000
-    """Replay buffer size, env steps."""
-    num_steps_sampled_before_learning_starts: int = 1000
-    """Env steps collected before the first update (DDPG's default)."""
-    grad_clip: Optional[float] = 1.0
-    """Clip each optimizer's gradient global norm to this (MathWorks: 1); None = off."""
-    # The modified HER (paper Algorithm 1): docs, defaults and bounds are HERSettings'.
-    her: bool = HERSettings.her
-    her_window: int = HERSettings.her_window
-    her_bonus: float = HERSettings.her_bonus
-    fall_info_key: str = HERSettings.fall_info_key
-    store_buffer_in_checkpoints: bool = True
-    """With flat_replay: save the filled part of the replay buffer with each checkpoint (as
-    DDPG does; about 40 MB per 100k transitions), so a resumed trial keeps its experience.
-    RLlib's episode buffers (flat_replay: false) are never saved."""
+    ALGORITHM = "SAC"
 
-    # --- SAC's own ---------------------------------------------------------------------------
-    alpha_lr: float = 3e-4
+    alpha_lr: float = setting(3e-4, "positive")
     """Adam learning rate of the entropy temperature alpha (RLlib default)."""
-    initial_alpha: float = 1.0
+    initial_alpha: float = setting(1.0, "positive")
     """Starting entropy temperature (RLlib default)."""
-    target_entropy: Union[str, float] = "auto"
+    target_entropy: Union[str, float] = setting("auto")
     """Entropy target; "auto" = -(action dimensions), e.g. -10 for the biped."""
-    twin_q: bool = True
+    twin_q: bool = setting(True, "boolean")
     """Two Q nets, the minimum used in targets (clipped double-Q)."""
-    updates_per_step: float = 1.0
-    """Gradient updates per sampled env step (DDPG's name and default); sets RLlib's
-    training_intensity for the actual env-runner layout (see GustSACConfig.validate)."""
-    rollout_fragment_length: int = 64
-    """Env steps per sub-env an env runner samples per call (DDPG's default)."""
-    critic_layout: str = "concat"
+    critic_layout: str = setting("concat", "one_of", CRITIC_LAYOUTS)
     """Each critic's encoder: "concat" ([obs, action] through the hidden sizes: SB3's SAC
     critic and DDPG's concat one, 142k parameters for 400-300) or "multi_stream" (RLlib's:
     an action MLP as wide as the obs one plus a fusion layer, 443k); algos/sac/catalog.py."""
-    prioritized_replay: bool = False
+    prioritized_replay: bool = setting(False, "boolean")
     """RLlib's prioritized episode buffer instead of uniform replay (with her: its HER twin);
     needs flat_replay: false."""
-    flat_replay: bool = True
+    flat_replay: bool = setting(True, "boolean")
     """Replay from DDPG's flat numpy buffer (algos.replay.HERTransitionReplayBuffer, with the
-    same HER rule) and hand the learner ready batches; false = RLlib's episode buffers."""
-    async_sampling: bool = False
-    """The remote env runners sample the next fragment while the learner updates (DDPG's
-    setting, algos.off_policy); needs flat_replay and env_runners.num_env_runners >= 1."""
+    same HER rule) and hand the learner ready batches; false = RLlib's episode buffers (which
+    store_buffer_in_checkpoints never saves)."""
 
-    def __post_init__(self):
-        check = SettingChecker("SAC")
-        check.hiddens("actor_hiddens", self.actor_hiddens)
+    def check(self, check: SettingChecker) -> None:
+        super().check(check)
         if list(self.actor_hiddens) != list(self.critic_hiddens):
             check.fail("critic_hiddens", self.critic_hiddens,
                        f"actor_hiddens' {list(self.actor_hiddens)}: RLlib's SAC builds actor "
                        "and critics from one model_config")
-        check.in_range("gamma", self.gamma, 0.0, 1.0, low_open=True)
-        check.in_range("tau", self.tau, 0.0, 1.0, low_open=True)
-        check.positive_int("train_batch_size", self.train_batch_size)
-        if not (isinstance(self.replay_buffer_capacity, int)
-                and self.replay_buffer_capacity >= self.train_batch_size):
-            check.fail("replay_buffer_capacity", self.replay_buffer_capacity,
-                       f"an integer >= train_batch_size ({self.train_batch_size})")
-        check.nonneg_int("num_steps_sampled_before_learning_starts",
-                         self.num_steps_sampled_before_learning_starts)
-        check.positive("actor_lr", self.actor_lr)
-        check.positive("critic_lr", self.critic_lr)
-        check.positive("alpha_lr", self.alpha_lr)
-        check.grad_clip("grad_clip", self.grad_clip)
-        check_her(check, self)
-        if self.prioritized_replay and self.flat_replay:
+        if self.prioritized_replay is True and self.flat_replay is True:
             check.fail("flat_replay", self.flat_replay,
                        "false with prioritized_replay: true (the flat buffer is uniform)")
-        check.positive("updates_per_step", self.updates_per_step)
-        check.positive_int("rollout_fragment_length", self.rollout_fragment_length)
-        check.one_of("critic_layout", self.critic_layout, CRITIC_LAYOUTS)
-        check.boolean("async_sampling", self.async_sampling)
-        check.boolean("store_buffer_in_checkpoints", self.store_buffer_in_checkpoints)
-        if self.async_sampling and not self.flat_replay:
+        if self.async_sampling is True and self.flat_replay is False:
             check.fail("async_sampling", self.async_sampling,
                        "false with flat_replay: false (the async loop is the flat buffer's)")
-        check.done()
+
+    def apply(self, config: "GustSACConfig") -> "GustSACConfig":
+        """The one path onto RLlib's SAC config: the nets into its model_config, the buffer
+        into its replay_buffer_config, every other setting an attribute."""
+        attrs = self.rllib_attributes()
+        hiddens = [int(w) for w in attrs.pop("actor_hiddens")]
+        del attrs["critic_hiddens"]  # equal to actor_hiddens (checked)
+        capacity = attrs.pop("replay_buffer_capacity")
+        layout = attrs.pop("critic_layout")
+        prioritized = attrs.pop("prioritized_replay")
+        if prioritized:
+            # RLlib's SAC defaults for prioritised replay.
+            buffer = {"type": "PrioritizedEpisodeReplayBuffer", "capacity": capacity,
+                      "alpha": 0.6, "beta": 0.4}
+        else:
+            buffer = {"type": "EpisodeReplayBuffer", "capacity": capacity}
+        if self.her_settings.her and not self.flat_replay:
+            buffer.update(type=her_buffer_type(prioritized=prioritized),
+                          her_window=self.her_settings.her_window,
+                          her_bonus=self.her_settings.her_bonus,
+                          fall_info_key=self.her_settings.fall_info_key)
+        # A whole dict, not SACConfig.training's merge: a uniform buffer gets no alpha/beta.
+        config.replay_buffer_config = buffer
+        set_attributes(config, attrs)
+        # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
+        # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.
+        config.rl_module(model_config={
+            "fcnet_hiddens": hiddens,
+            "fcnet_activation": "relu",
+            "head_fcnet_hiddens": [],
+            # RLlib's default fuses the critic's obs and action streams through two extra
+            # 256-wide dense layers; DDPG's critic has none, so neither has SAC's.
+            "fusionnet_hiddens": [],
+            MODEL_CRITIC_LAYOUT: layout,
+        })
+        return config
 
 
 class GustSACConfig(SACConfig):
@@ -187,11 +167,10 @@ class GustSACConfig(SACConfig):
         self.flat_replay = False
         #: With flat_replay: sample on the remote runners while the learner updates.
         self.async_sampling = False
-        #: The flat buffer's HER settings (HERSettings.as_dict(); a dict survives Tune's
-        #: to_dict() round trip of the config).
-        self.flat_replay_her = {}
         #: With flat_replay: save the flat buffer with checkpoints (GustSAC.get_state).
         self.store_buffer_in_checkpoints = True
+        #: The modified HER of the flat buffer (SACSettings.her_settings, flat).
+        set_attributes(self, HERSettings().flat())
 
     def get_default_learner_class(self):
         from algos.sac.fast_learner import GustSACTorchLearner
@@ -211,7 +190,9 @@ class GustSACConfig(SACConfig):
 
     def validate(self) -> None:
         if self.async_sampling and not self.in_evaluation:
-            check_async_sampling(self.num_env_runners)
+            check = SettingChecker("SAC")
+            check_async_sampling(check, self.num_env_runners)
+            check.done()
         if self.updates_per_step is not None and not self.in_evaluation:
             samplers = max(self.num_env_runners, 1)
             self.training_intensity = (
@@ -260,7 +241,7 @@ class GustSAC(FlatReplayCheckpoints, SAC):
 
     def setup(self, config) -> None:
         super().setup(config)
-        her = HERSettings.of(dict(self.config.flat_replay_her))
+        her = HERSettings.of(self.config)
         if her.her:
             check_info_keys(self, {"fall_info_key": her.fall_info_key}, "SAC")
         self._flat_buffer = None
@@ -323,77 +304,7 @@ def her_buffer_type(prioritized: bool = False) -> str:
 
 
 def make_config(**settings) -> GustSACConfig:
-    """RLlib's SAC configured from the experiment's ``algorithm.settings``.
-
-    Unknown setting -> ValueError naming it. The runner adds env, env runners, seeds and
-    callbacks.
-    """
-    known = {f.name for f in dataclasses.fields(SACSettings)}
-    unknown = sorted(set(settings) - known)
-    if unknown:
-        raise ValueError(
-            f"algorithm.settings: unknown SAC setting(s) {unknown}; known: {sorted(known)}"
-        )
-    s = SACSettings(**settings)
-
-    if s.prioritized_replay:
-        replay_buffer_config = {
-            "type": "PrioritizedEpisodeReplayBuffer",
-            "capacity": int(s.replay_buffer_capacity),
-            # RLlib's SAC defaults for prioritised replay.
-            "alpha": 0.6,
-            "beta": 0.4,
-        }
-    else:
-        replay_buffer_config = {
-            "type": "EpisodeReplayBuffer",
-            "capacity": int(s.replay_buffer_capacity),
-        }
-    if s.her and not s.flat_replay:
-        replay_buffer_config.update(
-            type=her_buffer_type(prioritized=s.prioritized_replay),
-            her_window=int(s.her_window),
-            her_bonus=float(s.her_bonus),
-            fall_info_key=s.fall_info_key,
-        )
-
-    hiddens = [int(w) for w in s.actor_hiddens]
-    config = GustSACConfig()
-    # A changed "type" makes SACConfig.training replace the whole buffer dict (no merging
-    # of the prioritized defaults alpha/beta into a uniform buffer's kwargs).
-    config.replay_buffer_config = replay_buffer_config
-    config.training(
-        actor_lr=s.actor_lr,
-        critic_lr=s.critic_lr,
-        alpha_lr=s.alpha_lr,
-        gamma=s.gamma,
-        tau=s.tau,
-        train_batch_size_per_learner=int(s.train_batch_size),
-        num_steps_sampled_before_learning_starts=int(
-            s.num_steps_sampled_before_learning_starts
-        ),
-        grad_clip=s.grad_clip,
-        initial_alpha=s.initial_alpha,
-        target_entropy=s.target_entropy,
-        twin_q=s.twin_q,
-    )
-    config.updates_per_step = float(s.updates_per_step)
-    config.flat_replay = bool(s.flat_replay)
-    config.async_sampling = bool(s.async_sampling)
-    config.flat_replay_her = HERSettings.of(s).as_dict()
-    config.store_buffer_in_checkpoints = bool(s.store_buffer_in_checkpoints)
-    config.env_runners(rollout_fragment_length=int(s.rollout_fragment_length))
-    # The encoder is obs -> hiddens[:-1] -> hiddens[-1]; no extra head layers, so the
-    # actor is exactly obs -> 400 -> 300 -> outputs like DDPG's.
-    config.rl_module(
-        model_config={
-            "fcnet_hiddens": hiddens,
-            "fcnet_activation": "relu",
-            "head_fcnet_hiddens": [],
-            # RLlib's default fuses the critic's obs and action streams through two
-            # extra 256-wide dense layers; DDPG's critic has none, so neither has SAC's.
-            "fusionnet_hiddens": [],
-            MODEL_CRITIC_LAYOUT: s.critic_layout,
-        }
-    )
-    return config
+    """RLlib's SAC configured from the experiment's ``algorithm.settings``; bad or unknown
+    ones raise one SettingsError (a ValueError) listing them all. The runner adds env, env
+    runners, seeds and callbacks."""
+    return SACSettings.from_settings(settings).apply(GustSACConfig())

@@ -11,7 +11,7 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.registry import build_algorithm_config
-from algos.replay.her import her_relabel_rewards
+from algos.replay.her import HERSettings, her_relabel_rewards
 from algos.sac import GustSAC, GustSACConfig, make_config
 from algos.replay import HERTransitionReplayBuffer
 from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer
@@ -45,13 +45,13 @@ def test_registry_and_errors_name_the_setting():
         make_config(gamma=1.5)
     with pytest.raises(ValueError, match="flat_replay"):
         make_config(prioritized_replay=True)
-    with pytest.raises(ValueError, match="SAC setting `her_bonus`"):  # HERSettings' bounds
-        make_config(her=True, her_bonus=float("inf"))
+    with pytest.raises(ValueError, match="SAC settings: her_bonus: expected a finite"):
+        make_config(her=True, her_bonus=float("inf"))  # HERSettings' bounds
     flat = make_config(her=True, her_window=5)
-    assert flat.flat_replay and flat.flat_replay_her["her_window"] == 5
+    assert flat.flat_replay and HERSettings.of(flat) == HERSettings(her=True, her_window=5)
     # Tune's to_dict() round trip keeps the flat-replay settings.
     again = GustSAC.get_default_config().update_from_dict(flat.to_dict())
-    assert again.flat_replay and again.flat_replay_her == flat.flat_replay_her
+    assert again.flat_replay and HERSettings.of(again) == HERSettings.of(flat)
     assert again.updates_per_step == 1.0
     # With RLlib's episode buffers the HER switch gives the dotted path, which RLlib's
     # own validate would reject.
@@ -257,7 +257,7 @@ def test_sac_runs_under_tune_with_her(ray_local, tmp_path):
 
 def test_sac_her_with_a_misspelled_fall_key_fails_at_build(ray_local):
     config = _tiny(make_config(her=True, fall_info_key="fel", actor_hiddens=[8], critic_hiddens=[8]))
-    with pytest.raises(ValueError, match=r"SAC setting `fall_info_key` = 'fel': the env emits no such info key"):
+    with pytest.raises(ValueError, match=r"SAC settings: fall_info_key: 'fel': the env emits no such info key"):
         config.build_algo()
 
 
@@ -276,6 +276,6 @@ def test_sac_critic_layout_sets_each_critics_shape(layout, per_critic):
             p.numel() for p in head.parameters()) == per_critic
     q = module.compute_q_values({"obs": torch.zeros(5, 44), "actions": torch.zeros(5, 10)})
     assert q.shape == (5,)
-    with pytest.raises(ValueError, match="SAC setting `critic_layout`"):
+    with pytest.raises(ValueError, match="SAC settings: critic_layout: expected one of"):
         make_config(critic_layout="two_stream")
 

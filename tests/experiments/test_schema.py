@@ -220,22 +220,25 @@ def test_check_lists_every_error_of_a_file_one_line_each(tmp_path):
     assert any("env.wind_levels[1]" in ln and "0..12" in ln for ln in lines)
 
 
-@pytest.mark.parametrize("settings,words", [
-    ("{gamma: 1.5}", "`gamma` = 1.5"),
-    ("{train_batch_size: '64'}", "train_batch_size)` = '64'"),
-    ("{actor_hiddens: '400,300'}", "`actor_hiddens` = '400,300'"),
-    ("{ou_sigma: -0.1}", "`ou_sigma` = -0.1"),
+@pytest.mark.parametrize("settings,field,words", [
+    ("{gamma: 1.5}", "gamma", "expected a number in [0.0, 1.0], got 1.5"),
+    ("{train_batch_size: '64'}", "train_batch_size", "expected an integer > 0, got '64'"),
+    ("{actor_hiddens: '400,300'}", "actor_hiddens",
+     "expected a non-empty list of positive ints, e.g. [400, 300], got '400,300'"),
+    ("{ou_sigma: -0.1}", "ou_sigma", "expected a number >= 0, got -0.1"),
+    ("{her_windw: 3}", "her_windw", "unknown setting; did you mean 'her_window'?"),
 ])
-def test_check_runs_the_algorithm_validation_train_would(tmp_path, settings, words):
+def test_check_runs_the_algorithm_validation_train_would(tmp_path, settings, field, words):
     text = ("algorithms:\n  - name: ddpg\n    settings: " + settings + "\nbudget: {env_steps: 100}\n")
-    with pytest.raises(ExperimentError, match=re.escape(words)):
+    with pytest.raises(ExperimentError, match=re.escape(
+            f"bad.yaml: algorithms[0].settings.{field}: {words}")):
         load_experiment(write(tmp_path, text, name="bad.yaml"))
 
 
 def test_async_sampling_is_checked_against_the_methods_env_runners(tmp_path):
     text = ("algorithms:\n  - name: ddpg\n    settings: {async_sampling: true}\n"
             "budget: {env_steps: 100}\n")
-    with pytest.raises(ExperimentError, match=r"algorithms\[0\].settings: async_sampling needs at "
+    with pytest.raises(ExperimentError, match=r"algorithms\[0\].settings.async_sampling: needs at "
                                               r"least one remote env runner.*num_env_runners: 1"):
         load_experiment(write(tmp_path, text, name="bad.yaml"))
     ok = text + "env_runners: {num_env_runners: 1}\n"

@@ -45,10 +45,26 @@ def test_unknown_setting_is_named():
      ("ou_theta", 0.0), ("grad_clip", -1.0), ("train_batch_size", 0), ("critic_lr", -1e-3),
      ("her_bonus", float("nan")), ("her_bonus", "10"), ("fall_info_key", "")],
 )
-def test_validate_names_the_setting(setting, value):
-    c = make_config(**{setting: value}).environment("Pendulum-v1")
-    with pytest.raises(ValueError, match=setting.replace("train_batch_size", "train_batch_size_per_learner")):
+def test_make_config_and_validate_name_the_setting(setting, value):
+    with pytest.raises(ValueError, match=f"^DDPG settings: {setting}: expected "):
+        make_config(**{setting: value})
+    # set through RLlib's own API, validate() reads it back and checks it the same way
+    attribute = setting.replace("train_batch_size", "train_batch_size_per_learner")
+    c = make_config().environment("Pendulum-v1").training(**{attribute: value})
+    with pytest.raises(ValueError, match=f"^DDPG settings: {setting}: expected "):
         c.validate()
+
+
+def test_every_bad_setting_is_one_line_all_at_once():
+    with pytest.raises(ValueError) as info:
+        make_config(tau=0.0, ou_sigmaa=0.2, her_window=-1)
+    lines = str(info.value).splitlines()
+    assert lines == [
+        "DDPG settings: ou_sigmaa: unknown setting; did you mean 'ou_sigma'? allowed here: "
+        + ", ".join(sorted(SETTINGS)),
+        "DDPG settings: tau: expected a number in (0.0, 1.0], got 0.0",
+        "DDPG settings: her_window: expected an integer >= 0, got -1",
+    ]
 
 
 def test_ddpg_callback_survives_runner_callbacks():

@@ -120,7 +120,7 @@ def test_a_misspelled_info_key_fails_at_build_naming_the_keys_the_env_emits(ray_
     config = (make_config(her=True, fall_info_key="fel", actor_hiddens=[8], critic_hiddens=[8])
               .environment("gustwind_keys_biped", env_config={"wind_level": 0})
               .env_runners(num_env_runners=0))
-    with pytest.raises(ValueError, match=r"`fall_info_key` = 'fel': the env emits no such info key; it emits \[.*'fell'"):
+    with pytest.raises(ValueError, match=r"DDPG settings: fall_info_key: 'fel': the env emits no such info key; it emits \[.*'fell'"):
         config.build_algo()
     config = (make_config(adaptive_exploration=True, wind_force_info_key=K.WIND_FORCE_N,
                           her=True, actor_hiddens=[8], critic_hiddens=[8])
@@ -158,5 +158,5 @@ def test_async_sampling_learns_pendulum_with_the_same_update_ratio(ray_local):
 
 
 def test_async_sampling_without_a_remote_runner_is_a_one_line_error():
-    with pytest.raises(ValueError, match="async_sampling needs at least one remote env runner"):
+    with pytest.raises(ValueError, match="DDPG settings: async_sampling: needs at least one remote env runner"):
         _pendulum(seed=0, async_sampling=True).validate()

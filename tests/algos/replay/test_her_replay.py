@@ -196,10 +196,10 @@ def test_episode_buffers_relabel_split_episode(cls):
     ("fall_info_key", "", "a string"),
 ])
 def test_her_settings_are_checked_in_one_place_for_both_buffers(field, value, words):
-    with pytest.raises(ValueError, match=f"HER setting `{field}`.*{words}"):
+    with pytest.raises(ValueError, match=f"HER settings: {field}: expected {words}"):
         HERSettings(**{field: value})
     if field != "her":  # RLlib's episode buffers take the same settings as keywords
-        with pytest.raises(ValueError, match=f"`{field}`"):
+        with pytest.raises(ValueError, match=f"{field}: expected {words}"):
             HEREpisodeReplayBuffer(capacity=10, **{field: value})
 
 
