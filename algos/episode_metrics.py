@@ -7,11 +7,10 @@
 - the ``algos.metrics.EPISODE_*`` names, each a mean over the episodes of the iteration's
   window (distance, fell, flight fraction, alternating steps, mean forward speed, mean wind
   force, and per-term reward sums under ``EPISODE_REWARD_TERM_PREFIX``);
-- per-episode series (``reduce="item_series"``: every completed episode's value, in
-  order, cleared after each iteration and concatenated across env runners):
-  :data:`EPISODE_RETURNS`, :data:`EPISODE_LENGTHS`, :data:`EPISODE_DISTANCES_M`,
-  :data:`EPISODE_FELLS`, and :data:`EPISODE_FACTS` (a dict per episode), so the
-  tracker can log raw per-episode curves at step = episode.
+- a per-episode series (``reduce="item_series"``: every completed episode's value, in
+  order, cleared after each iteration and concatenated across env runners),
+  :data:`EPISODE_FACTS`, a dict per episode (return, length, fell and the facts above), so
+  the tracker can log raw per-episode curves at step = episode.
 
 RLlib hands ``on_episode_end`` the last chunk of an episode; the earlier chunks (an episode
 spans several ``sample()`` calls when it is longer than a rollout fragment) come as
@@ -35,15 +34,11 @@ from algos.console import quiet_known_notices
 # Pure constants: the one gustwind import algos may make (tests/test_layering.py).
 from gustwind import info_keys as K
 
-#: Per-episode series in result["env_runners"]: lists, one value per completed episode.
-EPISODE_RETURNS = "episode_returns"
-EPISODE_LENGTHS = "episode_lengths"
-EPISODE_DISTANCES_M = "episode_distances_m"
-#: 1.0 where the episode ended in a fall, else 0.0.
-EPISODE_FELLS = "episode_fells"
-#: One dict per completed episode with everything above and the EPISODE_* facts under their
-#: algos.metrics names (keys FACT_RETURN, FACT_LENGTH, ...): exact per-iteration means can be
-#: taken from it (RLlib's windowed means over several sample() calls per iteration are not).
+#: Per-episode series in result["env_runners"]: one dict per completed episode, with its
+#: return (FACT_RETURN), length (FACT_LENGTH) and the EPISODE_* facts under their
+#: algos.metrics names (EPISODE_FELL: 1.0 where it ended in a fall, else 0.0): exact
+#: per-iteration means can be taken from it (RLlib's windowed means over several sample()
+#: calls per iteration are not).
 EPISODE_FACTS = "episode_facts"
 FACT_RETURN = "return"
 FACT_LENGTH = "length"
@@ -94,16 +89,10 @@ class EpisodeMetricsCallback(RLlibCallback):
         infos = _step_infos(chunks)
         last = infos[-1] if infos else {}
 
-        metrics_logger.log_value(EPISODE_RETURNS, ret, reduce="item_series")
-        metrics_logger.log_value(EPISODE_LENGTHS, length, reduce="item_series")
-        distance = float(last.get(_DISTANCE_KEY, np.nan))
-        metrics_logger.log_value(EPISODE_DISTANCES_M, distance, reduce="item_series")
-
         for info_key, metric in _LAST_INFO_FACTS:
             if info_key in last:
                 metrics_logger.log_value(metric, float(last[info_key]), reduce="mean", window=100)
         fell = float(bool(last.get(_FELL_KEY, False)))
-        metrics_logger.log_value(EPISODE_FELLS, fell, reduce="item_series")
         facts = {FACT_RETURN: ret, FACT_LENGTH: float(length), M.EPISODE_FELL: fell}
         for info_key, metric in _LAST_INFO_FACTS:
             if info_key in last:

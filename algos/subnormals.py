@@ -9,7 +9,7 @@ was at the start; values that small are far below anything the nets learn from.
 
 The mode belongs to a thread, so it is set in the thread that does the torch work: each
 learner's ``build()`` (algos.ddpg, algos.sac, algos.a3c) and the trials' env creator
-(``gustrun.trainable.make_env``), since Ray runs an actor's tasks on the thread that built
+(``gustrun.rllib_config.make_env``), since Ray runs an actor's tasks on the thread that built
 it. ``benchmarks/subnormals.py`` measures what it saves on restored checkpoints.
 """
 from __future__ import annotations

@@ -108,7 +108,7 @@ def main(argv=None) -> None:
     from ray.tune.registry import register_env
 
     from algos.console import quiet_known_notices
-    from gustrun.trainable import ENV_NAME, make_env
+    from gustrun.rllib_config import ENV_NAME, make_env
 
     torch.set_num_threads(1)
     quiet_known_notices()

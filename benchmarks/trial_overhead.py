@@ -36,7 +36,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _trial_spec(path: str, budget: int, checkpoint_every: int) -> dict:
+def _trial_spec(path: str, budget: int, checkpoint_every: int):
     from gustrun.schema import load_experiment
 
     exp = load_experiment(path, overrides=(f"budget.env_steps={budget}",
@@ -44,25 +44,23 @@ def _trial_spec(path: str, budget: int, checkpoint_every: int) -> dict:
     return exp.trials()[0].spec()
 
 
-def bare(spec: dict, warmup: int, steps: int) -> dict:
+def bare(spec, warmup: int, steps: int) -> dict:
     """env steps/s of Algorithm.train() alone over the window (warmup, warmup + steps]."""
     import ray
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config
-    from gustrun.trainable import ENV_NAME, make_env
-    from gustwind.config import stored_env_settings
+    from gustrun.rllib_config import ENV_NAME, make_env
 
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
         register_env(ENV_NAME, make_env)
-        config = build_algorithm_config(spec["algorithm"], spec["algorithm_settings"])
-        config.environment(ENV_NAME, env_config={"wind_level": spec["wind_level"],
-                                                 "reward": spec["env"]["reward"],
-                                                 **stored_env_settings(spec)})
+        config = build_algorithm_config(spec.algorithm, spec.algorithm_settings)
+        config.environment(ENV_NAME, env_config={"wind_level": spec.wind_level,
+                                                 **spec.env.env_kwargs()})
         config.env_runners(num_env_runners=0)
-        config.debugging(seed=int(spec["seed"]))
-        config.reporting(min_sample_timesteps_per_iteration=int(spec["budget"]["iteration_env_steps"]))
+        config.debugging(seed=int(spec.seed))
+        config.reporting(min_sample_timesteps_per_iteration=int(spec.budget.iteration_env_steps))
         algo = config.build_algo()
         sampled = lambda r: int(r["env_runners"]["num_env_steps_sampled_lifetime"])  # noqa: E731
         n = 0
@@ -121,7 +119,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args(argv)
     spec = _trial_spec(args.file, args.warmup + args.steps, args.checkpoint_every)
-    print(f"trial {spec['trial']} of {os.path.relpath(args.file, ROOT)}: warm-up {args.warmup} "
+    print(f"trial {spec.trial} of {os.path.relpath(args.file, ROOT)}: warm-up {args.warmup} "
           f"env steps untimed, then {args.steps} timed; torch threads 1", flush=True)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
@@ -134,7 +132,7 @@ def main(argv=None) -> None:
     for _ in range(args.repeats):
         for run in (lambda: bare(spec, args.warmup, args.steps),
                     lambda: cli(args.file, args.warmup, args.steps, args.checkpoint_every,
-                                int(spec["seed"]))):
+                                int(spec.seed))):
             row = run()
             rows.append(row)
             print(json.dumps({k: round(v, 2) if isinstance(v, float) else v

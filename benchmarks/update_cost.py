@@ -25,7 +25,7 @@ def _learner(name: str, settings: dict):
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config
-    from gustrun.trainable import ENV_NAME, make_env
+    from gustrun.rllib_config import ENV_NAME, make_env
 
     if not ray.is_initialized():
         ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)

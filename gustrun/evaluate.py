@@ -21,7 +21,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from gustwind.config import stored_env_settings
+from gustrun.schema import STATE_FILE, EvaluationSpec, TrialEnvSpec
 # The verdict, the summary and the rollout live with the env (gustwind.rollout), so tools
 # that need no training stack (gustwind.gaits) use the same ones; re-exported here.
 from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evaluate_policy, walks
@@ -35,7 +35,6 @@ __all__ = [
 
 #: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
 MODULE_SUBDIR = os.path.join("learner_group", "learner", "rl_module", "default_policy")
-STATE_FILE = "gustrun_trial.json"
 
 
 class CheckpointError(ValueError):
@@ -135,16 +134,17 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     spec = state.get("spec", {})
     obs_dim = int(module.observation_space.shape[0])
     scripted = torch.jit.trace(actor, torch.zeros(1, obs_dim))
+    env = TrialEnvSpec.of_stored(spec)
     meta = {
         "format": 1,
-        "env": {"reward": spec.get("env", {}).get("reward", "reshaped"),
-                "settings": stored_env_settings(spec)},
+        "env": {"reward": env.reward, "settings": env.settings},
         "wind_level": spec.get("wind_level"),
         "trial": spec.get("trial"),
         "algorithm_settings": spec.get("algorithm_settings", {}),
         "env_steps": state.get("env_steps"),
         "episodes": state.get("episodes"),
-        "checkpoint": os.path.abspath(checkpoint),
+        # Which checkpoint of the trial, not where it lay: no path of the exporting machine.
+        "checkpoint": os.path.basename(os.path.normpath(checkpoint)),
         "note": note,
     }
     if not out.endswith(POLICY_SUFFIX):
@@ -215,20 +215,12 @@ def default_wind_level(path: str) -> Optional[int]:
         return None
 
 
-def trial_env_kwargs(spec: dict, reward: Optional[str] = None) -> dict:
-    """GustyBipedEnv keyword arguments of a trial's env (its stored settings and its reward,
-    or ``reward``), without the wind level."""
-    env_kwargs = stored_env_settings(spec)
-    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
-    return env_kwargs
-
-
 def evaluate_checkpoint(
     path: str,
     *,
     wind_level: int,
-    episodes: int = 10,
-    seed: int = 10_000,
+    episodes: int = EvaluationSpec.episodes,
+    seed: int = EvaluationSpec.seed,
     video: Optional[str] = None,
     reward: Optional[str] = None,
 ) -> EvaluationSummary:
@@ -248,7 +240,7 @@ def evaluate_checkpoint(
         checkpoint = find_checkpoint(path)
         policy, spec = load_policy(checkpoint)
     from gustwind.env import GustyBipedEnv
-    env_kwargs = trial_env_kwargs(spec, reward)
+    env_kwargs = TrialEnvSpec.of_stored(spec).env_kwargs(reward)
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
                               seed=seed)
     if video:

@@ -33,6 +33,8 @@ from typing import Any, Optional
 from ray import tune
 
 from gustrun import metric_names as N
+from gustrun.rllib_config import build_rllib_config
+from gustrun.schema import TrialSpec
 
 #: MLflow 3's own default, spelled out: a sqlite store in the working directory.
 DEFAULT_TRACKING_URI = "sqlite:///mlflow.db"
@@ -194,7 +196,7 @@ class Tracker:
         self._log_params(run.info.run_id, flatten(params))
         return run.info.run_id
 
-    def trial_run(self, trial_id: str, spec: dict, *, reopen: bool = False) -> _TrialRun:
+    def trial_run(self, trial_id: str, spec: TrialSpec, *, reopen: bool = False) -> _TrialRun:
         """The run of trial ``trial_id``: found again (resume) or created with tags and params.
 
         ``reopen`` marks a found run RUNNING again (a trial that Tune starts again)."""
@@ -214,17 +216,15 @@ class Tracker:
             tags = {
                 "mlflow.parentRunId": self.parent_run_id,
                 "role": "trial", "grid_dir": self.grid_dir, "trial_id": trial_id,
-                "trial": spec["trial"], "method": spec["method"], "algorithm": spec["algorithm"],
-                "variant": spec["variant"] or "none", "wind_level": str(spec["wind_level"]),
-                "seed": str(spec["seed"]), "reward": spec["env"]["reward"],
+                "trial": spec.trial, "method": spec.method, "algorithm": spec.algorithm,
+                "variant": spec.variant or "none", "wind_level": str(spec.wind_level),
+                "seed": str(spec.seed), "reward": spec.env.reward,
                 "code_version": self.code_version,
                 "mlflow.source.git.commit": self.code_version.split("-")[0],
             }
-            run = self.client.create_run(self.experiment_id, run_name=_run_name(spec), tags=tags)
-            params = flatten(spec, "spec")
+            run = self.client.create_run(self.experiment_id, run_name=spec.run_name, tags=tags)
+            params = flatten(spec.to_dict(), "spec")
             try:
-                from gustrun.trainable import build_rllib_config
-
                 params.update(flatten(_plain(build_rllib_config(spec).to_dict()), "rllib"))
             except Exception as e:  # noqa: BLE001 - params are a record, not a gate
                 params["rllib.error"] = str(e)[:_PARAM_MAX_CHARS]
@@ -241,7 +241,7 @@ class Tracker:
             self.client.log_batch(run_id, params=items[i:i + _BATCH_PARAMS])
 
     # ------------------------------------------------------------- metrics --
-    def log_result(self, trial_id: str, spec: dict, result: dict) -> int:
+    def log_result(self, trial_id: str, spec: TrialSpec, result: dict) -> int:
         """Log one Tune result of a trial; returns how many metric values were written."""
         from mlflow.entities import Metric
 
@@ -256,7 +256,7 @@ class Tracker:
                 return
             metrics.append(Metric(key, v, now, at))
 
-        if spec.get("tracking", {}).get("log_per_episode", True):
+        if spec.tracking.log_per_episode:
             first = int(result.get("first_episode", 1))
             for key, values in (result.get("per_episode") or {}).items():
                 for i, v in enumerate(values):
@@ -271,7 +271,7 @@ class Tracker:
             tr.last_steps[m.key] = max(tr.last_steps.get(m.key, -1), m.step)
         return len(metrics)
 
-    def log_metrics(self, trial_id: str, spec: dict, values: dict[str, float], step: int) -> None:
+    def log_metrics(self, trial_id: str, spec: TrialSpec, values: dict[str, float], step: int) -> None:
         from mlflow.entities import Metric
 
         tr = self.trial_run(trial_id, spec)
@@ -280,11 +280,11 @@ class Tracker:
         if items:
             self.client.log_batch(tr.run_id, metrics=items)
 
-    def has_metric(self, trial_id: str, spec: dict, key: str) -> bool:
+    def has_metric(self, trial_id: str, spec: TrialSpec, key: str) -> bool:
         tr = self.trial_run(trial_id, spec)
         return key in self.client.get_run(tr.run_id).data.metrics
 
-    def log_artifacts(self, trial_id: str, spec: dict, local_path: str, artifact_path: str) -> None:
+    def log_artifacts(self, trial_id: str, spec: TrialSpec, local_path: str, artifact_path: str) -> None:
         tr = self.trial_run(trial_id, spec)
         if os.path.isdir(local_path):
             self.client.log_artifacts(tr.run_id, local_path, artifact_path)
@@ -306,16 +306,12 @@ class Tracker:
                 yaml.safe_dump(resolved, fh, sort_keys=False)
             self.client.log_artifact(self.parent_run_id, path)
 
-    def end_trial(self, trial_id: str, spec: dict, status: str) -> None:
+    def end_trial(self, trial_id: str, spec: TrialSpec, status: str) -> None:
         tr = self.trial_run(trial_id, spec)
         self.client.set_terminated(tr.run_id, status=status)
 
     def finish(self, status: str = "FINISHED") -> None:
         self.client.set_terminated(self.parent_run_id, status=status)
-
-
-def _run_name(spec: dict) -> str:
-    return f"{spec['method']} / wind {spec['wind_level']} / seed {spec['seed']}"
 
 
 def _plain(data):
@@ -343,21 +339,26 @@ def set_active_tracker(tracker: Optional[Tracker]) -> None:
     _ACTIVE = tracker
 
 
+def _spec(trial) -> TrialSpec:
+    """A Tune trial's spec, typed again (Tune holds it as plain data)."""
+    return TrialSpec.from_dict(trial.config["trial"])
+
+
 class TrackingCallback(tune.Callback):
     """Tune callback: each trial result -> one MLflow log_batch in the driver."""
 
     def on_trial_start(self, iteration, trials, trial, **info):
         if _ACTIVE is not None:
-            _ACTIVE.trial_run(trial.trial_id, trial.config["trial"], reopen=True)
+            _ACTIVE.trial_run(trial.trial_id, _spec(trial), reopen=True)
 
     def on_trial_result(self, iteration, trials, trial, result, **info):
         if _ACTIVE is not None:
-            _ACTIVE.log_result(trial.trial_id, trial.config["trial"], result)
+            _ACTIVE.log_result(trial.trial_id, _spec(trial), result)
 
     def on_trial_complete(self, iteration, trials, trial, **info):
         if _ACTIVE is not None:
-            _ACTIVE.end_trial(trial.trial_id, trial.config["trial"], "FINISHED")
+            _ACTIVE.end_trial(trial.trial_id, _spec(trial), "FINISHED")
 
     def on_trial_error(self, iteration, trials, trial, **info):
         if _ACTIVE is not None:
-            _ACTIVE.end_trial(trial.trial_id, trial.config["trial"], "FAILED")
+            _ACTIVE.end_trial(trial.trial_id, _spec(trial), "FAILED")

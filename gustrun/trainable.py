@@ -13,7 +13,6 @@ metric steps (= episodes, the paper's x-axis) continue where the checkpoint left
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -25,19 +24,12 @@ from ray import tune
 
 from algos import metrics as M
 from algos.async_sampling import POLICY_LAG_MAX, POLICY_LAG_MEAN
+from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN
 from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
-from gustwind.config import stored_env_settings
 from gustrun import metric_names as N
-from gustrun.schema import PER_TRIAL_RESOURCES, EnvRunnersSpec, ResourcesSpec, curriculum_level
-from algos.episode_metrics import (
-    EPISODE_FACTS,
-    FACT_LENGTH,
-    FACT_RETURN,
-    EpisodeMetricsCallback,
-)
+from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
+from gustrun.schema import STATE_FILE, BudgetSpec, TrialSpec, budget_of, curriculum_level
 
-#: Name under which gustwind's env is registered with Tune (env creator below).
-ENV_NAME = "gustwind-biped"
 #: The trial's 100-episode mean return (what the tables call return(100)).
 SCORE = "episode_return_mean_100"
 #: The score Tune keeps the best checkpoint by (paper 3.2: the best attempt is tested): SCORE,
@@ -54,10 +46,6 @@ STAGE_SCORE_OFFSET = 1e4
 #: First env seed of the checkpoint tests of ``checkpoint.select: test`` (the evaluation
 #: after training uses 10000 on: the checkpoint is not chosen on the episodes it is judged on).
 CHECKPOINT_TEST_SEED = 20_000
-#: Window of the smoothed return, episodes (paper Figures 6-11: the dark line).
-RETURN_WINDOW = 100
-#: File in every checkpoint with the trial's counters and spec (read by `gustwind evaluate`).
-STATE_FILE = "gustrun_trial.json"
 
 # The filtered metric set (step = episodes). Per-episode series: tracked name -> fact key.
 PER_EPISODE = {
@@ -76,79 +64,6 @@ ENV_FACTS = {
     M.EPISODE_WIND_FORCE_N: N.ENV_WIND_FORCE_N,
     M.EXPLORATION_SIGMA: N.EXPLORATION_SIGMA,
 }
-
-
-def make_env(env_config: dict):
-    """Tune env creator: the biped with the trial's env settings (wind level, reward, ...).
-    It runs in every env runner, on the thread that later runs the policy's forward pass,
-    so it also flushes subnormal floats there (algos.subnormals)."""
-    from algos.subnormals import flush_subnormals
-    from gustwind.env import GustyBipedEnv
-
-    flush_subnormals()
-
-    return GustyBipedEnv(**dict(env_config))
-
-
-def build_rllib_config(spec: dict):
-    """The trial's full AlgorithmConfig from its resolved spec (gustrun.schema.Trial.spec).
-    (Building it takes about 0.7 ms, so the driver's few builds per trial need no cache.)"""
-    from ray.tune.registry import register_env
-
-    from algos.registry import build_algorithm_config
-
-    register_env(ENV_NAME, make_env)
-    config = build_algorithm_config(spec["algorithm"], spec["algorithm_settings"])
-    env_config = {"wind_level": spec["wind_level"], "reward": spec["env"]["reward"],
-                  **stored_env_settings(spec)}
-    config.environment(ENV_NAME, env_config=env_config)
-    # A spec stored by an older gustwind (a trial being resumed) may lack newer fields: they
-    # take the schema's defaults, as they would in a file that leaves them out.
-    r = {**dataclasses.asdict(EnvRunnersSpec()), **spec["env_runners"]}
-    config.env_runners(
-        num_env_runners=int(r["num_env_runners"]),
-        num_envs_per_env_runner=int(r["num_envs_per_env_runner"]),
-        num_cpus_per_env_runner=r["num_cpus_per_env_runner"],
-    )
-    config.fault_tolerance(
-        restart_failed_env_runners=bool(r["restart_failed_env_runners"]),
-        max_num_env_runner_restarts=int(r["max_num_env_runner_restarts"]),
-        ignore_env_runner_failures=bool(r["ignore_env_runner_failures"]),
-    )
-    res = {key: spec["resources"].get(key, getattr(ResourcesSpec(), key)) for key in PER_TRIAL_RESOURCES}
-    config.resources(num_cpus_for_main_process=res["num_cpus_for_main_process"])
-    config.learners(
-        num_learners=int(res["num_learners"]),
-        num_cpus_per_learner=res["num_cpus_per_learner"],
-        num_gpus_per_learner=res["num_gpus_per_learner"],
-    )
-    config.debugging(seed=int(spec["seed"]))
-    reporting: dict[str, Any] = {"metrics_num_episodes_for_smoothing": RETURN_WINDOW}
-    if spec["budget"].get("iteration_env_steps"):
-        reporting["min_sample_timesteps_per_iteration"] = int(spec["budget"]["iteration_env_steps"])
-    config.reporting(**reporting)
-    existing = config.callbacks_class
-    existing = list(existing) if isinstance(existing, (list, tuple)) else [existing]
-    from ray.rllib.callbacks.callbacks import RLlibCallback
-
-    existing = [c for c in existing if c is not None and c is not RLlibCallback]
-    if EpisodeMetricsCallback not in existing:
-        existing.append(EpisodeMetricsCallback)
-    config.callbacks(callbacks_class=existing)
-    return config
-
-
-def _series(value) -> list:
-    """An item_series result as a list (RLlib gives nan for none; a bare item for one)."""
-    if value is None:
-        return []
-    if isinstance(value, (list, tuple)):
-        return [float(v) for v in value]
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return []
-    return [] if math.isnan(v) else [v]
 
 
 def _facts(value) -> list[dict]:
@@ -230,13 +145,14 @@ from algos.console import quiet_known_notices  # noqa: E402
 
 
 class GustTrial(tune.Trainable):
-    """A Tune trial: ``config = {"trial": <spec>}`` (see gustrun.schema.Trial.spec)."""
+    """A Tune trial: ``config = {"trial": TrialSpec.to_dict()}`` (gustrun.schema.TrialSpec;
+    typed again in setup)."""
 
     @classmethod
     def default_resource_request(cls, config):
         from ray.tune import PlacementGroupFactory
 
-        algo_config = build_rllib_config(config["trial"])
+        algo_config = build_rllib_config(TrialSpec.from_dict(config["trial"]))
         request = algo_config.algo_class.default_resource_request(algo_config)
         # Ray rejects all-zero bundles; an env runner given 0 CPUs (to share the trial's
         # core on a small machine) needs none and runs in the group without one.
@@ -247,7 +163,7 @@ class GustTrial(tune.Trainable):
 
     def setup(self, config):
         quiet_known_notices()
-        self.spec = config["trial"]
+        self.spec = TrialSpec.from_dict(config["trial"])
         self.algo = build_rllib_config(self.spec).build_algo()
         self.episodes = 0
         self.falls = 0
@@ -265,7 +181,7 @@ class GustTrial(tune.Trainable):
     def _follow_curriculum(self):
         """Set the env runners' training wind to the curriculum's level at this trial's env
         steps (counted across checkpoints); the level, or None without a curriculum."""
-        level = curriculum_level(self.spec["env"].get("wind_curriculum"), self.env_steps)
+        level = curriculum_level(self.spec.env.wind_curriculum, self.env_steps)
         if level is None or level == getattr(self, "_wind_level_now", None):
             return level
 
@@ -276,35 +192,30 @@ class GustTrial(tune.Trainable):
 
         self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
         self._wind_level_now = level
-        print(f"gustwind: {self.spec['trial']}: training wind now level {level} "
+        print(f"gustwind: {self.spec.trial}: training wind now level {level} "
               f"(from env step {self.env_steps})", flush=True)
         return level
 
-    def _budget(self) -> dict:
+    def _budget(self) -> BudgetSpec:
         """The budget: the experiment file's of this run (set by the driver, so that a
         --resume with a larger budget continues finished trials), else the trial's own."""
-        override = read_budget_override(self.spec["experiment"])
-        return override if override is not None else self.spec["budget"]
+        override = read_budget_override(self.spec.experiment)
+        return budget_of(override) if override is not None else self.spec.budget
 
     def _mean_100(self) -> float:
         return sum(self.returns) / len(self.returns) if self.returns else float("nan")
 
-    def _test_level(self) -> int:
-        """The wind a checkpoint test blows at: the trial's, or its curriculum's last."""
-        stages = self.spec["env"].get("wind_curriculum")
-        return int(stages[-1][1]) if stages else int(self.spec["wind_level"])
-
     def _checkpoint_test(self) -> dict:
         """Run ``checkpoint.test_episodes`` deterministic episodes of the current policy;
         sets ``test_score`` (their mean return) and returns their checkpoint_test/ metrics."""
-        from gustrun.evaluate import evaluate_policy, module_policy, trial_env_kwargs
+        from gustrun.evaluate import evaluate_policy, module_policy
 
         module = self.algo.get_module()
         was_training = module.training
         try:
-            summary = evaluate_policy(module_policy(module), trial_env_kwargs(self.spec),
-                                      wind_level=self._test_level(),
-                                      episodes=int(self.spec["checkpoint"].get("test_episodes", 3)),
+            summary = evaluate_policy(module_policy(module), self.spec.env.env_kwargs(),
+                                      wind_level=self.spec.test_level,
+                                      episodes=int(self.spec.checkpoint.test_episodes),
                                       seed=CHECKPOINT_TEST_SEED)
         finally:
             module.train(was_training)
@@ -316,9 +227,9 @@ class GustTrial(tune.Trainable):
         return; else return(100), or under a curriculum the mean of the current stage's last
         100 returns less STAGE_SCORE_OFFSET per stage still ahead (-inf before the stage has
         an episode)."""
-        if self.spec["checkpoint"].get("select", "return") == "test":
+        if self.spec.checkpoint.select == "test":
             return self.test_score
-        stages = self.spec["env"].get("wind_curriculum")
+        stages = self.spec.env.wind_curriculum
         if not stages or level is None:
             return self._mean_100()
         if not self.stage_returns:
@@ -327,10 +238,10 @@ class GustTrial(tune.Trainable):
         return (sum(self.stage_returns) / len(self.stage_returns)
                 - STAGE_SCORE_OFFSET * ahead)
 
-    def _budget_met(self, budget: dict) -> bool:
+    def _budget_met(self, budget: BudgetSpec) -> bool:
         return bool(
-            (budget.get("episodes") and self.episodes >= budget["episodes"])
-            or (budget.get("env_steps") and self.env_steps >= budget["env_steps"])
+            (budget.episodes and self.episodes >= budget.episodes)
+            or (budget.env_steps and self.env_steps >= budget.env_steps)
         )
 
     def step(self):
@@ -407,13 +318,12 @@ class GustTrial(tune.Trainable):
             tracked[N.TRAIN_WIND_LEVEL] = level
 
         done = self._budget_met(budget)
-        ck = self.spec["checkpoint"]
-        testing = ck.get("select", "return") == "test"
-        if testing and ck.get("every_iterations") and (
-                (self.iteration + 1) % int(ck["every_iterations"]) == 0 or done):
+        ck = self.spec.checkpoint
+        if ck.select == "test" and ck.every_iterations and (
+                (self.iteration + 1) % int(ck.every_iterations) == 0 or done):
             tracked.update(self._checkpoint_test())  # this iteration's periodic checkpoint's
         score = self._checkpoint_score(level)
-        improved = ck.get("best", True) and self.returns and score > self.best
+        improved = ck.best and self.returns and score > self.best
         if improved:
             self.best = score
         return {
@@ -439,7 +349,7 @@ class GustTrial(tune.Trainable):
             "stage_level": self.stage_level, "stage_returns": list(self.stage_returns),
             "test_score": self.test_score if math.isfinite(self.test_score) else None,
             "iteration": self.iteration,
-            "spec": self.spec, "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
+            "spec": self.spec.to_dict(), "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
         with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
             json.dump(state, f, indent=1)

@@ -15,10 +15,10 @@ import collections
 import numpy as np
 
 from gustwind import info_keys as K
-from gustwind.config import stored_env_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.urdf import JOINT_NAMES
 from gustrun.evaluate import find_checkpoint, load_policy, walks
+from gustrun.schema import TrialEnvSpec
 
 def main():
     ap = argparse.ArgumentParser()
@@ -29,8 +29,7 @@ def main():
     args = ap.parse_args()
     ckpt = find_checkpoint(args.checkpoint)
     policy, spec = load_policy(ckpt)
-    env_kwargs = stored_env_settings(spec)
-    env_kwargs["reward"] = spec.get("env", {}).get("reward", "reshaped")
+    env_kwargs = TrialEnvSpec.of_stored(spec).env_kwargs()
     env = GustyBipedEnv(wind_level=args.wind_level, **env_kwargs)
     print(f"checkpoint {ckpt}\nenv settings {env_kwargs}, wind level {args.wind_level}")
     rows = []

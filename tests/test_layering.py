@@ -88,3 +88,59 @@ def test_the_bare_package_installs_and_runs_the_env_in_a_fresh_venv(tmp_path):
     run = subprocess.run([py, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "ok (44,) []"
+
+
+def _module_imports(package: str) -> dict[str, set[str]]:
+    """Module -> the modules of ``package`` it imports, at any depth of its code (a lazy
+    import inside a function counts: it is a dependency all the same)."""
+    modules = {}
+    for path in (ROOT / package).rglob("*.py"):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        modules[".".join(parts)] = path
+    edges: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module] + [f"{node.module}.{alias.name}" for alias in node.names]
+            else:
+                continue
+            for target in targets:
+                while target and target not in modules:
+                    target = target.rpartition(".")[0]
+                if target and target != name:
+                    found.add(target)
+                    # Importing a.b.c imports the package a.b first, unless from inside it.
+                    parent = target.rpartition(".")[0]
+                    while parent in modules and not name.startswith(parent + "."):
+                        found.add(parent)
+                        parent = parent.rpartition(".")[0]
+        edges[name] = found - {name}
+    return edges
+
+
+def test_no_import_cycle_in_gustrun_or_algos():
+    """Two modules that import each other, even lazily, are one module in two files or a
+    missing third home (docs/style.md): the import graph has no cycle."""
+    for package in ("gustrun", "algos"):
+        edges = _module_imports(package)
+        state: dict[str, int] = {}
+        cycles = []
+
+        def visit(node, stack):
+            state[node] = 1
+            for nxt in sorted(edges.get(node, ())):
+                if state.get(nxt) == 1:
+                    cycles.append(stack[stack.index(nxt):] + [nxt])
+                elif nxt not in state:
+                    visit(nxt, stack + [nxt])
+            state[node] = 2
+
+        for start in sorted(edges):
+            if start not in state:
+                visit(start, [start])
+        assert cycles == [], " ; ".join(" -> ".join(c) for c in cycles)

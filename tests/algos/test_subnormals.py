@@ -26,7 +26,7 @@ def test_remote_learner_and_env_runner_flush_subnormals(ray_local, name):
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config
-    from gustrun.trainable import ENV_NAME, make_env
+    from gustrun.rllib_config import ENV_NAME, make_env
 
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(name, {"actor_hiddens": [8], "critic_hiddens": [8]})

@@ -5,7 +5,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from gw_exp_helpers import gustwind
-from gustrun.schema import ExperimentError, curriculum_level, load_experiment
+from gustrun.schema import ExperimentError, TrialSpec, curriculum_level, load_experiment
 from gustwind import info_keys as K
 from gustwind.env import GustyBipedEnv
 
@@ -54,8 +54,9 @@ def test_a_bad_curriculum_is_a_one_line_error(tmp_path, levels, stages, words):
 def test_the_trial_spec_carries_the_curriculum(tmp_path):
     (trial,) = _load(tmp_path).trials()
     spec = trial.spec()
-    assert spec["env"]["wind_curriculum"] == [[0, 3], [200, 5]]
-    assert spec["wind_level"] == 3
+    assert spec.env.wind_curriculum == [[0, 3], [200, 5]]
+    assert spec.wind_level == 3 and spec.test_level == 5
+    assert TrialSpec.from_dict(spec.to_dict()) == spec
 
 
 def test_the_env_takes_a_new_level_at_the_next_reset():
@@ -108,7 +109,12 @@ def _trial_at(stages, env_steps, all_returns, stage_returns):
     from gustrun.trainable import GustTrial
 
     trial = GustTrial.__new__(GustTrial)
-    trial.spec = {"env": {"wind_curriculum": stages}, "checkpoint": {}}
+    # A spec as stored: the fields the score reads, the rest at their defaults.
+    trial.spec = TrialSpec.from_dict({
+        "experiment": "c", "trial": "t", "method": "ddpg", "algorithm": "ddpg", "variant": "",
+        "wind_level": 3, "seed": 0, "env": {"wind_curriculum": stages},
+        "algorithm_settings": {}, "budget": {}, "env_runners": {}, "resources": {},
+        "checkpoint": {}, "evaluation": {}, "tracking": {}})
     trial.env_steps = env_steps
     trial.returns = deque(all_returns, maxlen=100)
     trial.stage_returns = deque(stage_returns, maxlen=100)

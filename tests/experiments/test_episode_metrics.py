@@ -3,11 +3,8 @@ import gymnasium as gym
 import numpy as np
 
 from algos import metrics as M
-from algos.episode_metrics import (
-    EPISODE_DISTANCES_M, EPISODE_FACTS, EPISODE_FELLS, EPISODE_LENGTHS, EPISODE_RETURNS,
-    FACT_LENGTH, FACT_RETURN, EpisodeMetricsCallback,
-)
-from gustrun.trainable import _facts, _series
+from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN, EpisodeMetricsCallback
+from gustrun.trainable import _facts
 
 EPISODE_STEPS = 7
 
@@ -38,25 +35,16 @@ def test_episodes_longer_than_a_fragment_are_counted_whole():
               .env_runners(num_env_runners=0, rollout_fragment_length=3)
               .callbacks(callbacks_class=[EpisodeMetricsCallback]))
     runner = SingleAgentEnvRunner(config=config)
-    returns, lengths, distances, fells, terms, facts = [], [], [], [], [], []
+    terms, facts = [], []
     for _ in range(10):  # 30 steps: 4 whole episodes, each cut into 3-step chunks
         runner.sample(num_timesteps=3, random_actions=True)
         m = runner.get_metrics()
-        returns += _series(m.get(EPISODE_RETURNS).peek() if m.get(EPISODE_RETURNS) else None)
-        lengths += _series(m.get(EPISODE_LENGTHS).peek() if m.get(EPISODE_LENGTHS) else None)
-        distances += _series(m.get(EPISODE_DISTANCES_M).peek() if m.get(EPISODE_DISTANCES_M) else None)
-        fells += _series(m.get(EPISODE_FELLS).peek() if m.get(EPISODE_FELLS) else None)
         facts += _facts(m.get(EPISODE_FACTS).peek() if m.get(EPISODE_FACTS) else None)
         key = M.EPISODE_REWARD_TERM_PREFIX + "step"
         if key in m and np.isfinite(m[key].peek()):
             terms.append(m[key].peek())
     runner.stop()
     expected_return = sum(range(1, EPISODE_STEPS + 1)) + 0.5 * EPISODE_STEPS
-    assert len(returns) == 4
-    assert returns == [expected_return] * 4
-    assert lengths == [EPISODE_STEPS] * 4
-    assert np.allclose(distances, 0.1 * EPISODE_STEPS)
-    assert fells == [1.0] * 4
     # per-term sums cover every step exactly once (no chunk's first info counted twice)
     assert np.allclose(terms, sum(range(1, EPISODE_STEPS + 1)))
     assert len(facts) == 4
@@ -73,9 +61,3 @@ def test_facts_reads_rllib_item_series_of_dicts():
     assert _facts({"a": 1}) == [{"a": 1}]  # RLlib unwraps a single item
     assert _facts(float("nan")) == [] and _facts(None) == []
 
-
-def test_series_reads_rllib_item_series_results():
-    assert _series([1.0, 2.0]) == [1.0, 2.0]
-    assert _series(float("nan")) == []
-    assert _series(None) == []
-    assert _series(3.0) == [3.0]

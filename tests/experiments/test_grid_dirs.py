@@ -1,6 +1,6 @@
 """--resume picks the newest restorable grid of the right kind: a --smoke run (the file's
 `smoke:` block) and a full run of one file are different grids, wherever they ran."""
-from gustrun.runner import latest_grid_dir
+from gustrun.grid_dirs import latest_grid_dir
 
 
 def _grid(root, name, restorable=True):
@@ -38,7 +38,7 @@ def _state(grid_dir, names, stamp="2026-12-16_09-49-27"):
 def test_resume_finds_the_grid_that_holds_the_selected_trials(tmp_path):
     """A grid run method by method (--only method=M, one directory each): --resume continues
     the directory of the selected method, not the newest one (which holds another method)."""
-    from gustrun.runner import RunError, grid_trial_names, resume_grid_dir, write_grid_trials
+    from gustrun.grid_dirs import RunError, grid_trial_names, resume_grid_dir, write_grid_trials
 
     d_names = [f"ddpg-D_wind3_seed{s}" for s in range(3)]
     b_names = [f"ddpg-B_wind3_seed{s}" for s in range(3)]
@@ -86,7 +86,7 @@ def test_resume_can_change_how_many_trials_run_at_once(tmp_path):
     applies to a resumed grid (read back through Tune's own restore)."""
     from ray.tune.search.basic_variant import BasicVariantGenerator
 
-    from gustrun.runner import set_resume_concurrency
+    from gustrun.grid_dirs import set_resume_concurrency
 
     BasicVariantGenerator(max_concurrent=1).save_to_dir(str(tmp_path), "2026-12-16_12-46-08")
     assert set_resume_concurrency(str(tmp_path), 2) == 1

@@ -1,4 +1,5 @@
 """Experiment files: malformed ones are rejected naming file and field; grids expand right."""
+import dataclasses
 import pathlib
 import re
 import subprocess
@@ -47,13 +48,15 @@ def test_variants_are_reward_plus_ddpg_switches(tmp_path):
         assert m.settings["actor_hiddens"] == [8, 8]
     assert by_label["sac"].reward == "standard"
     spec = next(t for t in exp.trials() if t.name == "ddpg-D_wind4_seed1").spec()
-    assert spec["wind_level"] == 4 and spec["seed"] == 1 and spec["variant"] == "D"
-    assert spec["env"]["reward"] == "reshaped"
+    assert spec.wind_level == 4 and spec.seed == 1 and spec.variant == "D"
+    assert spec.env.reward == "reshaped"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.seed = 2  # typed and frozen from the schema to the trainable
 
 
 def test_scaling_and_fault_tolerance_settings_reach_the_rllib_config(tmp_path):
     """Runners, learners, GPUs and runner restarts come from the YAML, per algorithm too."""
-    from gustrun.trainable import build_rllib_config
+    from gustrun.rllib_config import build_rllib_config
 
     text = GOOD.replace("{name: sac, reward: standard}",
                         "{name: sac, reward: standard, resources: {num_gpus_per_learner: 0.5}}")
@@ -198,12 +201,21 @@ def test_docs_list_every_field_of_the_file_format():
 
 def test_a_spec_stored_before_newer_fields_existed_still_builds(tmp_path):
     """--resume reads the trial spec Tune stored; fields added since then take their defaults."""
-    from gustrun.trainable import build_rllib_config
+    from gustrun.rllib_config import build_rllib_config
 
-    spec = load_experiment(write(tmp_path, GOOD)).trials()[0].spec()
+    from gustrun.schema import TrialSpec
+
+    stored = load_experiment(write(tmp_path, GOOD)).trials()[0].spec().to_dict()
     for key in ("restart_failed_env_runners", "max_num_env_runner_restarts", "ignore_env_runner_failures"):
-        del spec["env_runners"][key]
-    spec["resources"] = {"num_cpus_for_main_process": 0.5}
+        del stored["env_runners"][key]
+    stored["resources"] = {"num_cpus_for_main_process": 0.5}
+    for key in ("select", "test_episodes"):
+        del stored["checkpoint"][key]
+    del stored["env"]["wind_curriculum"]
+    stored["a_field_since_removed"] = 1
+    spec = TrialSpec.from_dict(stored)
+    assert spec.checkpoint.select == "return" and spec.checkpoint.test_episodes == 3
+    assert spec.env.wind_curriculum is None
     config = build_rllib_config(spec)
     assert config.restart_failed_env_runners is True and config.num_learners == 0
     assert config.num_cpus_for_main_process == 0.5
@@ -293,9 +305,13 @@ def test_trials_record_their_profile_and_old_specs_read_as_geared(tmp_path):
 
     path = tmp_path / "exp.yaml"
     path.write_text(GOOD)
+    from gustrun.schema import TrialEnvSpec
+
     spec = load_experiment(str(path)).trials()[0].spec()
-    assert spec["env"]["settings"]["profile"] == make_config().profile == "mathworks"
-    assert stored_env_settings(spec)["profile"] == "mathworks"
+    assert spec.env.settings["profile"] == make_config().profile == "mathworks"
+    assert stored_env_settings(spec.to_dict())["profile"] == "mathworks"
+    assert TrialEnvSpec.of_stored({"env": {"settings": {"max_torque_nm": 3.0}}}).env_kwargs() == {
+        "max_torque_nm": 3.0, "profile": "geared", "reward": "reshaped"}
     # A spec (or exported policy) written before the profile was recorded was geared's.
     old = {"env": {"reward": "reshaped", "settings": {"max_torque_nm": 3.0}}}
     assert LEGACY_PROFILE == "geared"

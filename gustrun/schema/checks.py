@@ -1,0 +1,189 @@
+"""The experiment schema's semantic checks: the rules that join several fields (the
+converter, gustrun.schema.convert, checks each field's type), and the env's and the
+algorithms' own validation run on the file's settings before anything starts."""
+from __future__ import annotations
+
+from gustrun.schema.convert import build
+from gustrun.schema.spec import (DDPG_VARIANTS, PER_TRIAL_RESOURCES, VARIANT_ALGORITHMS,
+                                 EnvRunnersSpec, Experiment, ExperimentError)
+
+
+def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
+    stages = exp.env.wind_curriculum
+    where = "env.wind_curriculum"
+    example = "e.g. [[0, 3], [50000, 4], [100000, 6]]"
+    if not stages:
+        err(where, f"give at least one [env_steps, level] stage, {example}, or leave it out")
+        return
+    last = -1
+    for i, stage in enumerate(stages):
+        if (not isinstance(stage, (list, tuple)) or len(stage) != 2
+                or not all(isinstance(v, int) and not isinstance(v, bool) for v in stage)):
+            err(f"{where}[{i}]", f"expected [env_steps, level] (two integers), got {stage!r}")
+            return
+        steps, level = stage
+        try:
+            check_wind_level(level, "the level")
+        except ValueError as e:
+            err(f"{where}[{i}]", str(e))
+        if steps <= last:
+            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
+        last = steps
+    if stages[0][0] != 0:
+        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+    if list(exp.env.wind_levels) != [stages[0][1]]:
+        err("env.wind_levels", f"with a wind_curriculum, the one level it starts at: "
+                               f"[{stages[0][1]}], got {exp.env.wind_levels}")
+
+
+def check_semantics(exp: Experiment, err) -> None:
+    """Report to ``err`` every rule of the file that joins fields (the types are the
+    converter's): the grid is not empty, levels and seeds are valid, budgets, resources and
+    checkpoint selection make sense."""
+    from gustwind.config import check_wind_level  # pure dataclasses, no PyBullet
+
+    if not exp.name.replace("-", "").replace("_", "").replace(".", "").isalnum():
+        err("name", f"use letters, digits, '-', '_' or '.', got {exp.name!r}")
+    if not exp.env.wind_levels:
+        err("env.wind_levels", "empty grid: give at least one Beaufort level, e.g. [3]")
+    for i, level in enumerate(exp.env.wind_levels):
+        try:
+            check_wind_level(level, "the level")
+        except ValueError as e:
+            err(f"env.wind_levels[{i}]", str(e))
+    if len(set(exp.env.wind_levels)) != len(exp.env.wind_levels):
+        err("env.wind_levels", f"duplicate levels in {exp.env.wind_levels}")
+    if exp.env.wind_curriculum is not None:
+        _check_curriculum(exp, err, check_wind_level)
+    if not exp.algorithms:
+        err("algorithms", "empty grid: give at least one algorithm, e.g. [{name: ddpg}]")
+    if not exp.seeds:
+        err("seeds", "empty grid: give at least one seed, e.g. [0]")
+    if len(set(exp.seeds)) != len(exp.seeds):
+        err("seeds", f"duplicate seeds in {exp.seeds}")
+    for i, s in enumerate(exp.seeds):
+        if s < 0:
+            err(f"seeds[{i}]", f"seeds must be >= 0, got {s}")
+    for i, algo in enumerate(exp.algorithms):
+        where = f"algorithms[{i}]"
+        if algo.env_runners is not None:
+            build(EnvRunnersSpec, algo.env_runners, f"{where}.env_runners", err)
+        if algo.resources is not None:
+            for key, value in algo.resources.items():
+                if key not in PER_TRIAL_RESOURCES:
+                    err(f"{where}.resources.{key}",
+                        f"unknown field; allowed here: {', '.join(PER_TRIAL_RESOURCES)}")
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+                    err(f"{where}.resources.{key}", f"expected a number >= 0, got {value!r}")
+        if algo.variants is not None:
+            if algo.name not in VARIANT_ALGORITHMS:
+                err(f"{where}.variants", f"only {list(VARIANT_ALGORITHMS)} have variants; remove it "
+                                         f"for {algo.name!r}")
+            if not algo.variants:
+                err(f"{where}.variants", "empty grid: list variants (A, B, C, D) or remove the field")
+            for j, v in enumerate(algo.variants):
+                if v not in DDPG_VARIANTS:
+                    err(f"{where}.variants[{j}]", f"unknown variant {v!r}; choose from {sorted(DDPG_VARIANTS)}")
+            clash = sorted(set(algo.settings) & {"adaptive_exploration", "her"})
+            if clash:
+                err(f"{where}.settings.{clash[0]}", "set by the variants; remove it or drop `variants`")
+            if algo.reward is not None:
+                err(f"{where}.reward", "set by the variants (A, C standard; B, D reshaped); remove it")
+    labels = [m.label for m in exp.methods()]
+    dup = sorted({lb for lb in labels if labels.count(lb) > 1})
+    if dup:
+        err("algorithms", f"two methods are both called {dup[0]!r}; give one a `label`")
+    b = exp.budget
+    if (b.episodes is None) == (b.env_steps is None):
+        err("budget", "give exactly one of episodes, env_steps (e.g. budget: {episodes: 5000})")
+    for name in ("episodes", "env_steps"):
+        v = getattr(b, name)
+        if v is not None and v < 1:
+            err(f"budget.{name}", f"must be >= 1, got {v}")
+    for m in exp.methods():
+        r = m.env_runners
+        pre = f"{m.where}.env_runners" if exp.algorithms[int(m.where[11:-1])].env_runners else "env_runners"
+        if r.num_env_runners < 0:
+            err(f"{pre}.num_env_runners", f"must be >= 0, got {r.num_env_runners}")
+        if r.num_envs_per_env_runner < 1:
+            err(f"{pre}.num_envs_per_env_runner", f"must be >= 1, got {r.num_envs_per_env_runner}")
+        if r.num_cpus_per_env_runner < 0:
+            err(f"{pre}.num_cpus_per_env_runner", f"must be >= 0, got {r.num_cpus_per_env_runner}")
+        if r.max_num_env_runner_restarts < 0:
+            err(f"{pre}.max_num_env_runner_restarts", f"must be >= 0, got {r.max_num_env_runner_restarts}")
+        pre = f"{m.where}.resources" if exp.algorithms[int(m.where[11:-1])].resources else "resources"
+        if m.resources.num_learners < 0:
+            err(f"{pre}.num_learners", f"must be >= 0, got {m.resources.num_learners}")
+        for key in ("num_cpus_per_learner", "num_gpus_per_learner"):
+            if getattr(m.resources, key) < 0:
+                err(f"{pre}.{key}", f"must be >= 0, got {getattr(m.resources, key)}")
+    if b.iteration_env_steps is not None and b.iteration_env_steps < 1:
+        err("budget.iteration_env_steps", f"must be >= 1 or null, got {b.iteration_env_steps}")
+    res = exp.resources
+    if res.num_cpus_for_main_process < 0:
+        err("resources.num_cpus_for_main_process", f"must be >= 0, got {res.num_cpus_for_main_process}")
+    if res.max_concurrent_trials is not None and res.max_concurrent_trials < 1:
+        err("resources.max_concurrent_trials", f"must be >= 1 or null, got {res.max_concurrent_trials}")
+    if res.local_num_cpus is not None and res.local_num_cpus < 1:
+        err("resources.local_num_cpus", f"must be >= 1 or null, got {res.local_num_cpus}")
+    if exp.checkpoint.every_iterations < 0:
+        err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
+    if exp.checkpoint.select not in ("return", "test"):
+        err("checkpoint.select", f"expected 'return' or 'test', got {exp.checkpoint.select!r}")
+    if exp.checkpoint.select == "test":
+        if exp.checkpoint.test_episodes < 1:
+            err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "
+                                            f"{exp.checkpoint.test_episodes}")
+        if exp.checkpoint.every_iterations < 1:
+            err("checkpoint.select", "'test' runs at the periodic checkpoints: set "
+                                     "checkpoint.every_iterations >= 1")
+    if exp.evaluation.episodes < 0:
+        err("evaluation.episodes", f"must be >= 0, got {exp.evaluation.episodes}")
+    if exp.evaluation.wind_levels is not None:
+        levels = exp.evaluation.wind_levels
+        if not isinstance(levels, list) or not levels:
+            err("evaluation.wind_levels", f"expected a non-empty list of Beaufort levels, e.g. "
+                                          f"[3, 4, 5, 6], got {levels!r}")
+        for i, level in enumerate(levels):
+            try:
+                check_wind_level(level, "the level")
+            except ValueError as e:
+                err(f"evaluation.wind_levels[{i}]", str(e))
+        if len(set(map(str, levels))) != len(levels):
+            err("evaluation.wind_levels", f"duplicate levels in {levels}")
+
+
+def check_component_settings(exp: Experiment, err=None) -> None:
+    """Validate env settings and every method's algorithm settings by building their configs."""
+    if err is None:
+        def err(where, message):
+            raise ExperimentError(f"{exp.path}: {where}: {message}")
+    from gustwind.config import make_config as make_env_config
+
+    for key in ("wind_level", "reward"):
+        if key in exp.env.settings:
+            err(f"env.settings.{key}", f"set it with env.{'wind_levels' if key == 'wind_level' else key}")
+    try:
+        make_env_config(wind_level=exp.env.wind_levels[0], reward=exp.env.reward, **exp.env.settings)
+    except (ValueError, TypeError) as e:
+        err("env.settings", str(e))
+    from algos.registry import build_algorithm_config
+    from algos.settings import SettingsError
+
+    seen = set()
+    for m in exp.methods():
+        key = (m.algorithm, repr(sorted(m.settings.items())), m.env_runners.num_env_runners)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            # validate(): the same checks train runs, before anything starts (with the
+            # method's env-runner count, which async_sampling needs).
+            build_algorithm_config(m.algorithm, m.settings).env_runners(
+                num_env_runners=m.env_runners.num_env_runners).validate()
+        except SettingsError as e:
+            for name, message in e.errors:
+                err(f"{m.where}.settings.{name}", message)
+        except (ValueError, TypeError) as e:  # RLlib's own checks
+            for msg in str(e).splitlines():
+                err(f"{m.where}.settings", msg)

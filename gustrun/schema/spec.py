@@ -1,0 +1,403 @@
+"""The experiment file's fields and a trial's resolved settings, as frozen dataclasses.
+
+One home per setting: every field of an experiment file is a dataclass field below, with its
+type, default and a one-line doc (docs/experiments.md is the reference built from them).
+:class:`Experiment` is a whole file; its grid expands into :class:`Trial` cells, whose
+:class:`TrialSpec` is what a trial runs with, typed all the way from the schema to the
+trainable and serialised only where Tune, MLflow and checkpoints need plain data.
+"""
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Literal, Mapping, Optional
+
+from algos.registry import ALGORITHM_MODULES
+from gustwind.config import REWARD_NAMES, EnvConfig, stored_env_settings  # pure, no PyBullet
+
+#: The algorithms an experiment may name (algos.registry's).
+ALGORITHM_NAMES = tuple(ALGORITHM_MODULES)
+#: The env's rewards (gustwind.config's).
+RewardName = Literal[REWARD_NAMES]
+
+#: The paper's DDPG variants (section 3.2) as switches: the env's reward and two DDPG
+#: settings. A = standard DDPG, B = + reward reshaping, C = + adaptive exploration + HER,
+#: D = all three (the proposed method).
+DDPG_VARIANTS: dict[str, dict[str, Any]] = {
+    "A": {"reward": "standard", "adaptive_exploration": False, "her": False},
+    "B": {"reward": "reshaped", "adaptive_exploration": False, "her": False},
+    "C": {"reward": "standard", "adaptive_exploration": True, "her": True},
+    "D": {"reward": "reshaped", "adaptive_exploration": True, "her": True},
+}
+#: Algorithms that take `variants` (the variant table above is DDPG's).
+VARIANT_ALGORITHMS = ("ddpg",)
+
+
+class ExperimentError(ValueError):
+    """An experiment file is malformed; the message names the file, the field and the fix."""
+
+
+# --------------------------------------------------------------------------- groups --
+@dataclass(frozen=True)
+class EnvSpec:
+    """The environment: which wind levels (a grid axis), which reward, env settings."""
+
+    wind_levels: list[int] = field(default_factory=lambda: [3])
+    """Beaufort wind levels to train at, 0..12 (paper: 3, 4, 5, 6); one trial per level."""
+    reward: RewardName = "reshaped"
+    """The env's reward (paper 2.5); a DDPG variant or an algorithm's `reward` overrides it."""
+    settings: dict[str, Any] = field(default_factory=dict)
+    """Overrides of gustwind.config fields by name (e.g. max_torque_nm: 0.45), SI units."""
+    wind_curriculum: Optional[list] = None
+    """Training wind that grows: [[env_steps, level], ...], e.g. [[0, 3], [50000, 4],
+    [100000, 6]]; from a trial's env step N on, its new training episodes blow at the level
+    of the last stage at or before N. Starts at 0 with env.wind_levels' one level. The best
+    checkpoint (the one tested after training) is ranked within the last stage reached."""
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    """One entry of the method axis: an algorithm, optionally its variants, its settings."""
+
+    name: Literal[ALGORITHM_NAMES] = "ddpg"
+    """Algorithm (algos.registry: a new algorithm is one line there)."""
+    variants: Optional[list[str]] = None
+    """DDPG only: paper variants A-D (each one method of the grid); null = settings as given."""
+    label: Optional[str] = None
+    """Method name in runs and the report (default: name, or name-variant, e.g. ddpg-D)."""
+    reward: Optional[RewardName] = None
+    """Env reward for this algorithm (default: env.reward; a variant sets its own)."""
+    settings: dict[str, Any] = field(default_factory=dict)
+    """The algorithm's make_config settings (algos/<name>/ documents them)."""
+    env_runners: Optional[dict[str, Any]] = None
+    """Overrides of the top-level env_runners group for this algorithm (e.g. A3C needs >= 1)."""
+    resources: Optional[dict[str, Any]] = None
+    """Overrides of the per-trial resources fields (num_cpus_for_main_process and the
+    learner fields) for this algorithm."""
+
+
+@dataclass(frozen=True)
+class BudgetSpec:
+    """How long each trial trains: give exactly one of episodes and env_steps."""
+
+    episodes: Optional[int] = None
+    """Stop after this many completed training episodes (paper: 5000)."""
+    env_steps: Optional[int] = None
+    """Stop after this many sampled env steps (0.025 s each)."""
+    iteration_env_steps: Optional[int] = None
+    """Env steps per training iteration (RLlib min_sample_timesteps_per_iteration): how often
+    results are tracked, checkpoints taken and the budget checked; null = the algorithm's."""
+
+
+@dataclass(frozen=True)
+class EnvRunnersSpec:
+    """RLlib env runners per trial (AlgorithmConfig.env_runners)."""
+
+    num_env_runners: int = 0
+    """Remote sampling actors per trial; 0 samples in the trial's main process (A3C needs >= 1)."""
+    num_envs_per_env_runner: int = 1
+    """Vectorised env copies per runner."""
+    num_cpus_per_env_runner: float = 1.0
+    """CPUs reserved per remote env runner."""
+    restart_failed_env_runners: bool = True
+    """Restart a remote env runner whose process died and keep training (fault tolerance)."""
+    max_num_env_runner_restarts: int = 1000
+    """Most restarts of any one env runner before the trial fails."""
+    ignore_env_runner_failures: bool = False
+    """Train on with the surviving env runners instead of restarting the failed one."""
+
+
+@dataclass(frozen=True)
+class TrialResourcesSpec:
+    """Ray resources of each trial (an algorithm entry may override them)."""
+
+    num_cpus_for_main_process: float = 1.0
+    """CPUs reserved for each trial's main process (which also runs the learner when
+    num_learners is 0)."""
+    num_learners: int = 0
+    """Remote learner actors per trial (RLlib config.learners); 0 = learn in the main process."""
+    num_cpus_per_learner: float = 1.0
+    """CPUs reserved per remote learner (ignored when num_learners is 0)."""
+    num_gpus_per_learner: float = 0.0
+    """GPUs per learner; > 0 puts the networks' updates on a GPU node (with num_learners 0, on
+    the main process's node)."""
+
+
+#: The per-trial resources fields (those an algorithm entry may override).
+PER_TRIAL_RESOURCES = tuple(f.name for f in dataclasses.fields(TrialResourcesSpec))
+
+
+@dataclass(frozen=True)
+class ResourcesSpec(TrialResourcesSpec):
+    """Ray resources per trial (above) and for the whole experiment."""
+
+    max_concurrent_trials: Optional[int] = None
+    """Most trials running at once; null = as many as the cluster fits."""
+    local_num_cpus: Optional[int] = None
+    """CPUs of the fresh local Ray started by --local (null = all of this machine's)."""
+
+
+@dataclass(frozen=True)
+class CheckpointSpec:
+    """Trial checkpoints (Tune): periodic ones for --resume, the best one for testing."""
+
+    every_iterations: int = 10
+    """Checkpoint every this many training iterations (what --resume restarts from); 0 = off."""
+    best: bool = True
+    """Also checkpoint whenever the 100-episode mean return reaches a new best (paper 3.2:
+    the best attempt is the one tested); the best and the latest are kept."""
+    select: str = "return"
+    """What "best" means: "return", the 100-episode mean training return (the paper's; with
+    exploration noise and falls); "test", the mean return of test_episodes deterministic
+    episodes run at every periodic checkpoint (at the trial's wind level, a curriculum's
+    last; seeds 20000 on, apart from the evaluation's), logged as checkpoint_test/*."""
+    test_episodes: int = 3
+    """Deterministic episodes per periodic checkpoint with select: test (at most 400 env
+    steps each, without gradient updates)."""
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """The paper's test of each trial's best checkpoint after training (section 3.2, Fig. 12)."""
+
+    episodes: int = 10
+    """Deterministic-policy episodes of 10 s at the trial's wind level; 0 = no evaluation."""
+    seed: int = 10_000
+    """Seed of the first evaluation episode (episode i uses seed + i)."""
+    video: bool = True
+    """Record one evaluation episode as an mp4 artifact."""
+    wind_levels: Optional[list[int]] = None
+    """Also test the best checkpoint at these Beaufort levels (Figure 12 from a grid trained at
+    one level); metrics ``eval/level<L>/...`` beside ``eval/...`` at the trial's own level."""
+
+
+@dataclass(frozen=True)
+class TrackingSpec:
+    """What goes to MLflow (the URI itself comes from --tracking-uri / MLFLOW_TRACKING_URI)."""
+
+    experiment_name: Optional[str] = None
+    """MLflow experiment name (default: the experiment's `name`)."""
+    log_per_episode: bool = True
+    """Log each episode's return, length and distance at step = episode (raw curves)."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A whole experiment file, validated; `trials()` expands its grid."""
+
+    name: str = ""
+    """Experiment name: MLflow experiment and Tune directory (default: the file's stem)."""
+    description: str = ""
+    """Free text, logged as the parent run's description."""
+    env: EnvSpec = field(default_factory=EnvSpec)
+    algorithms: list[AlgorithmSpec] = field(default_factory=list)
+    """The methods to train (grid axis); at least one."""
+    seeds: list[int] = field(default_factory=lambda: [0])
+    """Seeds (grid axis); each seeds RLlib, the env runners and the envs."""
+    budget: BudgetSpec = field(default_factory=BudgetSpec)
+    env_runners: EnvRunnersSpec = field(default_factory=EnvRunnersSpec)
+    resources: ResourcesSpec = field(default_factory=ResourcesSpec)
+    checkpoint: CheckpointSpec = field(default_factory=CheckpointSpec)
+    evaluation: EvaluationSpec = field(default_factory=EvaluationSpec)
+    tracking: TrackingSpec = field(default_factory=TrackingSpec)
+    smoke: Optional[dict[str, Any]] = None
+    """Overrides (any of the fields above, deep-merged) applied with --smoke: the same grid
+    shape on a budget a laptop runs in minutes."""
+    path: str = ""
+    """The file it came from (set by load_experiment)."""
+
+    @property
+    def experiment_name(self) -> str:
+        return self.tracking.experiment_name or self.name
+
+    def methods(self) -> list["Method"]:
+        """The method axis: each algorithm entry, once per DDPG variant it lists."""
+        out = []
+        for i, algo in enumerate(self.algorithms):
+            for variant in algo.variants or [None]:
+                settings = dict(algo.settings)
+                reward = algo.reward or self.env.reward
+                if variant is not None:
+                    switches = dict(DDPG_VARIANTS[variant])
+                    reward = switches.pop("reward")
+                    settings.update(switches)
+                label = algo.label or (f"{algo.name}-{variant}" if variant else algo.name)
+                if algo.label and variant:
+                    label = f"{algo.label}-{variant}"
+                runners = dataclasses.replace(self.env_runners, **(algo.env_runners or {}))
+                resources = TrialResourcesSpec(**{
+                    key: (algo.resources or {}).get(key, getattr(self.resources, key))
+                    for key in PER_TRIAL_RESOURCES})
+                out.append(Method(label, algo.name, variant, reward, settings, runners,
+                                  resources, f"algorithms[{i}]"))
+        return out
+
+    def trials(self) -> list["Trial"]:
+        """The grid: methods x wind levels x seeds, in that nesting order."""
+        return [
+            Trial(self, m, level, seed)
+            for m in self.methods() for level in self.env.wind_levels for seed in self.seeds
+        ]
+
+
+@dataclass(frozen=True)
+class Method:
+    """One trained method of the grid (an algorithm, maybe a DDPG variant)."""
+
+    label: str
+    algorithm: str
+    variant: Optional[str]
+    reward: str
+    settings: dict
+    env_runners: EnvRunnersSpec
+    resources: TrialResourcesSpec  # with this algorithm's overrides
+    where: str  # the YAML field it came from, for errors
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One cell of the grid: a method at one wind level with one seed."""
+
+    experiment: Experiment
+    method: Method
+    wind_level: int
+    seed: int
+
+    @property
+    def name(self) -> str:
+        """Filesystem- and Tune-safe name, e.g. ``ddpg-D_wind3_seed0``."""
+        return f"{self.method.label}_wind{self.wind_level}_seed{self.seed}"
+
+    def spec(self) -> "TrialSpec":
+        """The trial's full resolved settings, typed (a dict only at the Tune and MLflow
+        boundary: TrialSpec.to_dict)."""
+        e = self.experiment
+        stages = e.env.wind_curriculum
+        return TrialSpec(
+            experiment=e.name, trial=self.name, method=self.method.label,
+            algorithm=self.method.algorithm, variant=self.method.variant or "",
+            wind_level=self.wind_level, seed=self.seed,
+            # The profile is always recorded, so the run still means the same robot if the
+            # default changes (gustwind.config.stored_env_settings).
+            env=TrialEnvSpec(reward=self.method.reward,
+                             settings={"profile": EnvConfig.profile, **e.env.settings},
+                             wind_curriculum=[list(s) for s in stages] if stages else None),
+            algorithm_settings=dict(self.method.settings),
+            budget=e.budget, env_runners=self.method.env_runners,
+            resources=self.method.resources, checkpoint=e.checkpoint,
+            evaluation=e.evaluation, tracking=e.tracking)
+
+
+# ------------------------------------------------------------------- trial spec --
+#: File in every checkpoint with the trial's counters and its spec (TrialSpec.to_dict()),
+#: read by `gustwind evaluate` and `gustwind export`.
+STATE_FILE = "gustrun_trial.json"
+
+
+@dataclass(frozen=True)
+class TrialEnvSpec:
+    """A trial's env: its reward, its env settings (the profile always named), its wind."""
+
+    reward: RewardName = EnvSpec.reward
+    settings: dict = field(default_factory=dict)
+    """gustwind.config fields by name, ``profile`` among them."""
+    wind_curriculum: Optional[list] = None
+    """[[env_steps, level], ...] (EnvSpec.wind_curriculum), or None."""
+
+    @classmethod
+    def of_stored(cls, record: Mapping) -> "TrialEnvSpec":
+        """The env of a stored run: a trial spec's (TrialSpec.to_dict) or an exported
+        policy's metadata, both ``{"env": {...}}``. One stored before the profile was
+        recorded was made on gustwind.config.LEGACY_PROFILE (stored_env_settings)."""
+        env = _from_stored(cls, record.get("env") or {})
+        return dataclasses.replace(env, settings=stored_env_settings(record))
+
+    def env_kwargs(self, reward: Optional[str] = None) -> dict:
+        """GustyBipedEnv keyword arguments of this env (or with ``reward``), without the
+        wind level."""
+        return {**self.settings, "reward": reward or self.reward}
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial's resolved settings, from the schema to the trainable (frozen); a dict only
+    where Tune (param_space), MLflow (params) and the checkpoint state file need one."""
+
+    experiment: str
+    """The experiment's name."""
+    trial: str
+    """The trial's name, e.g. ``ddpg-D_wind3_seed0``."""
+    method: str
+    """The method's label, e.g. ``ddpg-D``."""
+    algorithm: str
+    """algos.registry name."""
+    variant: str
+    """DDPG variant A-D, or "" for none."""
+    wind_level: int
+    """Training wind (a curriculum's first level)."""
+    seed: int
+    env: TrialEnvSpec
+    algorithm_settings: dict
+    """The algorithm's settings (its make_config's, typed and checked by its Settings class)."""
+    budget: BudgetSpec
+    env_runners: EnvRunnersSpec
+    resources: TrialResourcesSpec
+    checkpoint: CheckpointSpec
+    evaluation: EvaluationSpec
+    tracking: TrackingSpec
+
+    @property
+    def run_name(self) -> str:
+        """MLflow run name a person can read: ``ddpg-D / wind 3 / seed 0``."""
+        return f"{self.method} / wind {self.wind_level} / seed {self.seed}"
+
+    @property
+    def test_level(self) -> int:
+        """The wind a trained policy is tested at: the trial's, or its curriculum's last."""
+        stages = self.env.wind_curriculum
+        return int(stages[-1][1]) if stages else int(self.wind_level)
+
+    def to_dict(self) -> dict:
+        """Plain data (JSON), for Tune, MLflow and the checkpoint state file."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "TrialSpec":
+        """The spec from :meth:`to_dict`'s data, also as an older gustwind stored it (Tune's
+        experiment state of a grid being resumed, a checkpoint's state file): fields it
+        lacks take their defaults here, keys it no longer has are ignored."""
+        spec = _from_stored(cls, data)
+        return dataclasses.replace(spec, env=TrialEnvSpec.of_stored(data))
+
+
+def _from_stored(cls, data: Mapping):
+    """An instance of dataclass ``cls`` from stored plain data: nested dataclasses built,
+    fields the data lacks take their defaults, unknown keys ignored (no checks: the data
+    was checked when it was written)."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            value = data[f.name]
+            if dataclasses.is_dataclass(hints[f.name]) and isinstance(value, Mapping):
+                value = _from_stored(hints[f.name], value)
+            kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+def budget_of(data: Mapping) -> BudgetSpec:
+    """A budget stored as plain data (the one the driver publishes for a run)."""
+    return _from_stored(BudgetSpec, data)
+
+
+def curriculum_level(stages, env_steps: int):
+    """The curriculum's level at ``env_steps`` (None without a curriculum)."""
+    if not stages:
+        return None
+    level = stages[0][1]
+    for steps, stage_level in stages:
+        if env_steps >= steps:
+            level = stage_level
+    return int(level)
+
