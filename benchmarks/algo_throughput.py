@@ -23,6 +23,7 @@ import argparse
 import json
 import platform
 import time
+from gustwind.config import add_wind_level_option
 
 
 def _env(name: str, wind_level: int):
@@ -118,7 +119,7 @@ def measure(algo: str, env: str, env_config: dict, steps: int, warmup: int, seed
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--env", choices=["biped", "pendulum"], default="biped")
-    p.add_argument("--wind-level", type=int, default=3, help="biped only")
+    add_wind_level_option(p, help="biped only: Beaufort level")
     p.add_argument("--steps", type=int, default=1000, help="timed env steps per algorithm")
     p.add_argument("--warmup", type=int, default=1000, help="DDPG/SAC learning-starts steps")
     p.add_argument("--algos", default="ddpg,sac,sac-rllib,a3c")

@@ -33,6 +33,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from sampling_scaling import cores_available  # noqa: E402
+from gustwind.config import add_wind_level_option  # noqa: E402
 
 #: The walking recipe (experiments/compare_walking.yaml's DDPG settings).
 RECIPE = dict(
@@ -45,7 +46,7 @@ RECIPE = dict(
 
 def _parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(p)
     p.add_argument("--warmup-steps", type=int, default=1000,
                    help="num_steps_sampled_before_learning_starts (untimed)")
     p.add_argument("--block-steps", type=int, default=2000, help="env steps per timed block")

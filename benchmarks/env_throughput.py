@@ -27,6 +27,7 @@ import pybullet as p
 
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import ScriptedGait
+from gustwind.config import add_wind_level_option
 
 
 def _policy(kind, env, rng):
@@ -125,7 +126,7 @@ def time_bare(kind: str, steps: int, level: int, seed: int, **overrides) -> floa
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="control steps per loop")
-    parser.add_argument("--level", type=int, default=3)
+    add_wind_level_option(parser)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenarios", nargs="+", default=["gait", "random"])
     parser.add_argument("--repeats", type=int, default=2, help="alternating env/bare rounds")
@@ -138,11 +139,11 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    probe = GustyBipedEnv(wind_level=args.level)
+    probe = GustyBipedEnv(wind_level=args.wind_level)
     print(f"gustwind env throughput | {platform.processor() or platform.machine()} | one core | "
           f"physics {1 / probe.config.physics.physics_timestep_s:.0f} Hz, {probe.substeps} "
           f"substeps per {probe.control_period_s * 1000:.0f} ms control step, "
-          f"{probe.config.physics.solver_iterations} solver iterations, wind level {args.level}")
+          f"{probe.config.physics.solver_iterations} solver iterations, wind level {args.wind_level}")
     probe.close()
     print(f"{'profile':9s}  {'Hz':>4s}  {'scenario':8s}  {'upd':>3s}  {'env steps/s':>11s}  {'in-env physics':>14s}  "
           f"{'bare loop':>9s}  {'bare substeps/s':>15s}  {'env/in-env':>10s}  "
@@ -156,9 +157,9 @@ def main(argv=None):
         env_time = inside_time = bare_time = 0.0
         episodes = 0
         for _ in range(args.repeats):  # alternate, so load drifts hit both alike
-            t, inside, e = time_env(kind, args.steps, args.level, args.seed, **overrides)
+            t, inside, e = time_env(kind, args.steps, args.wind_level, args.seed, **overrides)
             env_time, inside_time, episodes = env_time + t, inside_time + inside, episodes + e
-            bare_time += time_bare(kind, args.steps, args.level, args.seed, **overrides)
+            bare_time += time_bare(kind, args.steps, args.wind_level, args.seed, **overrides)
         n = args.steps * args.repeats
         print(f"{profile:9s}  {hz:4.0f}  {kind:8s}  {update:3d}  {n / env_time:11.0f}  "
               f"{n / inside_time:14.0f}  {n / bare_time:9.0f}  {n * substeps / bare_time:15.0f}  "

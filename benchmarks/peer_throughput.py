@@ -30,11 +30,13 @@ import time
 
 import numpy as np
 
+from gustwind.config import DEFAULT_WIND_LEVEL
+
 OU = dict(theta=1.0, sigma=0.1, dt=0.025)
 
 
 def _env_kwargs(profile: str) -> dict:
-    return {"wind_level": 3, "reward": "reshaped", "profile": profile}
+    return {"wind_level": DEFAULT_WIND_LEVEL, "reward": "reshaped", "profile": profile}
 
 
 # ------------------------------------------------------------------------------ SB3

@@ -2,7 +2,7 @@
 our own DDPG and the check that a profile change keeps walking learnable. Not a test.
 
     nice -n 19 .venv/bin/python benchmarks/reference_learner.py --profile mathworks \
-        --steps 225000 [--seed 0] [--level 3] [--set joint_accel_unit_rad_s2=300] \
+        --steps 225000 [--seed 0] [--wind-level 3] [--set joint_accel_unit_rad_s2=300] \
         [--save /work/runs/td3_mathworks.zip]
 
 Needs the ``bench`` extra (``pip install -e '.[bench]'``: stable-baselines3). Settings are
@@ -24,12 +24,13 @@ import json
 import time
 
 import numpy as np
+from gustwind.config import add_wind_level_option
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--profile", default="mathworks")
-    ap.add_argument("--level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--reward", default="reshaped")
     ap.add_argument("--steps", type=int, default=225_000)
     ap.add_argument("--seed", type=int, default=0)
@@ -56,7 +57,7 @@ def main(argv=None) -> dict:
         env_kwargs = {"profile": args.profile, "reward": args.reward, **parse_settings(args.set)}
     except ValueError as e:
         raise SystemExit(str(e)) from None
-    env = GustyBipedEnv(wind_level=args.level, **env_kwargs)
+    env = GustyBipedEnv(wind_level=args.wind_level, **env_kwargs)
     max_steps = env.max_episode_steps
 
     class Progress(BaseCallback):
@@ -92,7 +93,7 @@ def main(argv=None) -> dict:
         action_noise=NormalActionNoise(np.zeros(n_act), 0.1 * np.ones(n_act)),
         policy_kwargs={"net_arch": [400, 300]}, seed=args.seed, verbose=0, device="cpu",
     )
-    print(f"reference TD3 on profile={args.profile} level={args.level} env={env_kwargs} "
+    print(f"reference TD3 on profile={args.profile} level={args.wind_level} env={env_kwargs} "
           f"seed={args.seed}", flush=True)
     model.learn(total_timesteps=args.steps, callback=Progress())
     if args.save:
@@ -102,7 +103,7 @@ def main(argv=None) -> dict:
     def policy(obs):
         return model.predict(obs, deterministic=True)[0]
 
-    summary = evaluate_policy(policy, env_kwargs, wind_level=args.level,
+    summary = evaluate_policy(policy, env_kwargs, wind_level=args.wind_level,
                               episodes=args.eval_episodes)
     for line in summary.lines():
         print(line)

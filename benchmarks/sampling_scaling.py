@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import time
+from gustwind.config import add_wind_level_option
 
 BIPED = "gustwind/GustyBiped-v0"
 
@@ -34,7 +35,7 @@ BIPED = "gustwind/GustyBiped-v0"
 def _parse() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default=BIPED, help="Gymnasium id (default: the biped)")
-    p.add_argument("--wind-level", type=int, default=3, help="biped only: Beaufort level")
+    add_wind_level_option(p, help="biped only: Beaufort level")
     p.add_argument("--algo", default="ddpg", choices=["ddpg", "sac", "ppo"], help="whose RLModule/exploration samples")
     p.add_argument("--runners", default="1,2,4", help="comma-separated env runner counts")
     p.add_argument("--max-runners", type=int, default=None, help="stop at this many runners")

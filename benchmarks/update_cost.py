@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from gustwind.config import DEFAULT_WIND_LEVEL
+
 
 def _learner(name: str, settings: dict):
     import ray
@@ -31,7 +33,7 @@ def _learner(name: str, settings: dict):
         ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(name, settings)
-    config.environment(ENV_NAME, env_config={"wind_level": 3})
+    config.environment(ENV_NAME, env_config={"wind_level": DEFAULT_WIND_LEVEL})
     config.env_runners(num_env_runners=0)
     config.debugging(seed=0)
     algo = config.build_algo()

@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 
 #: Standard gravity, m/s^2 (one home; the URDF, the torque derivation and physics use it).
 GRAVITY_MPS2 = 9.81
+#: The Beaufort level the env, the experiment files and every tool blow at unless told
+#: otherwise (the paper's first level, section 3.2): its one home.
+DEFAULT_WIND_LEVEL = 3
 
 
 @dataclass(frozen=True)
@@ -303,8 +306,8 @@ class EnvConfig:
     December 2026, so a stored run or policy whose settings name no profile is geared: see
     LEGACY_PROFILE). Fields given by name override the profile (PROFILES lists what each
     profile sets; the field defaults below are geared's)."""
-    wind_level: int = 3
-    """Beaufort level of the wind, 0 (calm) .. 12."""
+    wind_level: int = DEFAULT_WIND_LEVEL
+    """Beaufort level of the wind, 0 (calm) .. 12 (GustyBipedEnv.set_wind_level changes it)."""
     reward: str = "reshaped"
     """Which reward: "standard" (MathWorks' toolbox biped), "standard_10joint" (MathWorks'
     10-joint biped's weights) or "reshaped" (paper 2.5); docs/env.md gives each."""
@@ -455,6 +458,24 @@ def check_wind_level(level, name: str = "wind_level") -> int:
     if not 0 <= int(level) <= MAX_WIND_LEVEL:
         raise ValueError(f"{name} must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
     return int(level)
+
+
+def add_wind_level_option(parser, *, nargs=None, default=DEFAULT_WIND_LEVEL,
+                          help: str = "Beaufort wind level 0..12") -> None:
+    """The one spelling of every tool's wind-level flag, ``--wind-level L`` (``nargs="+"``:
+    several levels), default :data:`DEFAULT_WIND_LEVEL`; a bad level is argparse's one-line
+    error naming the flag and the range."""
+    import argparse
+
+    def level(text: str) -> int:
+        try:
+            return check_wind_level(int(text), "--wind-level")
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    shown = default if not isinstance(default, (list, tuple)) else " ".join(map(str, default))
+    parser.add_argument("--wind-level", type=level, nargs=nargs, default=default,
+                        help=f"{help} (default {shown})")
 
 
 def validate_config(config: EnvConfig) -> None:

@@ -14,6 +14,7 @@ Action (10 float32 in [-1, 1]): commanded joint torques / max_torque_nm, same jo
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -50,7 +51,7 @@ from gymnasium.envs.registration import EnvSpec
 from gustwind import ENV_ID
 from gustwind import info_keys as K
 from gustwind.actuator import Actuators
-from gustwind.config import EnvConfig, check_wind_level, make_config
+from gustwind.config import DEFAULT_WIND_LEVEL, EnvConfig, check_wind_level, make_config
 from gustwind.gait import GaitTracker
 from gustwind.urdf import FOOT_LINK_NAMES, JOINT_NAMES, LINK_NAMES, write_urdf
 from gustwind.wind import WindModel
@@ -113,14 +114,16 @@ REWARD_TERMS = {
 class GustyBipedEnv(gym.Env):
     """The biped in gusty wind. See the module docstring and docs/env.md.
 
-    ``GustyBipedEnv(wind_level=3, reward="reshaped", render_mode=None, **overrides)``;
-    overrides are fields of :mod:`gustwind.config` by name, e.g. ``max_torque_nm=3.0``.
+    ``GustyBipedEnv(wind_level=DEFAULT_WIND_LEVEL, reward="reshaped", render_mode=None,
+    **overrides)``; overrides are fields of :mod:`gustwind.config` by name, e.g.
+    ``max_torque_nm=3.0``. The wind level lives in ``config`` (``wind_level`` reads it);
+    :meth:`set_wind_level` is its one writer.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 40}
 
-    def __init__(self, wind_level: int = 3, reward: str = "reshaped", render_mode=None,
-                 **overrides):
+    def __init__(self, wind_level: int = DEFAULT_WIND_LEVEL, reward: str = EnvConfig.reward,
+                 render_mode=None, **overrides):
         self.config: EnvConfig = make_config(wind_level=wind_level, reward=reward, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -131,7 +134,6 @@ class GustyBipedEnv(gym.Env):
             self.spec = EnvSpec(id=ENV_ID, entry_point="gustwind.env:GustyBipedEnv",
                                 kwargs=dict(wind_level=wind_level, reward=reward, **overrides))
         cfg = self.config
-        self.wind_level = int(cfg.wind_level)
         self.reward_name = cfg.reward
         self.control_period_s = cfg.physics.control_period_s
         self.substeps = cfg.physics.substeps
@@ -252,8 +254,13 @@ class GustyBipedEnv(gym.Env):
     def set_wind_level(self, level: int) -> None:
         """Blow at Beaufort ``level`` from the next reset on (a wind curriculum; the episode
         under way keeps its wind)."""
-        check_wind_level(level, "set_wind_level")
-        self.wind_level = int(level)
+        self.config = dataclasses.replace(
+            self.config, wind_level=check_wind_level(level, "set_wind_level"))
+
+    @property
+    def wind_level(self) -> int:
+        """The Beaufort level new episodes blow at (``config.wind_level``)."""
+        return int(self.config.wind_level)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)

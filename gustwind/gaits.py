@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from gustwind.sanity import GaitConfig, ScriptedGait
+from gustwind.config import add_wind_level_option
 
 #: The searched GaitConfig fields and their ranges (low, high).
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -192,7 +193,7 @@ def main(argv=None) -> int:
     o = sub.add_parser("optimise", help="tune the scripted gait with CMA-ES")
     o.add_argument("--profile", default="mathworks")
     o.add_argument("--reward", default="reshaped")
-    o.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(o)
     o.add_argument("--episodes", type=int, default=3)
     o.add_argument("--generations", type=int, default=30)
     o.add_argument("--popsize", type=int, default=10)
@@ -207,7 +208,7 @@ def main(argv=None) -> int:
     o.add_argument("--out", required=True, help="where to write the gait file (.json)")
     r = sub.add_parser("replay", help="evaluate a gait file")
     r.add_argument("file")
-    r.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(r)
     r.add_argument("--episodes", type=int, default=10)
     r.add_argument("--seed", type=int, default=10_000)
     args = ap.parse_args(argv)

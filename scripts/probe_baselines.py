@@ -2,7 +2,7 @@
 
 Prints, per policy, the episode length, return (with each reward term's share), termination
 reasons, distance, flight fraction and alternating steps, over N seeded episodes.
-  nice -n 19 .venv/bin/python scripts/probe_baselines.py --level 3 --episodes 20
+  nice -n 19 .venv/bin/python scripts/probe_baselines.py --wind-level 3 --episodes 20
 """
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import numpy as np
 import gustwind
 from gustwind import info_keys as K
 from gustwind.rollout import run_episode
+from gustwind.config import add_wind_level_option
 
 
 def run(env, policy, episodes, seed):
@@ -46,12 +47,12 @@ def summary(name, rows):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--reward", default="reshaped")
     args = ap.parse_args()
-    env = gustwind.GustyBipedEnv(wind_level=args.level, reward=args.reward)
+    env = gustwind.GustyBipedEnv(wind_level=args.wind_level, reward=args.reward)
     rng = np.random.default_rng(args.seed)
     zero = np.zeros(10, np.float32)
     summary("zero action", run(env, lambda o: zero, args.episodes, args.seed))

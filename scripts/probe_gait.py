@@ -19,11 +19,12 @@ from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.urdf import JOINT_NAMES
 from gustrun.evaluate import find_checkpoint, load_policy, walks
 from gustrun.schema import TrialEnvSpec
+from gustwind.config import add_wind_level_option
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("checkpoint")
-    ap.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=10_000)
     args = ap.parse_args()

@@ -4,7 +4,7 @@
 For each (period, stride) it prints survival, distance in 10 s, the share of steps with a
 foot on the ground, alternating steps and the reshaped-reward return, so the reward
 threshold (135) can be checked against what a working walking controller earns.
-  nice -n 19 .venv/bin/python scripts/probe_gait_speed.py --level 3 --episodes 3
+  nice -n 19 .venv/bin/python scripts/probe_gait_speed.py --wind-level 3 --episodes 3
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import numpy as np
 
 from gustwind import info_keys as K
 from gustwind.sanity import GaitConfig, survival
+from gustwind.config import add_wind_level_option
 
 
 def run(level: int, gait: GaitConfig, episodes: int, seed: int, settings: dict) -> dict:
@@ -35,7 +36,7 @@ def run(level: int, gait: GaitConfig, episodes: int, seed: int, settings: dict) 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--episodes", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--periods", default="0.6,0.4,0.3")
@@ -45,13 +46,13 @@ def main() -> None:
                     help="an env setting (gustwind.config), e.g. joint_accel_unit_rad_s2=300")
     args = ap.parse_args()
     settings = {k: float(v) for k, v in (kv.split("=", 1) for kv in args.set)}
-    print(f"wind level {args.level}, {args.episodes} seeded episodes each, env settings {settings}")
+    print(f"wind level {args.wind_level}, {args.episodes} seeded episodes each, env settings {settings}")
     print("period_s stride_rad lift_rad | survival steps distance_m speed_mps ground alt return joint_acc_term")
     grid = itertools.product(map(float, args.periods.split(",")), map(float, args.strides.split(",")),
                              map(float, args.lifts.split(",")))
     for period, stride, lift in grid:
         gait = dataclasses.replace(GaitConfig(), period_s=period, stride_rad=stride, lift_rad=lift)
-        s = run(args.level, gait, args.episodes, args.seed, settings)
+        s = run(args.wind_level, gait, args.episodes, args.seed, settings)
         print(f"{period:8.2f} {stride:10.2f} {lift:8.2f} | {s['survived']:8.0%} {s['steps']:5.0f} "
               f"{s['dist']:10.3f} {s['dist'] / (s['steps'] * 0.025):9.3f} {s['ground']:6.2f} "
               f"{s['alt']:3.0f} {s['ret']:7.1f} {s['acc']:8.1f}", flush=True)

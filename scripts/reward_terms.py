@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 
 from gustwind.rollout import run_episode
-from gustwind.config import REWARD_NAMES, parse_settings
+from gustwind.config import REWARD_NAMES, add_wind_level_option, parse_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.sanity import GaitConfig, ScriptedGait
 
@@ -48,7 +48,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--profiles", nargs="+", default=["geared", "mathworks"])
     ap.add_argument("--episodes", type=int, default=3)
-    ap.add_argument("--level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--gait", help="an optimised gait file (gustwind.gaits) for the gait row")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--reward", choices=REWARD_NAMES, default="reshaped")
@@ -62,7 +62,7 @@ def main(argv=None):
         gait_config = load(args.gait)[0]
     rows = []
     for profile in args.profiles:
-        env = GustyBipedEnv(wind_level=args.level, profile=profile, reward=args.reward, **overrides)
+        env = GustyBipedEnv(wind_level=args.wind_level, profile=profile, reward=args.reward, **overrides)
         rng = np.random.default_rng(0)
         for name, policy in _policies(env, gait_config, rng, args.policy).items():
             terms, steps, returns = {}, 0, []

@@ -1,6 +1,6 @@
 """How long the scripted (no-learning) gait stays up at several wind levels.
 
-    .venv/bin/python scripts/sanity_gait.py [--levels 0 3 5 6] [--episodes 10] [--seed 0]
+    .venv/bin/python scripts/sanity_gait.py [--wind-level 0 3 5 6] [--episodes 10] [--seed 0]
 
 Prints one line per level: mean and min survival time (s, 10 s is the whole episode), how
 the episodes ended, distance walked and alternating steps. See gustwind/sanity.py.
@@ -10,11 +10,12 @@ import collections
 import statistics
 
 from gustwind.sanity import survival
+from gustwind.config import add_wind_level_option
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--levels", type=int, nargs="+", default=[0, 3, 5, 6])
+    add_wind_level_option(parser, nargs="+", default=[0, 3, 5, 6], help="Beaufort levels")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -22,7 +23,7 @@ def main(argv=None):
           f"{args.seed + args.episodes - 1}")
     print("level  mean_survival_s  min_s  full_10s  ends                         "
           "mean_distance_m  mean_alt_steps")
-    for level in args.levels:
+    for level in args.wind_level:
         # The hand-tuned gait and its recorded figures are geared's (the default then).
         results = survival(level, episodes=args.episodes, seed=args.seed, profile="geared")
         times = [r["survived_s"] for r in results]

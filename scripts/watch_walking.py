@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import time
+from gustwind.config import add_wind_level_option
 
 
 def _done(trial_dir: str) -> bool:
@@ -34,7 +35,7 @@ def main(argv=None) -> None:
     ap.add_argument("trial_dir")
     ap.add_argument("--out", required=True)
     ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--poll", type=float, default=30.0)
     args = ap.parse_args(argv)
 

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Mapping, Optional
 
 from algos.registry import ALGORITHM_MODULES
-from gustwind.config import REWARD_NAMES, EnvConfig, stored_env_settings  # pure, no PyBullet
+from gustwind.config import (  # pure, no PyBullet
+    DEFAULT_WIND_LEVEL, REWARD_NAMES, EnvConfig, stored_env_settings)
 
 #: The algorithms an experiment may name (algos.registry's).
 ALGORITHM_NAMES = tuple(ALGORITHM_MODULES)
@@ -43,7 +44,7 @@ class ExperimentError(ValueError):
 class EnvSpec:
     """The environment: which wind levels (a grid axis), which reward, env settings."""
 
-    wind_levels: list[int] = field(default_factory=lambda: [3])
+    wind_levels: list[int] = field(default_factory=lambda: [DEFAULT_WIND_LEVEL])
     """Beaufort wind levels to train at, 0..12 (paper: 3, 4, 5, 6); one trial per level."""
     reward: RewardName = "reshaped"
     """The env's reward (paper 2.5); a DDPG variant or an algorithm's `reward` overrides it."""

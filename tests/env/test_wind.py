@@ -102,3 +102,28 @@ def test_same_seed_same_wind():
 def test_bad_level_raises_naming_the_range(level):
     with pytest.raises(ValueError, match=r"wind_level .*0\.\.12"):
         WindModel(WindConfig(), level, np.random.default_rng(0))
+
+
+def test_every_tool_spells_the_wind_level_flag_one_way_with_one_default():
+    """--wind-level L (gustwind.config.add_wind_level_option) in the CLI, scripts and
+    benchmarks; --level is gone; a bad level is one line naming the flag and the range."""
+    import argparse
+    import pathlib
+    import re
+
+    from gustwind.config import DEFAULT_WIND_LEVEL, EnvConfig, add_wind_level_option
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    tools = [p for d in ("scripts", "benchmarks", "gustwind", "gustrun") for p in (root / d).rglob("*.py")]
+    for path in tools:
+        text = path.read_text()
+        assert not re.search(r"""["']--levels?["']""", text), f"{path}: spell it --wind-level"
+        assert not re.search(r"""["']--wind-level["'], type=int, default=\d""", text), (
+            f"{path}: use add_wind_level_option (one default, checked)")
+    assert EnvConfig.wind_level == DEFAULT_WIND_LEVEL
+    parser = argparse.ArgumentParser(prog="tool")
+    add_wind_level_option(parser)
+    assert parser.parse_args([]).wind_level == DEFAULT_WIND_LEVEL
+    assert parser.parse_args(["--wind-level", "6"]).wind_level == 6
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--wind-level", "13"])

@@ -68,8 +68,13 @@ def test_the_env_takes_a_new_level_at_the_next_reset():
         assert info[K.WIND_LEVEL] == 3  # the episode under way keeps its wind
         _, info = env.reset(seed=0)
         assert info[K.WIND_LEVEL] == 6
+        # One home, one writer: the config says the level new episodes blow at.
+        assert env.config.wind_level == env.wind_level == 6
+        with pytest.raises(AttributeError):
+            env.wind_level = 4
         with pytest.raises(ValueError, match="set_wind_level must be a Beaufort level"):
             env.set_wind_level(13)
+        assert env.config.wind_level == 6
     finally:
         env.close()
 
