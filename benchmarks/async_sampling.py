@@ -17,7 +17,7 @@ overlapping sampling with updating, (t_env + t_update) / max(t_env, t_update), a
 control the cores that two plain busy-loop processes get together right then (the ceiling
 on a shared machine).
 
-    .venv/bin/python benchmarks/async_sampling.py            # about 4 minutes
+    .venv/bin/python benchmarks/async_sampling.py            # minutes: 2 x 3 timed blocks
     .venv/bin/python benchmarks/async_sampling.py --json     # also one JSON line
 
 The last lines are `ratio async/sync env steps/s: R`, `ideal: I`, `cores available: C`.

@@ -20,7 +20,7 @@ those see ``benchmarks/trial_overhead.py``). After each batch size it prints
 ``ratio gustwind/sb3 <algo> batch=B: R``. With ``--repeats N`` each pair of rows is measured
 N times, alternating the libraries (sb3, gustwind, sb3, gustwind, ...), so a change in the
 machine's load falls on both; R is then the ratio of the median rates, printed beside the
-range of the N paired ratios (a single run's ratio moved by about 0.2 between runs).
+range of the N paired ratios (a single run's ratio moves between runs: docs/algorithms.md).
 """
 from __future__ import annotations
 

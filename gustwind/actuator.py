@@ -61,8 +61,9 @@ class Actuators:
 
     def force_limits(self, free_speeds: list, speeds) -> list:
         """The curve's torque magnitudes at ``speeds``, N m, as a list: the per-update hot
-        path of the env (plain Python on 10 floats is ~4x faster than numpy here). Same as
-        ``motor_settings`` without friction."""
+        path of the env, in plain Python on the caller's lists of 10 floats (cheaper than
+        making numpy arrays of them: docs/env.md). Same as ``motor_settings`` without
+        friction."""
         b = self.back_emf_damping_nms_per_rad
         return [b * abs(free - speed) for free, speed in zip(free_speeds, speeds)]
 

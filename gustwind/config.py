@@ -126,8 +126,8 @@ class ActuatorConfig:
     max_torque_nm: float = 0.45
     """Stall torque per joint, N m; action 1.0 asks for this. About weight x leg length
     (0.245 kg x 9.81 x 0.21 m = 0.50 N m): enough to hold the whole body on a horizontal lever
-    of leg length, 8-15x what standing needs; the MathWorks 3 N m (try max_torque_nm=3.0) is
-    ~50x and lets a learner hop (issue 2)."""
+    of leg length; docs/env.md compares it with what standing needs and with the MathWorks
+    3 N m (try max_torque_nm=3.0; the mathworks profile's)."""
     no_load_speed_rad_s: float = 10.0
     """Joint speed at which the motor's torque falls to zero, rad/s (linear torque-speed
     curve, gustwind.actuator). Walking a 0.2 m leg near the Froude walk limit (~0.7-1 m/s)
@@ -135,8 +135,8 @@ class ActuatorConfig:
     actuator_update_substeps: int = 1
     """The torque-speed curve's force limit is re-evaluated every this many physics substeps
     from the joint speeds then. 1 (every substep) follows the curve; coarser updates leave
-    joints at rest unbraked between updates (docs/env.md: at 5 a coasting joint brakes 4x
-    slower, at 20 (once a control step) speeds oscillate) and measured no faster overall."""
+    joints at rest unbraked between updates (docs/env.md says what that does, and that they
+    are no faster overall)."""
 
 
 @dataclass(frozen=True)
@@ -300,9 +300,8 @@ class EnvConfig:
 
     profile: str = "mathworks"
     """The dynamics profile the defaults come from: "mathworks" (the default: the paper's
-    robot, MathWorks' WalkingRobot parameters; variant D learns to walk on it in about half
-    the env steps it needs on geared with MathWorks' motor, docs/results/README.md section
-    0) or "geared" (our first robot: a geared DC motor, rigid ground; the default until
+    robot, MathWorks' WalkingRobot parameters; docs/results/README.md section 0 compares how
+    variant D learns on each) or "geared" (our first robot: a geared DC motor, rigid ground; the default until
     December 2026, so a stored run or policy whose settings name no profile is geared: see
     LEGACY_PROFILE). Fields given by name override the profile (PROFILES lists what each
     profile sets; the field defaults below are geared's)."""
@@ -378,7 +377,7 @@ PROFILES: dict[str, dict] = {
         "init_velocity_noise_mps": 0.05,
         "init_lateral_velocity_noise_mps": 0.025,
         # The paper's 60 deg joint termination, measured from the start pose: MathWorks' knees
-        # start at 51.7 deg, and from 0 the reference TD3's walking policy fell 10/10 on it.
+        # start at 51.7 deg, 8 deg from an absolute 60 (docs/env.md: what that did).
         "joint_angle_limit_from_start": True,
     },
 }

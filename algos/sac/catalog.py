@@ -2,8 +2,9 @@
 
 RLlib 2.60's SAC catalog encodes a continuous action with its own MLP as wide as the
 observation's (10 -> 400 -> 300), then fuses the two 300-wide outputs through one more
-600 -> 300 layer: 443k parameters a critic, 3.1x DDPG's two-stream critic (141k), and most of
-why a SAC update cost 4-5x a DDPG one. ``critic_layout: concat`` (SACSettings, the default)
+600 -> 300 layer: 443k parameters a critic against DDPG's two-stream critic's 141k, and most
+of what a SAC update cost beside a DDPG one (docs/algorithms.md has the measured times).
+``critic_layout: concat`` (SACSettings, the default)
 gives each critic one MLP over the concatenated observation and action, with the actor's
 hidden sizes (142k parameters: SB3's and Fujimoto's critic, DDPG's ``critic_layout:
 concat``); ``multi_stream`` keeps RLlib's. Only the encoder changes: the head (300 -> 1),

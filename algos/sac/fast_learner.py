@@ -20,8 +20,8 @@ The random draws come in RLlib's order (a~ first, then a'~), so from the same to
 and state one update gives the same parameters as RLlib's ``Learner.update`` (tested).
 
 RLlib's per-update ``after_gradient_based_update`` (the target update through state dicts,
-and per optimizer a learning-rate schedule step and a metric) took 2.5 ms of a 15.7 ms SAC
-update here (cProfile). The fast path does the same per call: the Polyak update in RLlib's
+and per optimizer a learning-rate schedule step and a metric) was a sizeable part of a SAC
+update (docs/algorithms.md has the profile). The fast path does the same per call: the Polyak update in RLlib's
 arithmetic with ``torch._foreach`` ops, on the schedule of ``target_network_update_freq``,
 and the schedules and metrics once (every update of a call has the same env-step count, so
 the schedules give the same learning rate for each).

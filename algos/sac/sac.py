@@ -1,9 +1,9 @@
 """The SAC baseline (paper section 3.4, Figure 10, Table 3): RLlib's own SAC, new API stack.
 
 The comparison with DDPG is only fair when both get the same experiment settings, so
-``make_config`` takes the common setting names of ``docs`` / CONTRACTS (network sizes,
-learning rates, gamma, tau, batch, buffer, warm-up, gradient clip, HER switch) and maps
-them onto RLlib's ``SACConfig``. Environment, env runners, seeds and callbacks (the
+``SACSettings`` is ``algos.off_policy.OffPolicySettings`` (DDPG's names, defaults and bounds:
+network sizes, learning rates, gamma, tau, batch, buffer, warm-up, gradient clip, HER) plus
+SAC's own, and ``SACSettings.apply`` maps them onto RLlib's ``SACConfig``. Environment, env runners, seeds and callbacks (the
 episode metrics) are added by the experiment runner, as for DDPG, so SAC logs the same
 metric names.
 
@@ -20,7 +20,7 @@ What is RLlib's and what is ours:
   path the update runs in ``algos.sac.fast_learner`` (the same losses and optimizers, many
   updates per call, one backward per loss, fused Adam): one update equals RLlib's
   ``Learner.update`` from the same state and seed (tests/baselines/test_sac_fast_learner.py),
-  in less time (figures: algos/ddpg/NOTES.md, benchmarks/peer_throughput.py).
+  in less time (figures: docs/algorithms.md, benchmarks/peer_throughput.py).
 - Replay (``flat_replay``, default on): the same flat numpy buffer as DDPG
   (``algos.replay.HERTransitionReplayBuffer``, uniform, with the same HER rule), whose
   ready batches go straight to the learner (``algos.off_policy``, the loop DDPG uses;

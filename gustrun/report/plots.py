@@ -46,7 +46,7 @@ def plot_run_curve(client, run_id: str, path: str, *, title: str = "") -> bool:
 def plot_reward_curves(runs: list[RunData], out_dir: str, window: int,
                        x_axis: str = "episodes") -> list[str]:
     """Figures 6-11 against episodes (the paper's axis) or against env steps (``x_axis=
-    "env_steps"``: methods differ about 4x in steps per episode, so this is the fair one)."""
+    "env_steps"``: methods differ much in steps per episode, so this is the fair one)."""
     plt = _pyplot()
     paths = []
     for method in methods_in_order(runs):

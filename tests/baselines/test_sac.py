@@ -265,7 +265,7 @@ def test_sac_her_with_a_misspelled_fall_key_fails_at_build(ray_local):
                                                  ("multi_stream", 443_300 + 301)])
 def test_sac_critic_layout_sets_each_critics_shape(layout, per_critic):
     # concat (the default): DDPG's concat critic, [obs, action] -> 400 -> 300 -> Q, so a SAC
-    # update costs about 2x a DDPG one (benchmarks/update_cost.py); multi_stream: RLlib's.
+    # update costs less (benchmarks/update_cost.py, docs/algorithms.md); multi_stream: RLlib's.
     spec = make_config(critic_layout=layout) if layout != "concat" else make_config()
     spec = spec.get_rl_module_spec(env=None, spaces={
         "default_policy": (gym.spaces.Box(-1, 1, (44,), np.float32),
