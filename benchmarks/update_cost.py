@@ -19,19 +19,21 @@ import time
 
 import numpy as np
 
+from gustwind.config import DEFAULT_WIND_LEVEL
+
 
 def _learner(name: str, settings: dict):
     import ray
     from ray.tune.registry import register_env
 
     from algos.registry import build_algorithm_config
-    from gustrun.trainable import ENV_NAME, make_env
+    from gustrun.rllib_config import ENV_NAME, make_env
 
     if not ray.is_initialized():
         ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(name, settings)
-    config.environment(ENV_NAME, env_config={"wind_level": 3})
+    config.environment(ENV_NAME, env_config={"wind_level": DEFAULT_WIND_LEVEL})
     config.env_runners(num_env_runners=0)
     config.debugging(seed=0)
     algo = config.build_algo()

@@ -21,7 +21,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from gustwind.config import stored_env_settings
+from gustrun.schema import STATE_FILE, EvaluationSpec, TrialEnvSpec
 # The verdict, the summary and the rollout live with the env (gustwind.rollout), so tools
 # that need no training stack (gustwind.gaits) use the same ones; re-exported here.
 from gustwind.rollout import WALKING, EvaluationSummary, WalkingCriteria, evaluate_policy, walks
@@ -36,9 +36,6 @@ __all__ = [
 
 #: Where RLlib's Algorithm.save_to_path puts the (single-agent) RLModule.
 MODULE_SUBDIR = os.path.join("learner_group", "learner", "rl_module", "default_policy")
-STATE_FILE = "gustrun_trial.json"
-#: Env settings that draw each training episode's wind; a test fixes the wind instead.
-RANDOMISED_WIND_SETTINGS = ("episode_wind_levels", "episode_wind_directions_rad")
 
 
 class CheckpointError(ValueError):
@@ -152,16 +149,17 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     spec = state.get("spec", {})
     obs_dim = int(module.observation_space.shape[0])
     scripted = torch.jit.trace(actor, torch.zeros(1, obs_dim))
+    env = TrialEnvSpec.of_stored(spec)
     meta = {
         "format": 1,
-        "env": {"reward": spec.get("env", {}).get("reward", "reshaped"),
-                "settings": stored_env_settings(spec)},
+        "env": {"reward": env.reward, "settings": env.settings},
         "wind_level": spec.get("wind_level"),
         "trial": spec.get("trial"),
         "algorithm_settings": spec.get("algorithm_settings", {}),
         "env_steps": state.get("env_steps"),
         "episodes": state.get("episodes"),
-        "checkpoint": os.path.abspath(checkpoint),
+        # Which checkpoint of the trial, not where it lay: no path of the exporting machine.
+        "checkpoint": os.path.basename(os.path.normpath(checkpoint)),
         "note": note,
     }
     out = os.path.expanduser(out)
@@ -234,17 +232,6 @@ def default_wind_level(path: str) -> Optional[int]:
         return None
 
 
-def trial_env_kwargs(spec: dict, reward: Optional[str] = None) -> dict:
-    """GustyBipedEnv keyword arguments of a trial's env (its stored settings and its reward,
-    or ``reward``), without the wind level."""
-    env_kwargs = stored_env_settings(spec)
-    env_kwargs["reward"] = reward or spec.get("env", {}).get("reward", "reshaped")
-    # A test blows the wind it is asked for: no per-episode draw of level or direction.
-    for name in RANDOMISED_WIND_SETTINGS:
-        env_kwargs.pop(name, None)
-    return env_kwargs
-
-
 def load_any_policy(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
     """(obs -> action, trial spec) from an exported policy file, a checkpoint or a trial
     directory (its best checkpoint)."""
@@ -257,8 +244,8 @@ def evaluate_checkpoint(
     path: str,
     *,
     wind_level: int,
-    episodes: int = 10,
-    seed: int = 10_000,
+    episodes: int = EvaluationSpec.episodes,
+    seed: int = EvaluationSpec.seed,
     video: Optional[str] = None,
     reward: Optional[str] = None,
 ) -> EvaluationSummary:
@@ -274,7 +261,7 @@ def evaluate_checkpoint(
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
     policy, spec = load_any_policy(path)
     from gustwind.env import GustyBipedEnv
-    env_kwargs = trial_env_kwargs(spec, reward)
+    env_kwargs = TrialEnvSpec.of_stored(spec).test_env_kwargs(reward)
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
                               seed=seed)
     if video:

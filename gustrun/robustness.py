@@ -199,7 +199,8 @@ def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[st
                     reward: Optional[str] = None) -> int:
     """`gustwind evaluate PATH --robustness`: checks its input, runs the map, writes it;
     returns the exit status (2 with a one-line error before any episode)."""
-    from gustrun.evaluate import CheckpointError, load_any_policy, trial_env_kwargs
+    from gustrun.evaluate import CheckpointError, load_any_policy
+    from gustrun.schema import TrialEnvSpec
     from gustwind.config import check_wind_level
 
     try:
@@ -218,7 +219,8 @@ def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[st
     print(f"robustness map of {path}: wind levels {', '.join(map(str, level_list))} x "
           f"{', '.join(directions)}, {episodes} episodes a cell (seeds {seed} on), "
           f"{workers} worker(s)", flush=True)
-    cells = robustness_map(path, trial_env_kwargs(spec, reward), levels=level_list,
+    cells = robustness_map(path, TrialEnvSpec.of_stored(spec).test_env_kwargs(reward),
+                           levels=level_list,
                            directions=directions, episodes=episodes, seed=seed, workers=workers)
     for written in write_map(cells, out_dir, title=name):
         print(f"wrote {written}")

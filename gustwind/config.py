@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 
 #: Standard gravity, m/s^2 (one home; the URDF, the torque derivation and physics use it).
 GRAVITY_MPS2 = 9.81
+#: The Beaufort level the env, the experiment files and every tool blow at unless told
+#: otherwise (the paper's first level, section 3.2): its one home.
+DEFAULT_WIND_LEVEL = 3
 
 
 @dataclass(frozen=True)
@@ -123,8 +126,8 @@ class ActuatorConfig:
     max_torque_nm: float = 0.45
     """Stall torque per joint, N m; action 1.0 asks for this. About weight x leg length
     (0.245 kg x 9.81 x 0.21 m = 0.50 N m): enough to hold the whole body on a horizontal lever
-    of leg length, 8-15x what standing needs; the MathWorks 3 N m (try max_torque_nm=3.0) is
-    ~50x and lets a learner hop (issue 2)."""
+    of leg length; docs/env.md compares it with what standing needs and with the MathWorks
+    3 N m (try max_torque_nm=3.0; the mathworks profile's)."""
     no_load_speed_rad_s: float = 10.0
     """Joint speed at which the motor's torque falls to zero, rad/s (linear torque-speed
     curve, gustwind.actuator). Walking a 0.2 m leg near the Froude walk limit (~0.7-1 m/s)
@@ -132,8 +135,8 @@ class ActuatorConfig:
     actuator_update_substeps: int = 1
     """The torque-speed curve's force limit is re-evaluated every this many physics substeps
     from the joint speeds then. 1 (every substep) follows the curve; coarser updates leave
-    joints at rest unbraked between updates (docs/env.md: at 5 a coasting joint brakes 4x
-    slower, at 20 (once a control step) speeds oscillate) and measured no faster overall."""
+    joints at rest unbraked between updates (docs/env.md says what that does, and that they
+    are no faster overall)."""
 
 
 @dataclass(frozen=True)
@@ -304,14 +307,13 @@ class EnvConfig:
 
     profile: str = "mathworks"
     """The dynamics profile the defaults come from: "mathworks" (the default: the paper's
-    robot, MathWorks' WalkingRobot parameters; variant D learns to walk on it in about half
-    the env steps it needs on geared with MathWorks' motor, docs/results/README.md section
-    0) or "geared" (our first robot: a geared DC motor, rigid ground; the default until
+    robot, MathWorks' WalkingRobot parameters; docs/results/README.md section 0 compares how
+    variant D learns on each) or "geared" (our first robot: a geared DC motor, rigid ground; the default until
     December 2026, so a stored run or policy whose settings name no profile is geared: see
     LEGACY_PROFILE). Fields given by name override the profile (PROFILES lists what each
     profile sets; the field defaults below are geared's)."""
-    wind_level: int = 3
-    """Beaufort level of the wind, 0 (calm) .. 12."""
+    wind_level: int = DEFAULT_WIND_LEVEL
+    """Beaufort level of the wind, 0 (calm) .. 12 (GustyBipedEnv.set_wind_level changes it)."""
     reward: str = "reshaped"
     """Which reward: "standard" (MathWorks' toolbox biped), "standard_10joint" (MathWorks'
     10-joint biped's weights) or "reshaped" (paper 2.5); docs/env.md gives each."""
@@ -343,6 +345,9 @@ def stored_env_settings(spec: dict) -> dict:
 
 
 REWARD_NAMES = ("standard", "standard_10joint", "reshaped")
+#: WindConfig fields that draw each episode's wind at reset (domain randomisation); tests,
+#: which fix the wind they blow, leave them out.
+RANDOMISED_WIND_FIELDS = ("episode_wind_levels", "episode_wind_directions_rad")
 RESET_MODES = ("joint_noise", "split_stance")
 
 #: Field values of each dynamics profile; fields not listed keep the dataclass defaults.
@@ -382,7 +387,7 @@ PROFILES: dict[str, dict] = {
         "init_velocity_noise_mps": 0.05,
         "init_lateral_velocity_noise_mps": 0.025,
         # The paper's 60 deg joint termination, measured from the start pose: MathWorks' knees
-        # start at 51.7 deg, and from 0 the reference TD3's walking policy fell 10/10 on it.
+        # start at 51.7 deg, 8 deg from an absolute 60 (docs/env.md: what that did).
         "joint_angle_limit_from_start": True,
     },
 }
@@ -462,6 +467,24 @@ def check_wind_level(level, name: str = "wind_level") -> int:
     if not 0 <= int(level) <= MAX_WIND_LEVEL:
         raise ValueError(f"{name} must be a Beaufort level 0..{MAX_WIND_LEVEL}, got {level!r}")
     return int(level)
+
+
+def add_wind_level_option(parser, *, nargs=None, default=DEFAULT_WIND_LEVEL,
+                          help: str = "Beaufort wind level 0..12") -> None:
+    """The one spelling of every tool's wind-level flag, ``--wind-level L`` (``nargs="+"``:
+    several levels), default :data:`DEFAULT_WIND_LEVEL`; a bad level is argparse's one-line
+    error naming the flag and the range."""
+    import argparse
+
+    def level(text: str) -> int:
+        try:
+            return check_wind_level(int(text), "--wind-level")
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    shown = default if not isinstance(default, (list, tuple)) else " ".join(map(str, default))
+    parser.add_argument("--wind-level", type=level, nargs=nargs, default=default,
+                        help=f"{help} (default {shown})")
 
 
 def validate_config(config: EnvConfig) -> None:

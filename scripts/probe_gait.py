@@ -15,22 +15,22 @@ import collections
 import numpy as np
 
 from gustwind import info_keys as K
-from gustwind.config import stored_env_settings
 from gustwind.env import OBS_FIELDS, GustyBipedEnv
 from gustwind.urdf import JOINT_NAMES
 from gustrun.evaluate import find_checkpoint, load_policy, walks
+from gustrun.schema import TrialEnvSpec
+from gustwind.config import add_wind_level_option
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("checkpoint")
-    ap.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=10_000)
     args = ap.parse_args()
     ckpt = find_checkpoint(args.checkpoint)
     policy, spec = load_policy(ckpt)
-    env_kwargs = stored_env_settings(spec)
-    env_kwargs["reward"] = spec.get("env", {}).get("reward", "reshaped")
+    env_kwargs = TrialEnvSpec.of_stored(spec).env_kwargs()
     env = GustyBipedEnv(wind_level=args.wind_level, **env_kwargs)
     print(f"checkpoint {ckpt}\nenv settings {env_kwargs}, wind level {args.wind_level}")
     rows = []

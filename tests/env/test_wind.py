@@ -154,3 +154,28 @@ def test_bad_episode_wind_choices_name_the_field(settings, field):
     with pytest.raises(ValueError, match=field):
         GustyBipedEnv(**settings)
 
+
+
+def test_every_tool_spells_the_wind_level_flag_one_way_with_one_default():
+    """--wind-level L (gustwind.config.add_wind_level_option) in the CLI, scripts and
+    benchmarks; --level is gone; a bad level is one line naming the flag and the range."""
+    import argparse
+    import pathlib
+    import re
+
+    from gustwind.config import DEFAULT_WIND_LEVEL, EnvConfig, add_wind_level_option
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    tools = [p for d in ("scripts", "benchmarks", "gustwind", "gustrun") for p in (root / d).rglob("*.py")]
+    for path in tools:
+        text = path.read_text()
+        assert not re.search(r"""["']--levels?["']""", text), f"{path}: spell it --wind-level"
+        assert not re.search(r"""["']--wind-level["'], type=int, default=\d""", text), (
+            f"{path}: use add_wind_level_option (one default, checked)")
+    assert EnvConfig.wind_level == DEFAULT_WIND_LEVEL
+    parser = argparse.ArgumentParser(prog="tool")
+    add_wind_level_option(parser)
+    assert parser.parse_args([]).wind_level == DEFAULT_WIND_LEVEL
+    assert parser.parse_args(["--wind-level", "6"]).wind_level == 6
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--wind-level", "13"])

@@ -30,11 +30,12 @@ def test_each_direction_pushes_the_torso_where_its_name_says(name, sign_x, sign_
 
 
 def test_map_cells_files_and_calm_air_ignores_direction(tmp_path):
-    from gustrun.evaluate import load_any_policy, trial_env_kwargs
+    from gustrun.evaluate import load_any_policy
+    from gustrun.schema import TrialEnvSpec
 
     _, spec = load_any_policy(POLICY)
     lines = []
-    cells = robustness_map(POLICY, trial_env_kwargs(spec), levels=[0, 3],
+    cells = robustness_map(POLICY, TrialEnvSpec.of_stored(spec).test_env_kwargs(), levels=[0, 3],
                            directions=["to_left", "head"], episodes=1, workers=1,
                            progress=lines.append)
     assert [(c.wind_level, c.direction) for c in cells] == [
@@ -86,8 +87,10 @@ def test_cli_robustness_writes_the_map_from_a_relative_path(tmp_path):
     assert bad.returncode != 0 and len(bad.stderr.strip().splitlines()) == 1
 
 def test_tests_fix_the_wind_of_a_randomised_trial():
-    from gustrun.evaluate import trial_env_kwargs
+    from gustrun.schema import TrialEnvSpec
 
     spec = {"env": {"reward": "reshaped", "settings": {
         "profile": "mathworks", "episode_wind_levels": [0, 6], "episode_wind_directions_rad": [0]}}}
-    assert trial_env_kwargs(spec) == {"profile": "mathworks", "reward": "reshaped"}
+    env = TrialEnvSpec.of_stored(spec)
+    assert env.test_env_kwargs() == {"profile": "mathworks", "reward": "reshaped"}
+    assert env.env_kwargs()["episode_wind_levels"] == [0, 6]  # training still draws
