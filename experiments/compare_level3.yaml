@@ -56,6 +56,7 @@ resources:
   local_num_cpus: 2               # logical: one trial at a time, on the core left free
 
 checkpoint:
+  select: return                  # the paper's rule (3.2)
   every_iterations: 2
   best: true
 

@@ -77,6 +77,7 @@ resources:
   local_num_cpus: 1
 
 checkpoint:
+  select: return                  # the paper's rule (3.2), for the comparison; every checkpoint is still tested
   every_iterations: 5
   best: true
 

@@ -42,6 +42,7 @@ resources:
   max_concurrent_trials: null     # as many as the cluster fits
 
 checkpoint:
+  select: return                  # the paper's rule (3.2): best 100-episode training return
   every_iterations: 20
   best: true                      # paper 3.2: the best attempt is the one tested
 

@@ -54,6 +54,7 @@ resources:
 
 checkpoint:
   every_iterations: 1
+  test_episodes: 2               # each checkpoint's short deterministic test (select: test)
   best: true
 
 evaluation:

@@ -46,6 +46,9 @@ STAGE_SCORE_OFFSET = 1e4
 #: First env seed of the checkpoint tests of ``checkpoint.select: test`` (the evaluation
 #: after training uses 10000 on: the checkpoint is not chosen on the episodes it is judged on).
 CHECKPOINT_TEST_SEED = 20_000
+#: checkpoint.select: test ranks by walking first: a checkpoint whose tests walk more ranks
+#: above any that walk less, whatever the returns (an episode returns a few hundred at most).
+TEST_WALK_WEIGHT = 1e4
 
 # The filtered metric set (step = episodes). Per-episode series: tracked name -> fact key.
 PER_EPISODE = {
@@ -206,21 +209,39 @@ class GustTrial(tune.Trainable):
         return sum(self.returns) / len(self.returns) if self.returns else float("nan")
 
     def _checkpoint_test(self) -> dict:
-        """Run ``checkpoint.test_episodes`` deterministic episodes of the current policy;
-        sets ``test_score`` (their mean return) and returns their checkpoint_test/ metrics."""
+        """Run ``checkpoint.test_episodes`` deterministic episodes of the current policy at
+        each checkpoint test level; sets ``test_score`` (TEST_WALK_WEIGHT x the share that
+        walked + their mean return) and returns the checkpoint_test/ metrics (per level under
+        checkpoint_test/level<L>/ when there are several)."""
         from gustrun.evaluate import evaluate_policy, module_policy
 
         module = self.algo.get_module()
         was_training = module.training
+        levels = self.spec.checkpoint_test_levels
         try:
-            summary = evaluate_policy(module_policy(module), self.spec.env.test_env_kwargs(),
-                                      wind_level=self.spec.test_level,
-                                      episodes=int(self.spec.checkpoint.test_episodes),
-                                      seed=CHECKPOINT_TEST_SEED)
+            summaries = [evaluate_policy(module_policy(module), self.spec.env.test_env_kwargs(),
+                                         wind_level=level,
+                                         episodes=int(self.spec.checkpoint.test_episodes),
+                                         seed=CHECKPOINT_TEST_SEED)
+                         for level in levels]
         finally:
             module.train(was_training)
-        self.test_score = sum(summary.returns) / len(summary.returns)
-        return summary.metrics(N.CHECKPOINT_TEST_PREFIX)
+        walked = sum(s.walking_rate for s in summaries) / len(summaries)
+        returns = [r for s in summaries for r in s.returns]
+        self.test_score = TEST_WALK_WEIGHT * walked + sum(returns) / len(returns)
+        if len(summaries) == 1:
+            metrics = summaries[0].metrics(N.CHECKPOINT_TEST_PREFIX)
+        else:
+            metrics = {}
+            for level, summary in zip(levels, summaries):
+                metrics.update(summary.metrics(f"{N.CHECKPOINT_TEST_PREFIX}level{level}/"))
+            metrics[N.CHECKPOINT_TEST_PREFIX + "walking_rate"] = walked
+            metrics[N.CHECKPOINT_TEST_PREFIX + "walking_rate_min"] = min(
+                s.walking_rate for s in summaries)
+            metrics[N.CHECKPOINT_TEST_PREFIX + "return_mean"] = sum(returns) / len(returns)
+            metrics[N.CHECKPOINT_TEST_PREFIX + "episodes"] = float(len(returns))
+        metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
+        return metrics
 
     def _checkpoint_score(self, level) -> float:
         """CHECKPOINT_SCORE: with checkpoint.select: test, the last checkpoint test's mean
@@ -319,7 +340,9 @@ class GustTrial(tune.Trainable):
 
         done = self._budget_met(budget)
         ck = self.spec.checkpoint
-        if ck.select == "test" and ck.every_iterations and (
+        # Every periodic checkpoint is tested (when test_episodes > 0), whatever ranks them:
+        # under the paper's select: return too, so its grids show which checkpoints walk.
+        if ck.test_episodes > 0 and ck.every_iterations and (
                 (self.iteration + 1) % int(ck.every_iterations) == 0 or done):
             tracked.update(self._checkpoint_test())  # this iteration's periodic checkpoint's
         score = self._checkpoint_score(level)

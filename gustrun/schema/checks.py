@@ -130,13 +130,21 @@ def check_semantics(exp: Experiment, err) -> None:
         err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
     if exp.checkpoint.select not in ("return", "test"):
         err("checkpoint.select", f"expected 'return' or 'test', got {exp.checkpoint.select!r}")
+    if exp.checkpoint.test_episodes < 0:
+        err("checkpoint.test_episodes", f"must be >= 0 (0: no checkpoint tests), got "
+                                        f"{exp.checkpoint.test_episodes}")
     if exp.checkpoint.select == "test":
         if exp.checkpoint.test_episodes < 1:
             err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "
                                             f"{exp.checkpoint.test_episodes}")
         if exp.checkpoint.every_iterations < 1:
-            err("checkpoint.select", "'test' runs at the periodic checkpoints: set "
-                                     "checkpoint.every_iterations >= 1")
+            err("checkpoint.select", "'test' (the default) runs at the periodic checkpoints: "
+                                     "set checkpoint.every_iterations >= 1, or select: return")
+        for i, level in enumerate(exp.checkpoint.test_wind_levels or []):
+            try:
+                check_wind_level(level)
+            except ValueError as e:
+                err(f"checkpoint.test_wind_levels[{i}]", str(e))
     if exp.evaluation.episodes < 0:
         err("evaluation.episodes", f"must be >= 0, got {exp.evaluation.episodes}")
     if exp.evaluation.wind_levels is not None:

@@ -148,14 +148,21 @@ class CheckpointSpec:
     best: bool = True
     """Also checkpoint whenever the 100-episode mean return reaches a new best (paper 3.2:
     the best attempt is the one tested); the best and the latest are kept."""
-    select: str = "return"
-    """What "best" means: "return", the 100-episode mean training return (the paper's; with
-    exploration noise and falls); "test", the mean return of test_episodes deterministic
-    episodes run at every periodic checkpoint (at the trial's wind level, a curriculum's
-    last; seeds 20000 on, apart from the evaluation's), logged as checkpoint_test/*."""
-    test_episodes: int = 3
-    """Deterministic episodes per periodic checkpoint with select: test (at most 400 env
-    steps each, without gradient updates)."""
+    select: str = "test"
+    """What "best" means: "test" (the default), a short seeded deterministic test at every
+    periodic checkpoint (test_episodes episodes at each of the trial's test wind levels,
+    seeds 20000 on, apart from the evaluation's), ranked by the share of episodes that walk
+    (gustwind.rollout.walks) and then by their mean return, logged as checkpoint_test/*
+    (TD7's choice: the kept policy is one that walks); "return", the paper's rule (3.2), the
+    100-episode mean training return, with exploration noise and falls (the paper grids
+    keep it)."""
+    test_episodes: int = 5
+    """Deterministic episodes per wind level at every periodic checkpoint (at most 400 env
+    steps each, without gradient updates), whatever select is; 0: no checkpoint tests (then
+    select must be "return")."""
+    test_wind_levels: Optional[list[int]] = None
+    """The wind levels of those tests (default: the trial's level, a curriculum's last, or
+    every level of env.settings.episode_wind_levels when each episode draws its wind)."""
 
 
 @dataclass(frozen=True)
@@ -365,6 +372,14 @@ class TrialSpec:
         stages = self.env.wind_curriculum
         return int(stages[-1][1]) if stages else int(self.wind_level)
 
+    @property
+    def checkpoint_test_levels(self) -> list[int]:
+        """The wind levels of the checkpoint tests (CheckpointSpec.test_wind_levels)."""
+        if self.checkpoint.test_wind_levels:
+            return [int(level) for level in self.checkpoint.test_wind_levels]
+        drawn = self.env.settings.get("episode_wind_levels")
+        return sorted({int(level) for level in drawn}) if drawn else [self.test_level]
+
     def to_dict(self) -> dict:
         """Plain data (JSON), for Tune, MLflow and the checkpoint state file."""
         return dataclasses.asdict(self)
@@ -374,7 +389,11 @@ class TrialSpec:
         """The spec from :meth:`to_dict`'s data, also as an older gustwind stored it (Tune's
         experiment state of a grid being resumed, a checkpoint's state file): fields it
         lacks take their defaults here, keys it no longer has are ignored."""
-        spec = _from_stored(cls, data)
+        checkpoint = dict(data.get("checkpoint") or {})
+        if "select" not in checkpoint:
+            # Stored before checkpoint.select existed: ranked by return, no checkpoint tests.
+            checkpoint.update(select="return", test_episodes=0)
+        spec = _from_stored(cls, {**data, "checkpoint": checkpoint})
         return dataclasses.replace(spec, env=TrialEnvSpec.of_stored(data))
 
 

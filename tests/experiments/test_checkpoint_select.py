@@ -6,7 +6,7 @@ import math
 import pytest
 from mlflow.tracking import MlflowClient
 
-from gustrun.trainable import UNSCORED
+from gustrun.trainable import TEST_WALK_WEIGHT, UNSCORED
 from gw_exp_helpers import gustwind
 
 pytestmark = pytest.mark.slow
@@ -44,7 +44,13 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     # The checkpoints Tune kept: the best by the test's return, and the last.
     kept = [json.loads(p.read_text()) for p in
             tmp_path.glob("runs/select/*/ddpg-D_*/checkpoint_*/gustrun_trial.json")]
-    best = max(m.value for m in tests)
+    test_scores = client.get_metric_history(run.info.run_id, "checkpoint_test/score")
+    walked = client.get_metric_history(run.info.run_id, "checkpoint_test/walking_rate")
+    # The score ranks walking first, then the return: TEST_WALK_WEIGHT x walked + return.
+    assert len(test_scores) == len(walked) == 3
+    for score, test, walk in zip(test_scores, tests, walked):
+        assert score.value == pytest.approx(TEST_WALK_WEIGHT * walk.value + test.value)
+    best = max(m.value for m in test_scores)
     assert any(abs(k["test_score"] - best) < 1e-9 for k in kept), ([k["test_score"] for k in kept], best)
     assert all(k["test_score"] is not None for k in kept)
     # Before the first test Tune got a finite checkpoint score (no TensorBoard NaN/Inf noise).

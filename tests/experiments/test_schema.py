@@ -214,7 +214,8 @@ def test_a_spec_stored_before_newer_fields_existed_still_builds(tmp_path):
     del stored["env"]["wind_curriculum"]
     stored["a_field_since_removed"] = 1
     spec = TrialSpec.from_dict(stored)
-    assert spec.checkpoint.select == "return" and spec.checkpoint.test_episodes == 3
+    # Stored before checkpoint.select existed: as it ran then, by return and untested.
+    assert spec.checkpoint.select == "return" and spec.checkpoint.test_episodes == 0
     assert spec.env.wind_curriculum is None
     config = build_rllib_config(spec)
     assert config.restart_failed_env_runners is True and config.num_learners == 0
@@ -317,3 +318,19 @@ def test_trials_record_their_profile_and_old_specs_read_as_geared(tmp_path):
     assert LEGACY_PROFILE == "geared"
     assert stored_env_settings(old) == {"max_torque_nm": 3.0, "profile": "geared"}
     assert stored_env_settings({}) == {"profile": "geared"}
+
+
+def test_the_kept_checkpoint_is_chosen_by_test_unless_the_paper_rule_is_the_point(tmp_path):
+    """checkpoint.select defaults to "test" (issue 26); the paper grids name "return"; the
+    tests blow at the trial's level, or at every level its episodes draw from."""
+    spec = load_experiment(write(tmp_path, GOOD)).trials()[0].spec()
+    assert spec.checkpoint.select == "test" and spec.checkpoint.test_episodes == 5
+    assert spec.checkpoint_test_levels == [spec.wind_level]
+    drawn = GOOD.replace("env: {wind_levels: [3, 4], reward: reshaped}", "env: {wind_levels: [3, 4], "
+                         "reward: reshaped, settings: {episode_wind_levels: [6, 0, 3, 0]}}")
+    assert "episode_wind_levels" in drawn
+    spec = load_experiment(write(tmp_path, drawn)).trials()[0].spec()
+    assert spec.checkpoint_test_levels == [0, 3, 6]
+    for name in ("compare_walking", "compare_level3", "paper"):
+        exp = load_experiment(str(ROOT / "experiments" / f"{name}.yaml"))
+        assert exp.checkpoint.select == "return", name
