@@ -154,10 +154,6 @@ class Settings:
 
     # --- the flat mapping ---------------------------------------------------------------
     @classmethod
-    def _groups(cls) -> dict[str, type]:
-        return {f.name: f.default_factory for f in fields(cls) if f.metadata.get("group")}
-
-    @classmethod
     def names(cls) -> tuple[str, ...]:
         """Every setting name an experiment may give (a nested group's fields, flat)."""
         out = []

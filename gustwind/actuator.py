@@ -45,16 +45,6 @@ class Actuators:
         #: Back-EMF damping of the linear torque-speed curve, N m s/rad.
         self.back_emf_damping_nms_per_rad = self.max_torque_nm / self.no_load_speed_rad_s
 
-    @property
-    def peak_power_w(self) -> float:
-        """Largest mechanical power one joint can deliver, W (at half the no-load speed)."""
-        return self.max_torque_nm * self.no_load_speed_rad_s / 4.0
-
-    def delivered_torque_nm(self, action: np.ndarray, speed_rad_s: np.ndarray) -> np.ndarray:
-        """Torque of the torque-speed curve for ``action`` at ``speed_rad_s`` (no friction)."""
-        return (self.max_torque_nm * np.asarray(action)
-                - self.back_emf_damping_nms_per_rad * np.asarray(speed_rad_s))
-
     def free_speeds(self, action: np.ndarray) -> list:
         """The curve's free-running speeds action x no_load_speed (the motors' targets), rad/s."""
         return (np.asarray(action, dtype=float) * self.no_load_speed_rad_s).tolist()

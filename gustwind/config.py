@@ -111,13 +111,6 @@ class RobotConfig:
         """Hip-to-sole length of a straight leg, m."""
         return self.thigh_length_m + self.shank_length_m + self.foot_thickness_m
 
-    @property
-    def total_mass_kg(self) -> float:
-        """Mass of the whole robot, kg."""
-        per_leg = (self.thigh_mass_kg + self.shank_mass_kg + self.foot_mass_kg
-                   + 2 * self.joint_link_mass_kg)
-        return self.torso_mass_kg + 2 * per_leg
-
 
 @dataclass(frozen=True)
 class ActuatorConfig:

@@ -584,13 +584,3 @@ class GustyBipedEnv(gym.Env):
         """Torso height at reset, m: the zero of the reshaped reward's vertical displacement."""
         return float(self._reference_z)
 
-    def resync_state(self) -> None:
-        """Re-read the robot's state from PyBullet after a test or tool set it directly
-        (resetJointState, resetBasePositionAndOrientation, ...) between steps, so the next
-        step's joint accelerations and motor curve start from the set state."""
-        self._read_state()
-
-    @property
-    def ground_id(self) -> int:
-        """The PyBullet body id of the ground plane."""
-        return self._ground

@@ -69,10 +69,6 @@ class OrnsteinUhlenbeck:
 
     __call__ = step
 
-    def sample_path(self, n: int) -> np.ndarray:
-        """The next ``n`` values (advances the process)."""
-        return np.array([self.step() for _ in range(n)])
-
     def __repr__(self) -> str:
         return (f"OrnsteinUhlenbeck(theta={self.theta}, mu={self.mu}, sigma={self.sigma}, "
                 f"dt={self.dt}, size={self.size})")

@@ -3,7 +3,7 @@
 - ``HERTransitionReplayBuffer``: flat numpy ring of transitions, what DDPG uses.
 - The HER rule itself: ``algos.replay.her``.
 """
-from algos.replay.her import episode_fell, her_relabel_count, her_relabel_rewards
+from algos.replay.her import episode_fell, her_relabel_count
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
 
-__all__ = ["HERTransitionReplayBuffer", "episode_fell", "her_relabel_count", "her_relabel_rewards"]
+__all__ = ["HERTransitionReplayBuffer", "episode_fell", "her_relabel_count"]

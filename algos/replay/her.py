@@ -19,8 +19,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-import numpy as np
-
 from algos.settings import Settings, setting
 from gustwind.info_keys import FELL
 
@@ -56,16 +54,6 @@ def her_relabel_count(num_transitions: int, window: int) -> int:
     if num_transitions < window:
         return 0
     return num_transitions - window
-
-
-def her_relabel_rewards(
-    rewards: np.ndarray, *, fell: bool, window: int, bonus: float
-) -> np.ndarray:
-    """The rewards of one whole episode after the modified-HER rule (a new array)."""
-    out = np.asarray(rewards, dtype=np.float32).copy()
-    if fell:
-        out[: her_relabel_count(len(out), window)] += bonus
-    return out
 
 
 def episode_fell(episode, fall_info_key: str) -> bool:

@@ -181,10 +181,6 @@ class HERTransitionReplayBuffer:
         self._arrays["rewards"][counters % self.capacity] += self.her_settings.her_bonus
         self.num_relabeled += len(counters)
 
-    @property
-    def num_open_episodes(self) -> int:
-        return len(self._open)
-
     # ------------------------------------------------------------------------- sampling
     def sample(self, batch_size: int, num_batches: int | None = None) -> dict:
         """Uniform sample; shape (batch_size, ...) or (num_batches, batch_size, ...)."""

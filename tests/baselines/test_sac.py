@@ -11,7 +11,7 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.registry import build_algorithm_config
-from algos.replay.her import HERSettings, her_relabel_rewards
+from algos.replay.her import HERSettings, her_relabel_count
 from algos.sac import GustSAC, GustSACConfig, make_config
 from algos.replay import HERTransitionReplayBuffer
 from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer
@@ -91,8 +91,7 @@ def test_her_episode_buffer_relabels_like_the_shared_rule():
     buf.add([_chunk("other", np.ones(6, np.float32), 0, terminated=True, fell=False)])
 
     stored = {ep.id_: np.asarray(ep.get_rewards()) for ep in buf.episodes}
-    expected = her_relabel_rewards(rewards, fell=True, window=3, bonus=10.0)
-    np.testing.assert_allclose(stored["fall"], expected)
+    assert her_relabel_count(8, 3) == 5
     np.testing.assert_allclose(stored["fall"][:5], rewards[:5] + 10.0)
     np.testing.assert_allclose(stored["fall"][5:], rewards[5:])
     np.testing.assert_allclose(stored["timeout"], 1.0)

@@ -10,11 +10,14 @@ from gustwind.env import GustyBipedEnv
 
 def test_curve_gives_stall_torque_at_rest_and_zero_at_no_load_speed():
     act = Actuators(ActuatorConfig(max_torque_nm=0.45, no_load_speed_rad_s=10.0))
-    np.testing.assert_allclose(act.delivered_torque_nm(np.ones(3), [0.0, 5.0, 10.0]),
-                               [0.45, 0.225, 0.0], atol=1e-12)
+    _, forces = act.motor_settings(np.ones(3), np.array([0.0, 5.0, 10.0]))
+    np.testing.assert_allclose(forces, [0.45, 0.225, 0.0], atol=1e-12)
     # braking: against the motion the motor gives more than stall (back-EMF adds)
-    assert act.delivered_torque_nm(np.array([1.0]), [-5.0])[0] == pytest.approx(0.675)
-    assert act.peak_power_w == pytest.approx(0.45 * 10 / 4)
+    assert act.motor_settings(np.array([1.0]), np.array([-5.0]))[1][0] == pytest.approx(0.675)
+    # the linear curve's peak power, stall torque x no-load speed / 4, at half that speed
+    speeds = np.linspace(0.0, 10.0, 101)
+    power = act.motor_settings(np.ones(101), speeds)[1] * speeds
+    assert power.max() == pytest.approx(0.45 * 10 / 4) and speeds[power.argmax()] == 5.0
 
 
 def test_motor_settings_target_the_free_speed_with_the_curve_torque():
@@ -23,7 +26,7 @@ def test_motor_settings_target_the_free_speed_with_the_curve_torque():
     speed = np.array([2.0, 1.0, 3.0, 2.0])
     targets, forces = act.motor_settings(action, speed)
     np.testing.assert_allclose(targets, [10.0, -5.0, 0.0, 2.0])
-    np.testing.assert_allclose(forces, np.abs(act.delivered_torque_nm(action, speed)), atol=1e-12)
+    np.testing.assert_allclose(forces, np.abs(0.45 * action - 0.045 * speed), atol=1e-12)
     assert act.force_limits(act.free_speeds(action), speed.tolist()) == pytest.approx(forces)
 
 
@@ -42,7 +45,7 @@ def _free_joint_env(**overrides):
     env.reset(seed=0)
     p.resetBasePositionAndOrientation(env.robot_id, [0, 0, 1.0], [0, 0, 0, 1],
                                       physicsClientId=env.physics_client)
-    env.resync_state()
+    env._read_state()  # state set directly: read it again
     return env
 
 
@@ -73,7 +76,7 @@ def test_a_free_joint_is_braked_when_the_command_is_zero():
     try:
         cid = env.physics_client
         p.resetJointState(env.robot_id, 2, 0.5, 6.0, physicsClientId=cid)
-        env.resync_state()
+        env._read_state()  # state set directly: read it again
         obs, *_ = env.step(np.zeros(10, np.float32))
         assert abs(obs[21 + 2]) < 3.0  # back-EMF braking slowed it ...
         obs, *_ = env.step(np.zeros(10, np.float32))

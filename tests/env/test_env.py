@@ -131,7 +131,7 @@ def test_wind_pushes_the_robot_across_the_path():
 def _step_after(env, set_state):
     obs, _ = env.reset(seed=0)
     set_state(env.physics_client, env.robot_id)
-    env.resync_state()
+    env._read_state()  # state set directly: read it again
     return env.step(np.zeros(10, np.float32))
 
 
@@ -199,7 +199,7 @@ def _ballistic_env(reward):
     cid, robot = e.physics_client, e.robot_id
     p.resetBasePositionAndOrientation(robot, [0.0, 0.1, 0.5], [0, 0, 0, 1], physicsClientId=cid)
     p.resetBaseVelocity(robot, [0.5, 0.2, -0.4], [0, 0, 0], physicsClientId=cid)
-    e.resync_state()
+    e._read_state()  # state set directly: read it again
     return e
 
 
@@ -264,7 +264,7 @@ def test_vertical_offset_is_zero_at_the_start_pose_and_has_no_dead_band():
         pos, orn = p.getBasePositionAndOrientation(robot, physicsClientId=cid)
         p.resetBasePositionAndOrientation(robot, [pos[0], pos[1], pos[2] - 0.01], orn,
                                           physicsClientId=cid)
-        e.resync_state()
+        e._read_state()  # state set directly: read it again
         assert e._term_vertical_offset() == pytest.approx(0.01 ** 2, rel=1e-6)
     finally:
         e.close()

@@ -65,7 +65,7 @@ def test_same_seed_same_path_and_different_seed_different_path():
     def path(seed):
         ou = OrnsteinUhlenbeck(THETA, MU, SIGMA, DT, np.random.default_rng(seed))
         ou.reset()
-        return ou.sample_path(100)
+        return np.array([ou.step() for _ in range(100)])
 
     assert np.array_equal(path(7), path(7))
     assert not np.allclose(path(7), path(8))

@@ -71,7 +71,7 @@ def _lift(env):
     p.resetBasePositionAndOrientation(robot, [pos[0], pos[1], 0.5], orn, physicsClientId=cid)
     p.createConstraint(robot, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0.5],
                        physicsClientId=cid)
-    env.resync_state()
+    env._read_state()  # state set directly: read it again
 
 
 def _settled_knee_speed(action_value):
@@ -107,7 +107,7 @@ def _sink_when_held(env) -> tuple[int, float]:
                                 forces=[5.0] * 10, physicsClientId=cid)
     for _ in range(1600):
         p.stepSimulation(physicsClientId=cid)
-    points = p.getContactPoints(robot, env.ground_id, physicsClientId=cid)
+    points = p.getContactPoints(robot, env._ground, physicsClientId=cid)
     return len(points), -float(np.mean([pt[8] for pt in points]))
 
 
@@ -115,7 +115,10 @@ def test_standing_robot_sinks_m_g_over_k_into_the_soft_ground(mathworks):
     # 8 contact spheres share the weight: each sinks m g / (8 k) = 2.37 N / 4000 N/m = 0.6 mm.
     n_points, sink = _sink_when_held(mathworks)
     assert n_points == 8
-    weight = mathworks.config.robot.total_mass_kg * GRAVITY_MPS2
+    robot, cid = mathworks.robot_id, mathworks.physics_client
+    mass_kg = sum(p.getDynamicsInfo(robot, link, physicsClientId=cid)[0]
+                  for link in range(-1, p.getNumJoints(robot, physicsClientId=cid)))
+    weight = mass_kg * GRAVITY_MPS2
     assert sink == pytest.approx(weight / (8 * 500.0), rel=0.25)
     rigid = GustyBipedEnv(profile="mathworks", wind_level=0, contact_stiffness_npm=0.0)
     try:
@@ -140,7 +143,7 @@ def test_rotational_world_damping_slows_a_spinning_torso_at_the_predicted_rate()
             p.resetBaseVelocity(robot, [0, 0, 0], [0, 0, 2.0], physicsClientId=cid)
             for j in range(10):
                 p.resetJointState(robot, j, 0.0, 0.0, physicsClientId=cid)
-            e.resync_state()
+            e._read_state()  # state set directly: read it again
             inertia = _yaw_inertia(cid, robot)
             w0 = 2.0
             for _ in range(4):
@@ -218,7 +221,7 @@ def test_the_joint_angle_limit_can_be_measured_from_the_start_pose():
             cid, robot = e.physics_client, e.robot_id
             knee = e.nominal_joint_angles_rad[2] + math.radians(20)
             p.resetJointState(robot, 2, knee, 0.0, physicsClientId=cid)
-            e.resync_state()
+            e._read_state()  # state set directly: read it again
             *_, terminated, _, info = e.step(np.zeros(10, np.float32))
             assert (info[K.TERMINATION_REASON] == K.TERMINATION_JOINT_ANGLE) == ends, relative
         finally:

@@ -150,6 +150,12 @@ def test_export_a_policy_and_evaluate_it_without_the_checkpoint(smoke_run, tmp_p
     out = gustwind("export", str(trial_dir), "--out", str(policy), cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert policy.is_file() and policy.stat().st_size < 5e6
+    # The metadata names the checkpoint it came from, not a path of the exporting machine.
+    from gustrun.evaluate import load_policy_file
+
+    meta = load_policy_file(str(policy))[1]
+    assert meta["checkpoint"].startswith("checkpoint_")
+    assert str(cwd) not in json.dumps(meta) and "/" not in meta["checkpoint"]
     # Evaluated from the file alone: the trial's wind level (3) is the default, and the last
     # line is the JSON verdict; the same episodes as from the checkpoint.
     from_file = gustwind("evaluate", str(policy), "--episodes", "2", cwd=tmp_path)

@@ -5,13 +5,17 @@ import pytest
 
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
-from algos.replay import HERTransitionReplayBuffer, her_relabel_count, her_relabel_rewards
+from algos.replay import HERTransitionReplayBuffer, her_relabel_count
 from algos.replay.her import HERSettings
 from algos.replay.her_episode_buffer import HEREpisodeReplayBuffer, HERPrioritizedEpisodeReplayBuffer
 
 FALL = "fell"
 OBS = gym.spaces.Box(-10, 10, (2,), np.float32)
 ACT = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+#: Rewards 1..100 of a fallen 100-step episode after the rule (window 20, bonus 10): the
+#: first 80 get +10, the 20 that led into the fall keep theirs (paper Algorithm 1).
+FALLEN_100_RELABELED = np.concatenate([1.0 + np.arange(80) + 10.0, 1.0 + np.arange(80, 100)])
 
 
 def make_episode(length, *, fell, truncated=False, terminated=None, reward=1.0):
@@ -90,13 +94,13 @@ def test_episode_split_over_two_chunks_relabels_earlier_chunk():
     buf = buffer()
     buf.add_episodes([first])  # iteration 1: not done yet, stored as is
     np.testing.assert_allclose(stored_rewards(buf), 1.0 + np.arange(60))
-    assert buf.num_open_episodes == 1
+    assert len(buf._open) == 1
     other = make_episode(30, fell=False, truncated=True)  # another env's episode in between
     buf.add_episodes([other, second])  # iteration 2
-    assert buf.num_open_episodes == 0
+    assert len(buf._open) == 0
     r = stored_rewards(buf)
     ep_rewards = np.concatenate([r[:60], r[90:]])
-    np.testing.assert_allclose(ep_rewards, her_relabel_rewards(1.0 + np.arange(100), fell=True, window=20, bonus=10.0))
+    np.testing.assert_allclose(ep_rewards, FALLEN_100_RELABELED)
     np.testing.assert_allclose(r[60:90], 1.0 + np.arange(30))  # the other episode untouched
     assert buf.num_relabeled == 80
 
@@ -128,7 +132,7 @@ def test_state_round_trip():
     clone = buffer()
     clone.set_state(buf.get_state())
     np.testing.assert_allclose(stored_rewards(clone), stored_rewards(buf))
-    assert clone.num_open_episodes == 1
+    assert len(clone._open) == 1
 
 
 def test_a_chunk_longer_than_the_buffer_gets_no_misplaced_bonus():
@@ -151,12 +155,12 @@ def test_open_episodes_that_stop_arriving_expire_after_a_resume():
     buf.add_episodes([first])
     resumed = buffer()
     resumed.set_state(buf.get_state())
-    assert resumed.num_open_episodes == 1
+    assert len(resumed._open) == 1
     new_first, new_second = chunks_of(50, 30, fell=True)
     resumed.add_episodes([new_first])
-    assert resumed.num_open_episodes == 1 and resumed.num_expired_episodes == 1
+    assert len(resumed._open) == 1 and resumed.num_expired_episodes == 1
     resumed.add_episodes([new_second])
-    assert resumed.num_open_episodes == 0
+    assert len(resumed._open) == 0
     np.testing.assert_allclose(stored_rewards(resumed)[:60], 1.0 + np.arange(60))
     assert resumed.num_relabeled == 30  # the new 50-step fall only
 
@@ -169,7 +173,7 @@ def test_live_restore_continues_an_open_episode():
     restored = buffer()
     restored.set_state(buf.get_state())
     restored.add_episodes([second])
-    assert restored.num_relabeled == 80 and restored.num_open_episodes == 0
+    assert restored.num_relabeled == 80 and len(restored._open) == 0
 
 
 # --- the same rule on RLlib's episode buffers (SAC) --------------------------------------
@@ -182,7 +186,7 @@ def test_episode_buffers_relabel_split_episode(cls):
     stored = buf.episodes[buf.episode_id_to_index[first.id_] - buf._num_episodes_evicted]
     np.testing.assert_allclose(
         stored.get_rewards(),
-        her_relabel_rewards(1.0 + np.arange(100), fell=True, window=20, bonus=10.0),
+        FALLEN_100_RELABELED,
     )
     assert buf.num_relabeled == 80 + 10  # the 30-step fall relabels its first 10
 
