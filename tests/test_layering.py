@@ -144,3 +144,15 @@ def test_no_import_cycle_in_gustrun_or_algos():
             if start not in state:
                 visit(start, [start])
         assert cycles == [], " ; ".join(" -> ".join(c) for c in cycles)
+
+
+def test_every_import_points_down_the_floors():
+    """gustwind <- algos <- gustrun (docs/architecture.md): no floor imports one above it."""
+    above = {"gustwind": {"algos", "gustrun"}, "algos": {"gustrun"}}
+    offenders = {
+        path: sorted(names & above[package])
+        for package in above
+        for path, names in _imported_top_level_modules(package).items()
+        if names & above[package]
+    }
+    assert offenders == {}
