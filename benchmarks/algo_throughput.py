@@ -23,6 +23,7 @@ import argparse
 import json
 import platform
 import time
+
 from gustwind.config import add_wind_level_option
 
 

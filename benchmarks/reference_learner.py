@@ -24,6 +24,7 @@ import json
 import time
 
 import numpy as np
+
 from gustwind.config import add_wind_level_option
 
 

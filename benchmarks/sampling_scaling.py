@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import time
+
 from gustwind.config import add_wind_level_option
 
 BIPED = "gustwind/GustyBiped-v0"

@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import time
+
 from gustwind.config import add_wind_level_option
 
 
