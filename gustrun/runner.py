@@ -411,7 +411,7 @@ def run_experiment(
                         checkpoint_frequency=ck.every_iterations,
                         checkpoint_at_end=True,
                     ),
-                    failure_config=tune.FailureConfig(max_failures=0),
+                    failure_config=tune.FailureConfig(max_failures=ck.max_failures),
                     verbose=0,  # ProgressCallback prints one line per result instead
                 ),
             )

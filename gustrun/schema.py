@@ -164,6 +164,10 @@ class CheckpointSpec:
     test_episodes: int = 3
     """Deterministic episodes per periodic checkpoint with select: test (at most 400 env
     steps each, without gradient updates)."""
+    max_failures: int = 2
+    """Times a failed trial (its process or its node lost, e.g. a spot node taken back) is
+    restarted from its latest checkpoint before it counts as failed (Tune's
+    FailureConfig.max_failures); 0 = never."""
 
 
 @dataclass
@@ -751,6 +755,8 @@ def _check_semantics(exp: Experiment, err) -> None:
         err("resources.local_num_cpus", f"must be >= 1 or null, got {res.local_num_cpus}")
     if exp.checkpoint.every_iterations < 0:
         err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
+    if exp.checkpoint.max_failures < 0:
+        err("checkpoint.max_failures", f"must be >= 0, got {exp.checkpoint.max_failures}")
     if exp.checkpoint.select not in ("return", "test"):
         err("checkpoint.select", f"expected 'return' or 'test', got {exp.checkpoint.select!r}")
     if exp.checkpoint.select == "test":
