@@ -452,17 +452,23 @@ def set_active(display: Optional[GridProgress]) -> None:
 
 
 def _error_line(trial) -> str:
-    """The last line of a failed trial's error that says what went wrong (the exception)."""
-    path = os.path.join(str(trial.path), "error.txt")
-    try:
-        with open(path) as fh:
-            lines = [ln.strip() for ln in fh if ln.strip()]
-    except OSError:
+    """The last line of a failed trial's error that says what went wrong (the exception):
+    from Tune's error file in the driver's copy of the trial (written at the failure), else
+    the one in the storage (synced later)."""
+    lines = []
+    for path in (getattr(trial, "error_file", None), os.path.join(str(trial.path), "error.txt")):
+        try:
+            with open(path) as fh:
+                lines = [ln.strip() for ln in fh if ln.strip()]
+            break
+        except (OSError, TypeError):
+            continue
+    if not lines:
         return "see error.txt"
     for line in reversed(lines):
         if "Error" in line.split(":")[0] or "Exception" in line.split(":")[0]:
             return line[:400]
-    return lines[-1][:400] if lines else "see error.txt"
+    return lines[-1][:400]
 
 
 def _name(trial) -> str:

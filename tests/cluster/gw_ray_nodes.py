@@ -30,6 +30,9 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 RAY = str(VENV_BIN / "ray")
 
+#: Environment variable naming the node a process belongs to (head, worker1, ...).
+NODE_MARKER = "GW_NODE"
+
 #: Object store per node: small, the tests move little data; Ray's minimum is 75 MiB.
 OBJECT_STORE_BYTES = 150 * 1024**2
 
@@ -71,6 +74,9 @@ class LocalRayCluster:
 
     num_workers: int = 1
     cpus_per_node: int = 1
+    #: Logical CPUs of the head (None: cpus_per_node); 0 keeps every trial off the head, as
+    #: cluster/aws.yaml's head, so that a test can take away the node a trial runs on.
+    head_cpus: int | None = None
     extra_env: dict = field(default_factory=dict)
     #: Folders the worker nodes must not see: each worker's `ray start` runs in its own
     #: mount namespace (unshare --mount, root) with an empty private tmpfs over each, as a
@@ -84,6 +90,8 @@ class LocalRayCluster:
         self.dashboard_port = free_port()
         self.procs: list[subprocess.Popen] = []
         self.log_paths: list[Path] = []
+        self.node_names: list[str] = []
+        self.killed: set[str] = set()  # nodes taken away by kill_node
 
     # Every process of this cluster (nodes, `ray job` CLI, drivers) gets this environment.
     @property
@@ -126,10 +134,11 @@ class LocalRayCluster:
             avoid.add(p)
             return p
 
+        cpus = self.cpus_per_node if index or self.head_cpus is None else self.head_cpus
         return [
             "--block",
             "--node-ip-address=127.0.0.1",
-            f"--num-cpus={self.cpus_per_node}",
+            f"--num-cpus={cpus}",
             "--num-gpus=0",
             f"--object-store-memory={OBJECT_STORE_BYTES}",
             f"--node-manager-port={port()}",
@@ -156,13 +165,16 @@ class LocalRayCluster:
                                  f"{shlex.quote(str(d))}" for d in self.hidden_from_workers)
             command = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
                        f"{mounts} && exec {shlex.join(command)}"]
+        # Every process of the node (raylet, workers, actors) inherits its GW_NODE marker.
+        env = {**self.env, NODE_MARKER: name}
         with open(log, "w") as out:
             self.procs.append(
                 subprocess.Popen(
-                    command, env=self.env, stdout=out, stderr=subprocess.STDOUT,
+                    command, env=env, stdout=out, stderr=subprocess.STDOUT,
                     cwd=REPO_ROOT, start_new_session=True,
                 )
             )
+        self.node_names.append(name)
 
     def start(self, timeout_s: float = 120.0) -> "LocalRayCluster":
         self._assigned = {self.gcs_port, self.dashboard_port}
@@ -183,6 +195,39 @@ class LocalRayCluster:
         self.wait_for_nodes(1 + self.num_workers, timeout_s)
         return self
 
+    def add_worker(self, timeout_s: float = 120.0) -> str:
+        """Start one more worker node (e.g. in place of a lost one); returns its name."""
+        index = len(self.node_names)
+        name = f"worker{index}"
+        self._spawn([f"--address={self.gcs_address}", *self._node_args(index)], name)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:  # its own resource names it among the alive nodes
+            self._check_running()
+            try:
+                if any(f"gw_node_{index}" in (n.get("resources_total") or {})
+                       for n in self.alive_nodes()):
+                    return name
+            except Exception:  # noqa: BLE001 - the dashboard is busy: ask again
+                pass
+            time.sleep(0.5)
+        raise TimeoutError(f"node {name} not alive after {timeout_s} s; logs in {self.temp_dir}")
+
+    def node_pids(self, name: str) -> list[int]:
+        """PIDs of every process of node ``name`` (its `ray start`, raylet, workers)."""
+        return self._pids_with(f"{NODE_MARKER}={name}".encode())
+
+    def kill_node(self, name: str) -> list[int]:
+        """Take node ``name`` away at once, as a preempted machine goes: SIGKILL every process
+        of it, nothing shut down in order. Returns the PIDs killed."""
+        pids = self.node_pids(name)
+        self.killed.add(name)
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        return pids
+
     def _api(self, path: str, data: bytes | None = None) -> dict:
         req = urllib.request.Request(self.dashboard_url + path, data=data)
         req.add_header("Authorization", f"Bearer {self.token}")
@@ -199,13 +244,17 @@ class LocalRayCluster:
         actors = self._api("/api/v0/actors?limit=10000&detail=1")["data"]["result"]["result"]
         return [a for a in actors if a["class_name"].endswith(class_name_suffix)]
 
+    def _check_running(self) -> None:
+        """Every node's `ray start` still runs (those taken away by kill_node aside)."""
+        for proc, log, name in zip(self.procs, self.log_paths, self.node_names):
+            if name not in self.killed and proc.poll() is not None:
+                raise RuntimeError(f"ray start exited with {proc.returncode}:\n{log.read_text()[-3000:]}")
+
     def wait_for_nodes(self, count: int, timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s
         last_error = None
         while time.monotonic() < deadline:
-            for proc, log in zip(self.procs, self.log_paths):
-                if proc.poll() is not None:
-                    raise RuntimeError(f"ray start exited with {proc.returncode}:\n{log.read_text()[-3000:]}")
+            self._check_running()
             try:
                 if len(self.alive_nodes()) >= count:
                     return
@@ -242,7 +291,11 @@ class LocalRayCluster:
 
     def leftover_pids(self) -> list[int]:
         """PIDs of processes started for this cluster: they inherited its unique token."""
-        marker = f"RAY_AUTH_TOKEN={self.token}".encode()
+        return self._pids_with(f"RAY_AUTH_TOKEN={self.token}".encode())
+
+    def _pids_with(self, marker: bytes) -> list[int]:
+        """PIDs of processes of this cluster whose environment holds ``marker``."""
+        token = f"RAY_AUTH_TOKEN={self.token}".encode()
         pids = []
         for pid_dir in Path("/proc").iterdir():
             if not pid_dir.name.isdigit() or int(pid_dir.name) == os.getpid():
@@ -251,7 +304,8 @@ class LocalRayCluster:
                 environ = (pid_dir / "environ").read_bytes()
             except OSError:
                 continue
-            if marker in environ.split(b"\0"):
+            variables = environ.split(b"\0")
+            if token in variables and marker in variables:
                 pids.append(int(pid_dir.name))
         return pids
 

@@ -154,3 +154,25 @@ def _screen(text: str) -> list[str]:
 
 def test_duration():
     assert duration(0) == "0m00s" and duration(61.4) == "1m01s" and duration(3 * 3600 + 65) == "3h01m"
+
+
+def test_a_failed_trials_line_is_the_errors_own(tmp_path):
+    """Tune writes the error into the driver's copy of the trial at once, into the storage
+    later: the line comes from the first, then the second; the exception's line if any."""
+    from types import SimpleNamespace
+
+    from gustrun.progress import _error_line
+
+    local, stored = tmp_path / "local", tmp_path / "stored"
+    local.mkdir()
+    stored.mkdir()
+    (local / "error.txt").write_text(
+        "Failure # 1 (occurred at 2026-12-17_06-13-46)\n"
+        "The actor died unexpectedly before finishing this task.\n\tclass_name: GustTrial\n"
+        "The actor died because its node has died. Node Id: 33dc\n"
+        "\tthe actor's node was terminated unexpectedly: health check failed\n")
+    trial = SimpleNamespace(error_file=str(local / "error.txt"), path=str(stored))
+    assert _error_line(trial) == "the actor's node was terminated unexpectedly: health check failed"
+    (stored / "error.txt").write_text("Traceback ...\nValueError: bad setting\n  at the end\n")
+    assert _error_line(SimpleNamespace(error_file=None, path=str(stored))) == "ValueError: bad setting"
+    assert _error_line(SimpleNamespace(error_file=None, path=str(tmp_path / "none"))) == "see error.txt"
