@@ -219,3 +219,47 @@ def test_trial_too_big_for_the_cluster_fails_naming_the_short_resource(cluster, 
     assert re.search(r"trial needs 9 CPUs: main process 1 CPU \+ 8 env runners x 1 CPU; the cluster has 4 CPUs", logs), logs[-4000:]
     assert "num_env_runners" in logs
     assert not _env_runner_actors(cluster, job_id), "no env runner may start for a trial that cannot fit"
+
+
+def test_the_ray_submit_entry_script_trains_a_file_of_the_synced_checkout(cluster, tmp_path):
+    """`ray submit cluster/aws.yaml cluster/submit.py -- FILE OPTIONS`, as far as it runs here.
+
+    `ray submit` copies the script to the head's home and runs `python ~/submit.py ARGS` there
+    in the checkout `ray up` synced to ~/gustwind; ssh and the copy need a launched cluster.
+    So this test does on this machine, the head of the test cluster, what the head does: a
+    home with the copied script and a synced checkout (this repository's packages and the
+    experiment file), then that very command, from the home directory. The cluster is named
+    by RAY_ADDRESS, which a head leaves unset (the script's "auto" finds its own cluster),
+    because other Ray clusters may share this machine."""
+    import shutil
+    import subprocess
+    import sys
+
+    home = tmp_path / "home"
+    checkout = home / "gustwind"
+    (checkout / "experiments").mkdir(parents=True)
+    for package in ("gustrun", "gustwind", "algos"):
+        (checkout / package).symlink_to(REPO_ROOT / package)
+    _experiment(checkout / "experiments", "cluster-submit", {"episodes": 4}, num_env_runners=1)
+    shutil.copy(REPO_ROOT / "cluster" / "submit.py", home / "submit.py")
+    env = cluster.env
+    env.update(HOME=str(home), RAY_ADDRESS=cluster.gcs_address)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    out = subprocess.run(
+        [sys.executable, str(home / "submit.py"), "experiments/cluster-submit.yaml",
+         "--storage", str(tmp_path / "runs")],
+        cwd=home, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-4000:]
+    assert f"cluster/submit.py: in {checkout}: " in out.stdout
+    assert f"gustwind: attached to the Ray cluster at {cluster.gcs_address}" in out.stdout
+    # Tracked where the docs say: the checkout's sqlite file, on the head's own disk.
+    runs = [r for r in _mlflow_runs(f"sqlite:///{checkout / 'mlflow.db'}") if ITERATION_METRIC in r.data.metrics]
+    assert len(runs) == 1 and runs[0].info.status == "FINISHED"
+    assert runs[0].data.metrics["train/episodes"] >= 4
+    assert list((tmp_path / "runs" / "cluster-submit").glob("*/*/checkpoint_*"))
+    # A missing file is one line before anything starts.
+    bad = subprocess.run([sys.executable, str(home / "submit.py"), "experiments/nope.yaml"],
+                         cwd=home, env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == ("cluster/submit.py: error: experiments/nope.yaml: no such file "
+                                  f"in the checkout ~/gustwind")
