@@ -128,6 +128,8 @@ def check_semantics(exp: Experiment, err) -> None:
         err("resources.local_num_cpus", f"must be >= 1 or null, got {res.local_num_cpus}")
     if exp.checkpoint.every_iterations < 0:
         err("checkpoint.every_iterations", f"must be >= 0, got {exp.checkpoint.every_iterations}")
+    if exp.checkpoint.max_failures < 0:
+        err("checkpoint.max_failures", f"must be >= 0, got {exp.checkpoint.max_failures}")
     if exp.checkpoint.select not in ("return", "test"):
         err("checkpoint.select", f"expected 'return' or 'test', got {exp.checkpoint.select!r}")
     if exp.checkpoint.test_episodes < 0:

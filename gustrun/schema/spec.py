@@ -163,6 +163,10 @@ class CheckpointSpec:
     test_wind_levels: Optional[list[int]] = None
     """The wind levels of those tests (default: the trial's level, a curriculum's last, or
     every level of env.settings.episode_wind_levels when each episode draws its wind)."""
+    max_failures: int = 2
+    """Times a failed trial (its process or its node lost, e.g. a spot node taken back) is
+    restarted from its latest checkpoint before it counts as failed (Tune's
+    FailureConfig.max_failures); 0 = never."""
 
 
 @dataclass(frozen=True)
