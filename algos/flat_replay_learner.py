@@ -15,7 +15,7 @@ here, the update itself abstract)::
       -> stats + {"num_updates": U}
 
 and the pieces an update is built from: :func:`fused_adam` (the optimizer every learner
-registers) and :func:`polyak_update` (soft target updates, for learners that have targets).
+registers) and :class:`PolyakUpdate` (soft target updates, for learners that have targets).
 
 A new learner (DDPG, ``algos/ddpg/ddpg_learner.py``, and SAC, ``algos/sac/fast_learner.py``,
 are the two examples) subclasses this and overrides:
@@ -34,7 +34,7 @@ bases (``class GustSACTorchLearner(SACTorchLearner, FlatReplayLearner)``), so th
 is not replaced by this class's ``compute_loss_for_module`` (which refuses that path).
 
 Nothing here assumes target networks, one update per env step or one critic: a learner
-without targets never calls :func:`polyak_update`, and the update-to-data ratio is the
+without targets never makes a :class:`PolyakUpdate`, and the update-to-data ratio is the
 algorithm's ``updates_per_step`` (the loop hands over ``updates_per_step`` x new env steps
 updates, 20 per step as readily as 1), so a learner whose critics see s and s' in one pass
 or whose targets are its online nets fits the same call.
@@ -42,6 +42,7 @@ or whose targets are its online nets fits the same call.
 from __future__ import annotations
 
 import abc
+import itertools
 from typing import Dict, Iterable, Tuple
 
 import numpy as np
@@ -70,31 +71,40 @@ def fused_adam(params, **adam_kwargs) -> "torch.optim.Adam":
         return torch.optim.Adam(params, **adam_kwargs)
 
 
-def polyak_update(pairs: Iterable[Tuple["nn.Module", "nn.Module"]], tau: float, *,
-                  rounding: str = "lerp") -> None:
+class PolyakUpdate:
     """target <- tau online + (1 - tau) target for every floating tensor (parameters and
-    buffers) of every (online, target) module pair, with one foreach op per step.
+    buffers) of every (online, target) module pair, one foreach op per call (SB3's
+    ``polyak_update``). The tensors are gathered once, when it is made: make it where the
+    updates of a chunk start (``train_on_batches``), call it per soft update.
 
     ``rounding`` picks the float arithmetic, so that each learner keeps the exact numbers of
     the update it implements: ``"lerp"``, ``target + tau (online - target)`` in one
     ``torch.lerp`` (DDPG's); ``"rllib"``, the two products rounded, then summed, as RLlib's
     ``update_target_network`` computes it (SAC's, which matches RLlib's own SAC update)."""
-    online, target = [], []
-    for main_net, target_net in pairs:
-        main_sd = main_net.state_dict()
-        for k, v in target_net.state_dict().items():
-            if v.is_floating_point():
-                online.append(main_sd[k])
-                target.append(v)
-    with torch.no_grad():
-        if rounding == "lerp":
-            torch._foreach_lerp_(target, online, tau)
-        elif rounding == "rllib":
-            scaled = torch._foreach_mul(online, tau)
-            torch._foreach_mul_(target, 1 - tau)
-            torch._foreach_add_(target, scaled)
+
+    def __init__(self, pairs: Iterable[Tuple["nn.Module", "nn.Module"]], *,
+                 rounding: str = "lerp"):
+        if rounding not in ("lerp", "rllib"):
+            raise ValueError(f"PolyakUpdate: rounding {rounding!r}; use 'lerp' or 'rllib'")
+        self.rounding = rounding
+        self.online, self.target = [], []
+        for main_net, target_net in pairs:
+            # A target is a copy of its online net: their tensors pair up in order.
+            for main_t, target_t in zip(
+                    itertools.chain(main_net.parameters(), main_net.buffers()),
+                    itertools.chain(target_net.parameters(), target_net.buffers())):
+                if target_t.is_floating_point():
+                    self.online.append(main_t)
+                    self.target.append(target_t)
+
+    @torch.no_grad()
+    def __call__(self, tau: float) -> None:
+        if self.rounding == "lerp":
+            torch._foreach_lerp_(self.target, self.online, tau)
         else:
-            raise ValueError(f"polyak_update: rounding {rounding!r}; use 'lerp' or 'rllib'")
+            scaled = torch._foreach_mul(self.online, tau)
+            torch._foreach_mul_(self.target, 1 - tau)
+            torch._foreach_add_(self.target, scaled)
 
 
 class FlatReplayLearner(TorchLearner):

@@ -196,9 +196,9 @@ class DDPGConfig(AlgorithmConfig):
             check.fail("num_learners", self.num_learners, "0 (local learner) or 1")
         if self.async_sampling is True and not self.in_evaluation:
             check_async_sampling(check, self.num_env_runners)
-        check.done()
         if self.is_multi_agent:
-            raise ValueError("multi_agent: DDPG here is single-agent; remove the multi_agent() settings")
+            check.error("multi_agent", "DDPG here is single-agent; remove the multi_agent() settings")
+        check.done()
 
     @property
     def base_exploration_sigma(self) -> float:

@@ -36,7 +36,7 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.framework import try_import_torch
 from ray.rllib.utils.typing import ModuleID
 
-from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
 
 torch, nn = try_import_torch()
 
@@ -114,7 +114,7 @@ class DDPGTorchLearner(FlatReplayLearner):
         twin = module.twin_q
         noise_std, noise_clip = config.target_policy_noise, config.target_noise_clip
         delay = max(int(config.policy_delay), 1)
-        pairs = module.get_target_network_pairs()
+        soft_update = PolyakUpdate(module.get_target_network_pairs(), rounding="lerp")
         sum_q_loss = torch.zeros((), device=dev)
         sum_q = torch.zeros((), device=dev)
         sum_mu_loss = torch.zeros((), device=dev)
@@ -156,7 +156,7 @@ class DDPGTorchLearner(FlatReplayLearner):
             actor_opt.step()
             sum_mu_loss += lmu.detach()
             n_actor += 1
-            polyak_update(pairs, tau, rounding="lerp")  # soft targets (line 20)
+            soft_update(tau)  # soft targets (line 20)
         n = max(n_updates, 1)
         return {
             QF_LOSS_KEY: float(sum_q_loss) / n,

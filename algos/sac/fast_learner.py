@@ -40,7 +40,7 @@ from ray.rllib.utils.metrics import (LAST_TARGET_UPDATE_TS, NUM_ENV_STEPS_SAMPLE
                                      NUM_TARGET_UPDATES)
 from ray.rllib.utils.torch_utils import clip_gradients
 
-from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
 
 torch, nn = try_import_torch()
 
@@ -101,7 +101,7 @@ class GustSACTorchLearner(SACTorchLearner, FlatReplayLearner):
         gamma = float(config.gamma)
         sums = torch.zeros(5, device=dev)
         timestep = int(sampled_lifetime)
-        pairs = module.get_target_network_pairs()
+        soft_update = PolyakUpdate(module.get_target_network_pairs(), rounding="rllib")
         target_updates = 0
         for i in range(n_updates):
             obs, act, nobs = t["obs"][i], t["actions"][i], t["next_obs"][i]
@@ -148,7 +148,7 @@ class GustSACTorchLearner(SACTorchLearner, FlatReplayLearner):
                 self._clip(groups[name], config)
                 optims[name].step()
             if timestep - self.last_update_ts_by_mid[mid] >= config.target_network_update_freq:
-                polyak_update(pairs, float(config.tau), rounding="rllib")
+                soft_update(float(config.tau))
                 self.last_update_ts_by_mid[mid] = timestep
                 target_updates += 1
             sums += torch.stack([lq1.detach(), lpi.detach(), lalpha.detach(), alpha[0] if alpha.ndim else alpha,

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from algos.ddpg import make_config
-from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
 
 OBS = gym.spaces.Box(-1, 1, (3,), np.float32)
 ACT = gym.spaces.Box(-1, 1, (2,), np.float32)
@@ -95,8 +95,8 @@ def test_polyak_roundings_differ_only_in_the_last_bits_and_an_unknown_one_is_an_
     targets = [torch.nn.Linear(50, 50) for _ in range(2)]
     targets[1].load_state_dict(targets[0].state_dict())
     for target, rounding in zip(targets, ("lerp", "rllib")):
-        polyak_update([(online, target)], 0.005, rounding=rounding)
+        PolyakUpdate([(online, target)], rounding=rounding)(0.005)
     a, b = targets[0].weight.detach(), targets[1].weight.detach()
     torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
     with pytest.raises(ValueError, match="rounding 'exact'"):
-        polyak_update([(online, targets[0])], 0.005, rounding="exact")
+        PolyakUpdate([(online, targets[0])], rounding="exact")

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from algos.ddpg.ddpg_learner import actor_loss, critic_loss, td_target
-from algos.flat_replay_learner import polyak_update
+from algos.flat_replay_learner import PolyakUpdate
 from algos.ddpg.ddpg_rl_module import DDPGActor, DDPGCritic
 
 
@@ -35,7 +35,7 @@ def test_soft_update_hand_values(rounding):
         online.bias[:] = 4.0
         target.weight[:] = torch.tensor([[0.0, -2.0]])
         target.bias[:] = 0.0
-    polyak_update([(online, target)], 0.25, rounding=rounding)
+    PolyakUpdate([(online, target)], rounding=rounding)(0.25)
     np.testing.assert_allclose(target.weight.detach().numpy(), [[0.25, -1.0]])
     np.testing.assert_allclose(target.bias.detach().numpy(), [1.0])
 
