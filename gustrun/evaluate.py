@@ -180,8 +180,10 @@ def load_policy_file(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dic
     except (RuntimeError, ValueError) as e:
         raise CheckpointError(f"policy {path}: not an exported gustwind policy ({e})"[:300]) from None
     if not extra[POLICY_META]:
+        from gustrun.console import runnable
+
         raise CheckpointError(f"policy {path}: no {POLICY_META} inside; export it with "
-                              "`gustwind export CHECKPOINT --out FILE`")
+                              f"`{runnable('gustwind')} export CHECKPOINT --out FILE`")
     meta = json.loads(extra[POLICY_META])
 
     def policy(obs: np.ndarray) -> np.ndarray:

@@ -60,8 +60,11 @@ def resolve_tracking_uri(flag: Optional[str] = None) -> str:
 
 def check_reachable(uri: str, timeout_s: float = 5.0) -> None:
     """Raise TrackingError unless ``uri`` can be written to; quick, before training starts."""
-    fix = ("start the server (mlflow server --host 127.0.0.1 --port 5000), fix --tracking-uri / "
-           "MLFLOW_TRACKING_URI, or leave both unset for the local sqlite:///mlflow.db")
+    from gustrun.console import runnable
+
+    fix = (f"start the server ({runnable('mlflow')} server --host 127.0.0.1 --port 5000), fix "
+           "--tracking-uri / MLFLOW_TRACKING_URI, or leave both unset for the local "
+           "sqlite:///mlflow.db")
     if uri.startswith(("http://", "https://")):
         url = uri.rstrip("/") + "/api/2.0/mlflow/experiments/search?max_results=1"
         try:

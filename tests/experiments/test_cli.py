@@ -102,3 +102,23 @@ def test_wind_level_is_checked_before_anything_runs_and_keeps_the_path():
     assert out.returncode == 0, out.stderr[-2000:]
     verdict = json.loads(out.stdout.strip().splitlines()[-1])
     assert verdict["wind_level"] == 4 and verdict["episodes"] == 1
+
+
+def test_hints_name_commands_the_users_shell_runs(monkeypatch, tmp_path):
+    """A hint (`mlflow ui ...`, `gustwind train ... --resume`) runs as printed: the bare name
+    where PATH finds this installation's, else its path, else `python -m`."""
+    import os
+    import sys
+    from pathlib import Path
+
+    from gustrun.console import runnable
+
+    bin_dir = Path(sys.executable).parent
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}/usr/bin:/bin")
+    assert runnable("mlflow") == "mlflow"
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")  # the venv not active
+    monkeypatch.chdir(bin_dir.parent.parent)  # the checkout that holds .venv
+    assert runnable("mlflow") == os.path.join(bin_dir.parent.name, "bin", "mlflow")
+    monkeypatch.chdir(tmp_path)  # elsewhere: the full path
+    assert runnable("mlflow") == str(bin_dir / "mlflow")
+    assert runnable("no-such-tool") == f"{sys.executable} -m no-such-tool"
