@@ -14,6 +14,8 @@ ALGORITHM_MODULES = {
     "ddpg": "algos.ddpg",
     "sac": "algos.sac",
     "a3c": "algos.a3c",
+    "crossq": "algos.crossq",
+    "droq": "algos.crossq.droq",
 }
 
 
