@@ -37,13 +37,14 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils.annotations import override
 
 from algos.crossq.settings import MODULE_SETTINGS, CrossQSettings
-from algos.ddpg.ddpg import check_info_keys, with_ddpg_callbacks
+from algos.ddpg.ddpg import with_ddpg_callbacks
 from algos.ddpg.exploration import OUNoiseConnector, set_uniform_actions
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.off_policy import (FlatReplayCheckpoints, check_async_sampling,
                               flat_replay_training_step, sampled_lifetime)
 from algos.replay.her import HERSettings
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
+from algos.settings import check_info_keys
 
 #: CrossQSettings name -> CrossQConfig attribute (the same name unless listed here).
 _ATTRIBUTE = {"train_batch_size": "train_batch_size_per_learner"}

@@ -101,8 +101,9 @@ def test_the_env_runners_pass_uses_running_statistics_and_changes_none():
 
 def test_the_deterministic_action_is_the_squashed_mean():
     module = _module(make_config(actor_batch_renorm=False, actor_hiddens=[8]))
-    logits = module.forward_inference({"obs": torch.randn(3, 5)})["action_dist_inputs"]
+    obs = torch.randn(3, 5, generator=torch.Generator().manual_seed(0))
+    logits = module.forward_inference({"obs": obs})["action_dist_inputs"]
     dist = module.get_inference_action_dist_cls().from_logits(logits)
     np.testing.assert_allclose(dist.to_deterministic().sample().numpy(),
-                               torch.tanh(logits[:, :2]).numpy(), rtol=1e-6)
+                               torch.tanh(logits[:, :2]).numpy(), atol=1e-6)  # via [-1, 1]
     assert module.log_alpha.item() == pytest.approx(0.0)  # log of initial_alpha 1
