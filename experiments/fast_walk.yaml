@@ -1,0 +1,66 @@
+# Issue 27 item 3, the candidate fast recipe: CrossQ (batch renormalisation in the critics, no
+# target networks; algos/crossq) on the default mathworks profile at wind level 3 with the
+# reshaped reward, one trial on both cores (the env runner samples while the learner
+# updates), every 5k env steps a checkpoint tested on 10 deterministic episodes; the goal is
+# a first checkpoint walking >= 8/10 at a median of <= 30k env steps and <= 5 minutes.
+# Probe one seed first (docs/crossq.md, "Probes"), e.g.:
+#   nice -n 19 .venv/bin/gustwind train experiments/fast_walk.yaml --local --seed 0 \
+#       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
+#   .venv/bin/gustwind report fast_walk --tracking-uri sqlite:///runs/mlflow.db   # first walks
+# A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[400,300]
+# or --set algorithms[0].settings.updates_per_step=2.
+name: fast_walk
+description: CrossQ (256-256 critics with batch renorm, UTD 1) at wind level 3 on the mathworks profile, both cores, checkpoints tested every 5k env steps, 50k env steps, 3 seeds.
+
+env:
+  wind_levels: [3]
+  reward: reshaped
+  settings:
+    profile: mathworks            # the default, named so the grid means the same robot later
+
+algorithms:
+  - name: crossq
+    settings:
+      critic_hiddens: [256, 256]  # sized for a CPU (the paper's 2048, sb3-contrib's 1024)
+      actor_hiddens: [256, 256]
+      updates_per_step: 1.0
+      async_sampling: true        # sample on the env runner's core while the learner updates
+    env_runners:
+      num_env_runners: 1
+      num_cpus_per_env_runner: 1
+
+seeds: [0, 1, 2]
+
+budget:
+  env_steps: 50000
+  iteration_env_steps: 1000
+
+resources:
+  num_cpus_for_main_process: 1    # the learner; the env runner has the other core
+  max_concurrent_trials: 1
+  local_num_cpus: 2
+
+checkpoint:
+  every_iterations: 5             # 5k env steps
+  best: true
+  select: test
+  test_episodes: 10
+
+evaluation:
+  episodes: 10
+  video: false
+
+tracking:
+  log_per_episode: true
+
+# `--smoke`: the same trial on a budget that runs in a minute (a few updates, one test).
+smoke:
+  seeds: [0]
+  budget: {env_steps: 300, iteration_env_steps: 100}
+  algorithms:
+    - name: crossq
+      settings: {critic_hiddens: [32, 32], actor_hiddens: [32, 32], train_batch_size: 32,
+                 num_steps_sampled_before_learning_starts: 100, async_sampling: true}
+      env_runners: {num_env_runners: 1, num_cpus_per_env_runner: 1}
+  checkpoint: {every_iterations: 1, test_episodes: 1}
+  evaluation: {episodes: 1}
