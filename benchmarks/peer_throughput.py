@@ -1,9 +1,10 @@
 """Training throughput against Stable-Baselines3, side by side in one process (not a test).
 
     nice -n 19 .venv/bin/python benchmarks/peer_throughput.py [--batches 64 256] \
-        [--warmup 600] [--steps 1500] [--repeats 1] [--algos ddpg td3 sac] [--profile geared]
+        [--warmup 600] [--steps 1500] [--repeats 1] [--algos ddpg td3 sac crossq] \
+        [--profile geared] [--crossq-critic-hiddens 1024 1024]
 
-Needs the ``bench`` extra (stable-baselines3). Every row trains on GustyBiped at wind level
+Needs the ``bench`` extra (stable-baselines3, sb3-contrib). Every row trains on GustyBiped at wind level
 3 (reshaped reward, the chosen ``--profile``) with 400-300 nets, one gradient update per
 env step, the same batch size, after ``--warmup`` env steps, and times ``--steps`` more env
 steps (env steps / wall seconds, one torch thread):
@@ -11,7 +12,11 @@ steps (env steps / wall seconds, one torch thread):
 - ``sb3 ddpg`` / ``gustwind ddpg``: OU noise (theta 1, sigma 0.1, dt 0.025, MathWorks');
 - ``sb3 td3`` / ``gustwind td3``: the same plus twin critics, target smoothing 0.2 / 0.5,
   policy delay 2 (gustwind: ``twin_q``, ``target_policy_noise``, ``policy_delay``);
-- ``sb3 sac`` / ``gustwind sac``: SAC with automatic entropy tuning.
+- ``sb3 sac`` / ``gustwind sac``: SAC with automatic entropy tuning;
+- ``sb3 crossq`` / ``gustwind crossq``: sb3-contrib's CrossQ against ours (algos.crossq),
+  both at their defaults (batch renorm in actor and critics, no target networks, Adam betas
+  0.5/0.999, policy delay 3, a uniform warm-up) with 400-300 actor and critics, or the
+  critics ``--crossq-critic-hiddens`` gives (sb3-contrib's default is 1024 1024).
 
 gustwind rows run ``Algorithm.train()`` through RLlib with the sampling env runner in the
 driver (``num_env_runners=0``): sampling, connectors, the flat replay buffer, the learner
@@ -38,7 +43,8 @@ def _env_kwargs(profile: str) -> dict:
 
 
 # ------------------------------------------------------------------------------ SB3
-def sb3_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str) -> float:
+def sb3_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str,
+             crossq_critic=None) -> float:
     from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
@@ -52,6 +58,11 @@ def sb3_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile:
                   buffer_size=200_000)
     if algo == "sac":
         model = SAC("MlpPolicy", env, **common)
+    elif algo == "crossq":
+        from sb3_contrib import CrossQ
+
+        net = {"pi": [400, 300], "qf": list(crossq_critic or [400, 300])}
+        model = CrossQ("MlpPolicy", env, **{**common, "policy_kwargs": {"net_arch": net}})
     else:
         noise = OrnsteinUhlenbeckActionNoise(np.zeros(n), OU["sigma"] * np.ones(n),
                                              theta=OU["theta"], dt=OU["dt"])
@@ -76,7 +87,8 @@ def sb3_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile:
 
 
 # ------------------------------------------------------------------------------ gustwind
-def gustwind_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str) -> float:
+def gustwind_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, profile: str,
+                  crossq_critic=None) -> float:
     from ray import tune
 
     from gustwind.env import GustyBipedEnv
@@ -87,6 +99,12 @@ def gustwind_rate(algo: str, batch: int, warmup: int, steps: int, seed: int, pro
 
         config = make_config(num_steps_sampled_before_learning_starts=warmup,
                              train_batch_size=batch)
+    elif algo == "crossq":
+        from algos.crossq import make_config
+
+        config = make_config(num_steps_sampled_before_learning_starts=warmup,
+                             train_batch_size=batch, actor_hiddens=[400, 300],
+                             critic_hiddens=list(crossq_critic or [400, 300]))
     else:
         from algos.ddpg import make_config
 
@@ -116,13 +134,15 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--batches", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--algos", nargs="+", default=["ddpg", "td3", "sac"],
-                    choices=["ddpg", "td3", "sac"])
+                    choices=["ddpg", "td3", "sac", "crossq"])
     ap.add_argument("--warmup", type=int, default=600)
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=1,
                     help="measure each row this many times, the libraries alternating")
     ap.add_argument("--profile", default="geared")
+    ap.add_argument("--crossq-critic-hiddens", type=int, nargs="+", default=[400, 300],
+                    help="the CrossQ rows' critic widths (both libraries)")
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error("--repeats: must be at least 1")
@@ -134,8 +154,9 @@ def main(argv=None) -> dict:
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False,
              logging_level="ERROR")
     print(f"peer throughput | {platform.processor() or platform.machine()} | 1 torch thread | "
-          f"GustyBiped level 3, profile {args.profile}, 400-300 nets, 1 update per env step, "
-          f"warm-up {args.warmup}, {args.steps} timed env steps", flush=True)
+          f"GustyBiped level 3, profile {args.profile}, 400-300 nets (CrossQ critics "
+          f"{args.crossq_critic_hiddens}), 1 update per env step, warm-up {args.warmup}, "
+          f"{args.steps} timed env steps", flush=True)
     print(f"{'library':9s} {'algo':5s} {'batch':>5s} {'env steps/s':>12s}", flush=True)
     out = {}
     try:
@@ -144,7 +165,8 @@ def main(argv=None) -> dict:
                 rates = {"sb3": [], "gustwind": []}
                 for _ in range(args.repeats):
                     for lib, fn in (("sb3", sb3_rate), ("gustwind", gustwind_rate)):
-                        rate = fn(algo, batch, args.warmup, args.steps, args.seed, args.profile)
+                        rate = fn(algo, batch, args.warmup, args.steps, args.seed, args.profile,
+                                  crossq_critic=args.crossq_critic_hiddens)
                         rates[lib].append(rate)
                         print(f"{lib:9s} {algo:5s} {batch:>5d} {rate:12.1f}", flush=True)
                 for lib in rates:
