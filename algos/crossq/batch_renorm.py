@@ -12,7 +12,7 @@ sigma_B = sqrt(var_B + eps), and running statistics (mu, var), sigma = sqrt(var 
     then, in both:
         y     = weight * x_hat + bias
         mu   <- mu  + momentum (mu_B - mu)
-        var  <- var + momentum (var_B - var)
+        var  <- var + momentum (var_B B / (B - 1) - var)
         steps <- steps + 1
 
 In eval mode (the env runners' forward passes, checkpoint tests, the learner's target and
@@ -21,11 +21,14 @@ y = weight (x - mu) / sigma + bias, and changes nothing. r and d make the traini
 the eval output whenever the batch statistics lie within the clip of the running ones, which
 is what lets CrossQ bootstrap from the critic it trains (Bhatt et al. 2024, section 4).
 
-Choices, as the CrossQ authors' implementation (sbx's ``BatchRenorm``): the batch variance is
-the biased one, in both the normalisation and the running update; warm-up ends when ``steps``
-reaches ``warmup_steps``; r_max 3 and d_max 5 are fixed (the paper relaxes them over 40k
-steps after a 5k-step warm-up; the CrossQ code keeps them fixed). ``momentum`` is the weight
-of a new batch (torch's convention; sbx's decay 0.99 is momentum 0.01).
+Choices: the normalisation takes the biased batch variance, the running variance the
+unbiased one (torch's BatchNorm's convention, and sb3-contrib's running update; sbx's takes
+the biased one: they differ by B / (B - 1), 0.2 % at CrossQ's 512 rows), so that warm-up is
+exactly torch's fused batch-norm kernel, forward and backward (docs/crossq.md has what it
+saves). Warm-up ends when ``steps`` reaches ``warmup_steps`` (sbx's); r_max 3 and d_max 5 are
+fixed (the paper relaxes them over 40k steps after a 5k-step warm-up; the CrossQ code keeps
+them fixed). ``momentum`` is the weight of a new batch (torch's convention; sbx's decay 0.99
+is momentum 0.01).
 """
 from __future__ import annotations
 
@@ -56,6 +59,8 @@ class BatchRenorm1d(nn.Module):
         super().__init__()
         if not 0.0 < momentum <= 1.0:
             raise ValueError(f"batch renorm momentum must be in (0, 1], got {momentum}")
+        if not eps > 0.0:
+            raise ValueError(f"batch renorm eps must be > 0, got {eps}")
         self.num_features = int(num_features)
         self.momentum = float(momentum)
         self.eps = float(eps)
@@ -75,27 +80,29 @@ class BatchRenorm1d(nn.Module):
         return int(self.steps) >= self.warmup_steps
 
     def forward(self, x):
-        if not self.training:
-            scale = self.weight * torch.rsqrt(self.running_var + self.eps)
-            return torch.addcmul(self.bias - self.running_mean * scale, x, scale)
+        if not self.training or not self.warmed_up:
+            # Eval, and plain batch norm during warm-up: torch's fused kernel (in training
+            # mode it updates the running statistics too).
+            if self.training:
+                self.steps += 1
+            return nn.functional.batch_norm(x, self.running_mean, self.running_var, self.weight,
+                                            self.bias, training=self.training,
+                                            momentum=self.momentum, eps=self.eps)
         var_b, mean_b = torch.var_mean(x, dim=0, correction=0)
         inv_std_b = torch.rsqrt(var_b + self.eps)
         # y = x * scale + shift with scale = weight r / sigma_B, shift = bias + weight
         # (d - mu_B r / sigma_B): one pass over the batch; gradients flow through mu_B and
         # sigma_B as in batch norm, not through r and d.
-        if self.warmed_up:
-            with torch.no_grad():
-                inv_std = torch.rsqrt(self.running_var + self.eps)
-                r = ((var_b + self.eps).sqrt() * inv_std).clamp(1.0 / self.r_max, self.r_max)
-                d = ((mean_b - self.running_mean) * inv_std).clamp(-self.d_max, self.d_max)
-            scale = self.weight * inv_std_b * r
-            shift = self.bias + self.weight * d - mean_b * scale
-        else:
-            scale = self.weight * inv_std_b
-            shift = self.bias - mean_b * scale
         with torch.no_grad():
+            inv_std = torch.rsqrt(self.running_var + self.eps)
+            r = ((var_b + self.eps).sqrt() * inv_std).clamp(1.0 / self.r_max, self.r_max)
+            d = ((mean_b - self.running_mean) * inv_std).clamp(-self.d_max, self.d_max)
+        scale = self.weight * inv_std_b * r
+        shift = self.bias + self.weight * d - mean_b * scale
+        with torch.no_grad():
+            rows = x.shape[0]
             self.running_mean.lerp_(mean_b.detach(), self.momentum)
-            self.running_var.lerp_(var_b.detach(), self.momentum)
+            self.running_var.lerp_(var_b.detach() * (rows / max(rows - 1, 1)), self.momentum)
             self.steps += 1
         return torch.addcmul(shift, x, scale)
 
