@@ -2,11 +2,11 @@
 
 ``make_config(**settings)`` is the registry's entry point for ``name: crossq``; ``name:
 droq`` is ``algos.crossq.droq``. The settings, their defaults and docs:
-``algos.crossq.settings.CrossQSettings``.
+``algos.crossq.settings.CrossQSettings`` (DroQ's: its subclass ``DroQSettings``).
 """
 from algos.crossq.crossq import CrossQ, CrossQConfig
 from algos.crossq.crossq import make_config as _make_config
-from algos.crossq.settings import DROQ_PRESET, SETTINGS, CrossQSettings
+from algos.crossq.settings import DROQ_PRESET, SETTINGS, CrossQSettings, DroQSettings
 
 
 def make_config(**settings) -> CrossQConfig:
@@ -14,4 +14,4 @@ def make_config(**settings) -> CrossQConfig:
     return _make_config("crossq", **settings)
 
 
-__all__ = ["CrossQ", "CrossQConfig", "CrossQSettings", "DROQ_PRESET", "SETTINGS", "make_config"]
+__all__ = ["CrossQ", "CrossQConfig", "CrossQSettings", "DroQSettings", "DROQ_PRESET", "SETTINGS", "make_config"]

@@ -26,7 +26,6 @@ Limits: 0 or 1 Learner (``num_learners``), single agent, continuous actions.
 """
 from __future__ import annotations
 
-from dataclasses import fields
 from typing import Any, Dict
 
 import numpy as np
@@ -36,7 +35,7 @@ from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils.annotations import override
 
-from algos.crossq.settings import MODULE_SETTINGS, CrossQSettings
+from algos.crossq.settings import MODULE_SETTINGS, SETTINGS_OF, CrossQSettings
 from algos.ddpg.ddpg import with_ddpg_callbacks
 from algos.ddpg.exploration import OUNoiseConnector, set_uniform_actions
 from algos.metrics import HER_RELABELED_TRANSITIONS
@@ -44,38 +43,33 @@ from algos.off_policy import (FlatReplayCheckpoints, check_async_sampling,
                               flat_replay_training_step, sampled_lifetime)
 from algos.replay.her import HERSettings
 from algos.replay.transition_buffer import HERTransitionReplayBuffer
-from algos.settings import check_info_keys
+from algos.settings import SettingChecker, check_info_keys
 
-#: CrossQSettings name -> CrossQConfig attribute (the same name unless listed here).
-_ATTRIBUTE = {"train_batch_size": "train_batch_size_per_learner"}
 #: The replay buffer's random stream, apart from the run's others (SeedSequence spawn key).
 _BUFFER_STREAM = 0xC2055
 
 
 class CrossQConfig(AlgorithmConfig):
-    """CrossQ's / DroQ's RLlib config: every CrossQSettings field as an attribute (their
-    defaults, docs and bounds are CrossQSettings'), set by :meth:`apply_settings` and
-    checked again by ``validate()`` (a config that went through Tune's to_dict round trip,
-    or was changed by hand)."""
+    """CrossQ's / DroQ's RLlib config: every CrossQSettings setting as an attribute (their
+    defaults, docs and bounds are CrossQSettings'), set by :meth:`CrossQSettings.apply` and
+    read back by ``validate()`` (a config that went through Tune's to_dict round trip, or
+    was changed by hand, is checked as one from a file)."""
 
     def __init__(self, algo_class=None):
         super().__init__(algo_class=algo_class or CrossQ)
-        self.apply_settings(CrossQSettings())
+        CrossQSettings().apply(self)
         self.lr = None  # unused: actor_lr, critic_lr, alpha_lr
         self.min_sample_timesteps_per_iteration = 1000
         self.min_time_s_per_iteration = 0
         # DDPG's exploration callback: seeds each episode's noise, sets sigma from the wind.
         self.callbacks_class = with_ddpg_callbacks(None)
 
-    def apply_settings(self, settings: CrossQSettings) -> "CrossQConfig":
-        for name, value in settings.as_dict().items():
-            setattr(self, _ATTRIBUTE.get(name, name), value)
-        return self
-
     def settings(self) -> CrossQSettings:
-        """The settings this config holds, validated (ValueError lists every bad one)."""
-        return CrossQSettings(**{f.name: getattr(self, _ATTRIBUTE.get(f.name, f.name))
-                                 for f in fields(CrossQSettings)})
+        """The settings this config holds, checked (one SettingsError lists every bad one)."""
+        check = SettingChecker(CrossQSettings.ALGORITHM)
+        settings = CrossQSettings.from_config(self, check)
+        check.done()
+        return settings
 
     @override(AlgorithmConfig)
     def callbacks(self, callbacks_class=NotProvided, **kwargs) -> "CrossQConfig":
@@ -87,18 +81,19 @@ class CrossQConfig(AlgorithmConfig):
     def validate(self) -> None:
         self.callbacks_class = with_ddpg_callbacks(self.callbacks_class)
         super().validate()
-        self.settings()
+        check = SettingChecker(CrossQSettings.ALGORITHM)
+        CrossQSettings.from_config(self, check)
         if self.lr is not None:
-            raise ValueError(f"CrossQ setting `lr` = {self.lr!r} is invalid: set it to None; "
-                             "CrossQ uses actor_lr, critic_lr and alpha_lr")
+            check.error("lr", f"{self.lr!r}: CrossQ uses actor_lr, critic_lr and alpha_lr; "
+                              "leave lr None")
         if (self.num_learners or 0) > 1:
-            raise ValueError(f"CrossQ setting `num_learners` = {self.num_learners} is invalid: "
-                             "set it to 0 (local learner) or 1")
-        if self.async_sampling and not self.in_evaluation:
-            check_async_sampling(self.num_env_runners)
+            check.fail("num_learners", self.num_learners, "0 (local learner) or 1")
+        if self.async_sampling is True and not self.in_evaluation:
+            check_async_sampling(check, self.num_env_runners)
         if self.is_multi_agent:
-            raise ValueError("multi_agent: CrossQ here is single-agent; remove the "
-                             "multi_agent() settings")
+            check.error("multi_agent", "CrossQ here is single-agent; remove the "
+                                       "multi_agent() settings")
+        check.done()
 
     @property
     def base_exploration_sigma(self) -> float:
@@ -198,8 +193,7 @@ class CrossQ(FlatReplayCheckpoints, Algorithm):
 
 
 def make_config(name: str = "crossq", **settings) -> CrossQConfig:
-    """The CrossQConfig of algorithm ``name`` ("crossq", or "droq": DROQ_PRESET under the
-    settings) with ``settings`` applied; unknown or bad settings raise one ValueError."""
-    from algos.crossq.settings import settings_of
-
-    return CrossQConfig().apply_settings(settings_of(name, settings))
+    """The CrossQConfig of algorithm ``name`` ("crossq", or "droq": DroQSettings' defaults)
+    with ``settings`` applied; bad or unknown ones raise one SettingsError (a ValueError)
+    listing them all."""
+    return SETTINGS_OF[name].from_settings(settings).apply(CrossQConfig())

@@ -40,7 +40,7 @@ from ray.rllib.utils.numpy import MAX_LOG_NN_OUTPUT, MIN_LOG_NN_OUTPUT
 from ray.rllib.utils.typing import ModuleID
 
 from algos.crossq.crossq_rl_module import set_batch_renorm_training
-from algos.flat_replay_learner import FlatReplayLearner, fused_adam, polyak_update
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
 
 torch, nn = try_import_torch()
 
@@ -127,7 +127,8 @@ class CrossQTorchLearner(FlatReplayLearner):
         gamma, tau = float(config.gamma), float(config.tau)
         delay = max(int(config.policy_delay), 1)
         targets = module.uses_target_networks
-        pairs = module.get_target_network_pairs()
+        # The soft update's tensors, gathered once for this chunk (algos.flat_replay_learner).
+        soft_update = PolyakUpdate(module.get_target_network_pairs()) if targets else None
         target_entropy = self.target_entropy(module)
         log_alpha = module.log_alpha
         gen = self._generator
@@ -161,7 +162,7 @@ class CrossQTorchLearner(FlatReplayLearner):
                 torch.nn.utils.clip_grad_norm_(critic_params, clip, foreach=True)
             critic_opt.step()
             if targets:
-                polyak_update(pairs, tau)
+                soft_update(tau)
                 self.num_target_updates += 1
             sums += torch.stack([lq.detach(), q.detach().mean(), alpha])
             self._num_critic_updates += 1

@@ -67,17 +67,17 @@ def test_registry_and_errors_name_the_setting():
     assert (droq.critic_dropout, droq.critic_layer_norm, droq.policy_delay) == (0.01, True, 20)
     assert build_algorithm_config("droq", {"updates_per_step": 5}).updates_per_step == 5
     assert crossq.train_batch_size_per_learner == 256 and crossq.rollout_fragment_length == 64
-    with pytest.raises(ValueError, match=r"unknown droq setting\(s\) \['lerning_rate'\]"):
+    with pytest.raises(ValueError, match="DroQ settings: lerning_rate: unknown setting"):
         droq_config(lerning_rate=1e-3)
-    with pytest.raises(ValueError, match="CrossQ setting `critic_dropout` = 1.5"):
+    with pytest.raises(ValueError, match=r"CrossQ settings: critic_dropout: expected a number in \[0, 1\), got 1.5"):
         make_config(critic_dropout=1.5)
-    with pytest.raises(ValueError, match="CrossQ setting `target_networks` = True"):
+    with pytest.raises(ValueError, match="CrossQ settings: target_networks: true with batch_renorm: true"):
         make_config(target_networks=True)
     # Tune's to_dict() round trip keeps the settings; validate() checks them again.
     again = CrossQ.get_default_config().update_from_dict(droq.to_dict())
     assert again.settings() == droq.settings()
     again.critic_layer_norm = "yes"
-    with pytest.raises(ValueError, match="`critic_layer_norm` = 'yes'"):
+    with pytest.raises(ValueError, match="CrossQ settings: critic_layer_norm: expected true or false, got 'yes'"):
         again.environment(WindyFall).validate()
 
 
@@ -118,7 +118,7 @@ def test_her_and_wind_adaptive_exploration_work_as_for_ddpg(ray_local):
             0.05 + 0.3 * (WIND_N - 0.35))
     finally:
         algo.stop()
-    with pytest.raises(ValueError, match="CrossQ setting `wind_force_info_key` = 'wind': the "
+    with pytest.raises(ValueError, match="CrossQ settings: wind_force_info_key: 'wind': the "
                                          "env emits no such info key"):
         _tiny(make_config(**TINY, adaptive_exploration=True, wind_force_info_key="wind")).build_algo()
 
