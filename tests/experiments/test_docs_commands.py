@@ -27,6 +27,7 @@ import io
 import re
 import shlex
 import subprocess
+import tempfile
 import sys
 import warnings
 from pathlib import Path
@@ -193,6 +194,11 @@ def _gustwind(args: list[str], command: str) -> None:
             grid.append(args[i])
             i += 1
         _run([str(VENV_BIN / "gustwind"), "check", args[1], *grid], command)
+    elif parsed.command == "evaluate" and parsed.robustness:
+        # The map as written runs 500 episodes: run it on one cell (the last flag wins).
+        with tempfile.TemporaryDirectory() as out:
+            _run([str(VENV_BIN / "gustwind"), *args, "--wind-level", "0", "--directions",
+                  "tail", "--episodes", "1", "--workers", "1", "--out", out], command)
     elif parsed.command in ("check", "evaluate"):
         _run([str(VENV_BIN / "gustwind"), *args], command)
     elif parsed.command in ("report", "export"):
