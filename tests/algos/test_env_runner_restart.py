@@ -20,7 +20,7 @@ import ray
 ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
 from ray.tune.registry import register_env
 from algos.registry import build_algorithm_config
-from gustrun.trainable import ENV_NAME, make_env
+from gustrun.rllib_config import ENV_NAME, make_env
 import ray.rllib.algorithms.algorithm as algorithm
 register_env(ENV_NAME, make_env)
 config = build_algorithm_config("ddpg", {"actor_hiddens": [8], "critic_hiddens": [8]})
