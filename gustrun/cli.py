@@ -49,7 +49,8 @@ def _parser() -> argparse.ArgumentParser:
                                      "shared storage on a multi-node cluster)")
     t.add_argument("--address", help="Ray cluster address (default: $RAY_ADDRESS; none: a local Ray)")
     t.add_argument("--verbose", action="store_true",
-                   help="show every library notice (Ray, RLlib, Tune, PyBullet), not only gustwind's")
+                   help="show the other tools' notices too (MLflow, Ray, RLlib, Tune, PyBullet), "
+                        "not only gustwind's lines")
     _grid_arguments(t)
 
     e = sub.add_parser("evaluate", help="test a checkpoint or an exported policy: distance in "
