@@ -14,7 +14,8 @@ events, and a grid line after every trial that ends and every :data:`PLAIN_GRID_
 ``GUSTWIND_PROGRESS=plain`` (or ``live``) overrides the choice.
 
 Rates are measured in this session (a resumed trial's rate starts afresh): a trial's from its
-first result on (that iteration's own time counts, so the first line has an ETA). The grid ETA
+first result on (that iteration's own time counts, so the first line has an ETA, for a budget
+in episodes once one has ended). The grid ETA
 schedules what is left onto the running slots: each running trial's remaining budget at its
 own rate, then each queued trial's whole budget at its method's mean rate (or the mean of all
 measured trials, for a method not seen yet). It counts training only, not the evaluation
@@ -319,8 +320,10 @@ class GridProgress:
     def _rates_text(trial: TrialProgress, now: float) -> str:
         steps = trial.env_steps_per_s()
         left = 0.0 if trial.done >= trial.total > 0 else trial.seconds_left(now)
+        unknown = ("ETA after its first episode" if trial.unit == "episodes"
+                   else "ETA after its first result")
         return (f"{steps:.0f} env steps/s  " if steps is not None else "") + (
-            f"ETA {duration(left)}" if left is not None else "ETA after this iteration")
+            f"ETA {duration(left)}" if left is not None else unknown)
 
     # ---------------------------------------------------------------- the screen --
     def _trial(self, name: str) -> TrialProgress:

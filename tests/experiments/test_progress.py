@@ -176,3 +176,10 @@ def test_a_failed_trials_line_is_the_errors_own(tmp_path):
     (stored / "error.txt").write_text("Traceback ...\nValueError: bad setting\n  at the end\n")
     assert _error_line(SimpleNamespace(error_file=None, path=str(stored))) == "ValueError: bad setting"
     assert _error_line(SimpleNamespace(error_file=None, path=str(tmp_path / "none"))) == "see error.txt"
+
+
+def test_an_episode_budget_has_its_eta_after_the_first_episode():
+    display, clock, out = _display(live=False)
+    clock.now += 5
+    display.result("a3c_wind3_seed0", _result(0, 1, 50, 50, 5.0, 1), BUDGET)  # no episode ended
+    assert out.getvalue().splitlines()[-1].endswith("10 env steps/s  ETA after its first episode")
