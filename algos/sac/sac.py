@@ -56,7 +56,8 @@ from algos.off_policy import (FlatReplayCheckpoints, OffPolicySettings, check_as
                               flat_replay_training_step)
 from algos.replay.her import HERSettings
 from algos.sac.catalog import CRITIC_LAYOUTS, MODEL_CRITIC_LAYOUT
-from algos.settings import SettingChecker, check_info_keys, set_attributes, setting
+from algos.settings import (SettingChecker, SettingsError, check_info_keys, set_attributes,
+                            setting)
 
 #: The modified HER buffers for SAC: RLlib's episode buffers plus the shared HER rule
 #: (written with DDPG's, algos/replay/her_episode_buffer.py), selected by dotted path.
@@ -288,18 +289,16 @@ class GustSAC(FlatReplayCheckpoints, SAC):
 
 
 def her_buffer_type(prioritized: bool = False) -> str:
-    """Dotted path of the modified HER buffer; ValueError if it is not importable."""
+    """Dotted path of the modified HER buffer; a SettingsError if it is not importable."""
     dotted = HER_PRIORITIZED_BUFFER_TYPE if prioritized else HER_BUFFER_TYPE
     module_name, class_name = dotted.rsplit(".", 1)
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:
-        raise ValueError(
-            f"her=True: the modified HER buffer ({dotted}) cannot be imported "
-            f"({err}); set her: false"
-        ) from None
+        raise SettingsError("SAC", [("her", f"the modified HER buffer ({dotted}) cannot be "
+                                            f"imported ({err}); set her: false")]) from None
     if not hasattr(module, class_name):
-        raise ValueError(f"her=True: {module_name} has no {class_name}; set her: false")
+        raise SettingsError("SAC", [("her", f"{module_name} has no {class_name}; set her: false")])
     return dotted
 
 
