@@ -28,9 +28,11 @@ import time
 
 
 def main(argv=None) -> dict:
+    from gustwind.config import add_wind_level_option
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--profile", default="mathworks")
-    ap.add_argument("--wind-level", type=int, default=3)
+    add_wind_level_option(ap)
     ap.add_argument("--reward", default="reshaped")
     ap.add_argument("--steps", type=int, default=50_000)
     ap.add_argument("--seed", type=int, default=0)

@@ -39,6 +39,7 @@ from typing import Callable, Iterable, Optional, TextIO
 from ray import tune
 
 from gustrun.console import runnable
+from gustrun.trial_errors import error_line
 
 #: Least time between two redraws of the live block (a terminal).
 LIVE_REFRESH_S = 0.5
@@ -454,26 +455,6 @@ def set_active(display: Optional[GridProgress]) -> None:
     _ACTIVE = display
 
 
-def _error_line(trial) -> str:
-    """The last line of a failed trial's error that says what went wrong (the exception):
-    from Tune's error file in the driver's copy of the trial (written at the failure), else
-    the one in the storage (synced later)."""
-    lines = []
-    for path in (getattr(trial, "error_file", None), os.path.join(str(trial.path), "error.txt")):
-        try:
-            with open(path) as fh:
-                lines = [ln.strip() for ln in fh if ln.strip()]
-            break
-        except (OSError, TypeError):
-            continue
-    if not lines:
-        return "see error.txt"
-    for line in reversed(lines):
-        if "Error" in line.split(":")[0] or "Exception" in line.split(":")[0]:
-            return line[:400]
-    return lines[-1][:400]
-
-
 def _name(trial) -> str:
     return trial.config["trial"]["trial"]
 
@@ -510,7 +491,7 @@ class ProgressCallback(tune.Callback):
         name = _name(trial)
         checkpoint = getattr(getattr(trial, "checkpoint", None), "path", None)
         where = f"from {checkpoint}" if checkpoint else "from the start (no checkpoint yet)"
-        _ACTIVE.restarting(name, [f"[{name}] failed: {_error_line(trial)}",
+        _ACTIVE.restarting(name, [f"[{name}] failed: {error_line(trial)}",
                                   f"[{name}] restarting {where} "
                                   f"(failure {trial.num_failures}; FailureConfig)"])
 
@@ -518,7 +499,7 @@ class ProgressCallback(tune.Callback):
         if _ACTIVE is None:
             return
         name = _name(trial)
-        lines = [f"[{name}] FAILED: {_error_line(trial)}"]
+        lines = [f"[{name}] FAILED: {error_line(trial)}"]
         checkpoint = getattr(getattr(trial, "checkpoint", None), "path", None)
         if checkpoint:
             lines.append(f"[{name}] last good checkpoint: {checkpoint} (continue with "

@@ -101,7 +101,7 @@ def test_a_lost_worker_node_restarts_the_trial_from_its_checkpoint(cluster, tmp_
     assert status == "SUCCEEDED", logs[-6000:]
 
     # Tune restarted the trial from a checkpoint it had saved before the loss, on the new node.
-    assert re.search(r"\] failed: .*node", logs), logs[-6000:]  # what went wrong, in one line
+    assert re.search(r"\] failed: its process or node was lost", logs), logs[-6000:]  # what went wrong, in one line
     restart = re.search(r"\] restarting from (\S+/checkpoint_\d+) \(failure 1; FailureConfig\)", logs)
     assert restart, logs[-6000:]
     assert restart.group(1) in left, (restart.group(1), sorted(left))

@@ -161,7 +161,7 @@ def test_a_failed_trials_line_is_the_errors_own(tmp_path):
     later: the line comes from the first, then the second; the exception's line if any."""
     from types import SimpleNamespace
 
-    from gustrun.progress import _error_line
+    from gustrun.trial_errors import error_line as _error_line
 
     local, stored = tmp_path / "local", tmp_path / "stored"
     local.mkdir()
@@ -172,10 +172,17 @@ def test_a_failed_trials_line_is_the_errors_own(tmp_path):
         "The actor died because its node has died. Node Id: 33dc\n"
         "\tthe actor's node was terminated unexpectedly: health check failed\n")
     trial = SimpleNamespace(error_file=str(local / "error.txt"), path=str(stored))
-    assert _error_line(trial) == "the actor's node was terminated unexpectedly: health check failed"
+    assert _error_line(trial) == ("its process or node was lost (the actor's node was terminated "
+                                  "unexpectedly: health check failed)")
     (stored / "error.txt").write_text("Traceback ...\nValueError: bad setting\n  at the end\n")
     assert _error_line(SimpleNamespace(error_file=None, path=str(stored))) == "ValueError: bad setting"
     assert _error_line(SimpleNamespace(error_file=None, path=str(tmp_path / "none"))) == "see error.txt"
+    # A node lost while the driver waits on the actor (what CI saw): Ray's words, the cause first.
+    (stored / "error.txt").write_text(
+        "Traceback ...\nray.exceptions.ActorUnavailableError: The actor 848d is unavailable: "
+        "RpcError: Socket closed\n")
+    assert _error_line(SimpleNamespace(error_file=None, path=str(stored))).startswith(
+        "its process or node was lost (ray.exceptions.ActorUnavailableError: The actor 848d")
 
 
 def test_an_episode_budget_has_its_eta_after_the_first_episode():
