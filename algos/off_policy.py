@@ -30,15 +30,16 @@ A new off-policy algorithm plugs in with four pieces (DDPG, ``algos/ddpg/``, is 
   shared ones), and an ``AlgorithmConfig`` subclass whose ``get_default_learner_class``
   returns the learner and that holds the settings as attributes
   (:meth:`OffPolicySettings.rllib_attributes`; ``algos.ddpg.DDPGConfig`` shows how);
-- an ``Algorithm`` subclass with :class:`FlatReplayCheckpoints` first in its bases, a
-  ``HERTransitionReplayBuffer`` made in ``setup`` (and ``self._update_credit = 0.0``), and a
-  ``training_step`` that calls :func:`flat_replay_training_step`;
+- an ``Algorithm`` subclass with :class:`FlatReplayAlgorithm` first in its bases (the
+  buffer, the warm-up and the training step), naming its seed stream and state keys;
 - a ``make_config(**settings)`` in its package and a line in ``algos.registry``.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import ClassVar
+
+import numpy as np
 
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
@@ -58,8 +59,10 @@ from ray.rllib.utils.metrics import (
 
 from algos.async_sampling import AsyncSampler, log_policy_lag
 from algos.flat_replay_learner import COUNT_PREFIX, NUM_UPDATES
+from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.replay.her import HERSettings
-from algos.settings import LearnerSettings, SettingChecker, group, setting
+from algos.replay.transition_buffer import HERTransitionReplayBuffer
+from algos.settings import LearnerSettings, SettingChecker, check_info_keys, group, setting
 
 #: Most updates whose batches are sampled and converted to torch at once (memory bound:
 #: 64 x 256 x 2 obs x 44 floats ~ 11 MB).
@@ -194,6 +197,65 @@ class FlatReplayCheckpoints:
         if buffer_state is not None and buffer is not None:
             buffer.set_state(buffer_state)
         super().set_state(state)
+
+
+class FlatReplayAlgorithm(FlatReplayCheckpoints):
+    """The whole off-policy loop around a flat HER replay buffer, for an ``Algorithm``
+    whose learner is a ``FlatReplayLearner`` (DDPG, CrossQ): ``setup`` checks the info keys
+    HER and adaptive exploration read and makes the seeded buffer; ``training_step`` runs
+    the random warm-up switch and :func:`flat_replay_training_step`. A subclass names
+    :attr:`ALGORITHM_NAME` (its messages), :attr:`BUFFER_SEED_STREAM` (the buffer's seed
+    stream, kept per algorithm so that a seed reproduces its earlier runs) and the two
+    checkpoint state keys."""
+
+    ALGORITHM_NAME: ClassVar[str]
+    BUFFER_SEED_STREAM: ClassVar[int]
+
+    def setup(self, config) -> None:
+        super().setup(config)
+        cfg = self.config
+        needed = {}
+        if cfg.her:
+            needed["fall_info_key"] = cfg.fall_info_key
+        if cfg.adaptive_exploration:
+            needed["wind_force_info_key"] = cfg.wind_force_info_key
+        check_info_keys(self, needed, self.ALGORITHM_NAME)
+        seed = cfg.seed
+        self.replay_buffer = HERTransitionReplayBuffer(
+            cfg.replay_buffer_capacity,
+            rng=np.random.default_rng(None if seed is None else np.random.SeedSequence(
+                entropy=int(seed), spawn_key=(self.BUFFER_SEED_STREAM,))),
+            her=HERSettings.of(cfg),
+        )
+        # Fractional updates owed (updates_per_step x new steps need not be whole).
+        self._update_credit = 0.0
+        # Whether the env runners were told to act at random (random_warmup).
+        self._random_actions_on = False
+
+    def _set_random_warmup(self, sampled: int) -> None:
+        """Tell the env runners' noise connectors whether to act at random (warm-up)."""
+        from algos.ddpg.exploration import set_uniform_actions  # algos.ddpg imports this module
+
+        cfg = self.config
+        on = bool(cfg.random_warmup) and sampled < cfg.num_steps_sampled_before_learning_starts
+        if on != self._random_actions_on:
+            self.env_runner_group.foreach_env_runner(
+                lambda runner, on=on: set_uniform_actions(runner, on), local_env_runner=True)
+            self._random_actions_on = on
+
+    def training_step(self) -> None:
+        cfg = self.config
+        if cfg.random_warmup:
+            self._set_random_warmup(sampled_lifetime(self))
+        flat_replay_training_step(self, self.replay_buffer,
+                                  updates_per_step=float(cfg.updates_per_step),
+                                  batch_size=int(cfg.train_batch_size_per_learner),
+                                  async_sampling=bool(cfg.async_sampling))
+        self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled,
+                               window=1)
+
+    def flat_replay_buffer(self):
+        return self.replay_buffer
 
 
 def flat_replay_training_step(algorithm, buffer, *, updates_per_step: float,

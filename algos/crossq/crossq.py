@@ -28,7 +28,6 @@ from __future__ import annotations
 
 from typing import Any, Dict
 
-import numpy as np
 
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
@@ -37,16 +36,9 @@ from ray.rllib.utils.annotations import override
 
 from algos.crossq.settings import MODULE_SETTINGS, SETTINGS_OF, CrossQSettings
 from algos.ddpg.ddpg import with_ddpg_callbacks
-from algos.ddpg.exploration import OUNoiseConnector, set_uniform_actions
-from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import (FlatReplayCheckpoints, check_async_sampling,
-                              flat_replay_training_step, sampled_lifetime)
-from algos.replay.her import HERSettings
-from algos.replay.transition_buffer import HERTransitionReplayBuffer
-from algos.settings import SettingChecker, check_info_keys
-
-#: The replay buffer's random stream, apart from the run's others (SeedSequence spawn key).
-_BUFFER_STREAM = 0xC2055
+from algos.ddpg.exploration import insert_exploration_noise
+from algos.off_policy import FlatReplayAlgorithm, check_async_sampling
+from algos.settings import SettingChecker
 
 
 class CrossQConfig(AlgorithmConfig):
@@ -120,24 +112,17 @@ class CrossQConfig(AlgorithmConfig):
 
     @override(AlgorithmConfig)
     def build_module_to_env_connector(self, env=None, spaces=None):
-        from ray.rllib.connectors.module_to_env import NormalizeAndClipActions
-
-        pipeline = super().build_module_to_env_connector(env=env, spaces=spaces)
-        # DDPG's noise connector after RLlib's sampling from the policy: uniform actions
-        # during the random warm-up, the added (wind-adaptive) noise after it, on the
-        # normalised action, before it is unsquashed to the env's bounds.
-        noise = OUNoiseConnector(theta=self.ou_theta, sigma=self.base_exploration_sigma,
-                                 dt=self.ou_dt, seed=self.seed, kind=self.exploration_noise)
-        try:
-            pipeline.insert_before(NormalizeAndClipActions, noise)
-        except ValueError:
-            pipeline.append(noise)
-        return pipeline
+        # DDPG's noise connector after RLlib's sampling from the policy.
+        return insert_exploration_noise(
+            super().build_module_to_env_connector(env=env, spaces=spaces), self)
 
 
-class CrossQ(FlatReplayCheckpoints, Algorithm):
-    """CrossQ / DroQ: the flat-replay off-policy loop around CrossQTorchLearner's update."""
+class CrossQ(FlatReplayAlgorithm, Algorithm):
+    """CrossQ / DroQ: the flat-replay off-policy loop (algos.off_policy.FlatReplayAlgorithm)
+    around CrossQTorchLearner's update."""
 
+    ALGORITHM_NAME = "CrossQ"
+    BUFFER_SEED_STREAM = 0xC2055
     BUFFER_STATE_KEY = "crossq_replay_buffer"
     CREDIT_STATE_KEY = "crossq_update_credit"
 
@@ -145,51 +130,6 @@ class CrossQ(FlatReplayCheckpoints, Algorithm):
     @override(Algorithm)
     def get_default_config(cls) -> CrossQConfig:
         return CrossQConfig()
-
-    @override(Algorithm)
-    def setup(self, config: CrossQConfig) -> None:
-        super().setup(config)
-        cfg = self.config
-        needed = {}
-        if cfg.her:
-            needed["fall_info_key"] = cfg.fall_info_key
-        if cfg.adaptive_exploration:
-            needed["wind_force_info_key"] = cfg.wind_force_info_key
-        check_info_keys(self, needed, "CrossQ")
-        seed = cfg.seed
-        self.replay_buffer = HERTransitionReplayBuffer(
-            cfg.replay_buffer_capacity,
-            rng=np.random.default_rng(None if seed is None else np.random.SeedSequence(
-                entropy=int(seed), spawn_key=(_BUFFER_STREAM,))),
-            her=HERSettings.of(cfg),
-        )
-        # Fractional updates owed (algos.off_policy).
-        self._update_credit = 0.0
-        # Whether the env runners were told to act at random (random_warmup).
-        self._random_actions_on = False
-
-    def _set_random_warmup(self, sampled: int) -> None:
-        cfg = self.config
-        on = bool(cfg.random_warmup) and sampled < cfg.num_steps_sampled_before_learning_starts
-        if on != self._random_actions_on:
-            self.env_runner_group.foreach_env_runner(
-                lambda runner, on=on: set_uniform_actions(runner, on), local_env_runner=True)
-            self._random_actions_on = on
-
-    @override(Algorithm)
-    def training_step(self) -> None:
-        cfg = self.config
-        if cfg.random_warmup:
-            self._set_random_warmup(sampled_lifetime(self))
-        flat_replay_training_step(self, self.replay_buffer,
-                                  updates_per_step=float(cfg.updates_per_step),
-                                  batch_size=int(cfg.train_batch_size_per_learner),
-                                  async_sampling=bool(cfg.async_sampling))
-        self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled,
-                               window=1)
-
-    def flat_replay_buffer(self) -> HERTransitionReplayBuffer:
-        return self.replay_buffer
 
 
 def make_config(name: str = "crossq", **settings) -> CrossQConfig:

@@ -41,8 +41,6 @@ import inspect
 from dataclasses import dataclass
 from typing import Any, Dict
 
-import numpy as np
-
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.callbacks.callbacks import RLlibCallback
@@ -52,20 +50,10 @@ from ray.rllib.utils.annotations import override
 from algos.ddpg.exploration import (
     EXPLORATION_NOISES,
     AdaptiveExplorationCallback,
-    OUNoiseConnector,
-    set_uniform_actions,
+    insert_exploration_noise,
 )
-from algos.metrics import HER_RELABELED_TRANSITIONS
-from algos.off_policy import (
-    FlatReplayCheckpoints,
-    OffPolicySettings,
-    check_async_sampling,
-    flat_replay_training_step,
-    sampled_lifetime,
-)
-from algos.replay.her import HERSettings
-from algos.replay.transition_buffer import HERTransitionReplayBuffer
-from algos.settings import SettingChecker, check_info_keys, set_attributes, setting
+from algos.off_policy import FlatReplayAlgorithm, OffPolicySettings, check_async_sampling
+from algos.settings import SettingChecker, set_attributes, setting
 
 # gustwind.info_keys is pure constants (no physics behind them): the one gustwind import
 # algos may make. It gives the default info keys of the wind force and the fall flag.
@@ -228,24 +216,17 @@ class DDPGConfig(AlgorithmConfig):
 
     @override(AlgorithmConfig)
     def build_module_to_env_connector(self, env=None, spaces=None):
-        from ray.rllib.connectors.module_to_env import NormalizeAndClipActions
-
-        pipeline = super().build_module_to_env_connector(env=env, spaces=spaces)
-        noise = OUNoiseConnector(
-            theta=self.ou_theta, sigma=self.base_exploration_sigma, dt=self.ou_dt,
-            seed=self.seed, kind=self.exploration_noise,
-        )
-        # Noise goes on the normalised action, before it is unsquashed to the env's bounds.
-        try:
-            pipeline.insert_before(NormalizeAndClipActions, noise)
-        except ValueError:
-            pipeline.append(noise)
-        return pipeline
+        return insert_exploration_noise(
+            super().build_module_to_env_connector(env=env, spaces=spaces), self)
 
 
-class DDPG(FlatReplayCheckpoints, Algorithm):
-    """Deep Deterministic Policy Gradient (Lillicrap et al. 2016; paper Algorithm 2)."""
+class DDPG(FlatReplayAlgorithm, Algorithm):
+    """Deep Deterministic Policy Gradient (Lillicrap et al. 2016; paper Algorithm 2): the
+    flat-replay off-policy loop (algos.off_policy.FlatReplayAlgorithm) around
+    DDPGTorchLearner's update."""
 
+    ALGORITHM_NAME = "DDPG"
+    BUFFER_SEED_STREAM = 1_000_003
     BUFFER_STATE_KEY = "ddpg_replay_buffer"
     CREDIT_STATE_KEY = "ddpg_update_credit"
 
@@ -253,55 +234,3 @@ class DDPG(FlatReplayCheckpoints, Algorithm):
     @override(Algorithm)
     def get_default_config(cls) -> DDPGConfig:
         return DDPGConfig()
-
-    def _check_info_keys(self) -> None:
-        cfg = self.config
-        needed = {}
-        if cfg.her:
-            needed["fall_info_key"] = cfg.fall_info_key
-        if cfg.adaptive_exploration:
-            needed["wind_force_info_key"] = cfg.wind_force_info_key
-        check_info_keys(self, needed, "DDPG")
-
-    @override(Algorithm)
-    def setup(self, config: DDPGConfig) -> None:
-        super().setup(config)
-        self._check_info_keys()
-        seed = self.config.seed
-        buffer_rng = np.random.default_rng(
-            None if seed is None else np.random.SeedSequence(entropy=int(seed), spawn_key=(1_000_003,))
-        )
-        self.replay_buffer = HERTransitionReplayBuffer(
-            self.config.replay_buffer_capacity,
-            rng=buffer_rng,
-            her=HERSettings.of(self.config),
-        )
-        # Fractional updates owed (updates_per_step x new steps need not be whole).
-        self._update_credit = 0.0
-        # Whether the env runners were told to act at random (random_warmup).
-        self._random_actions_on = False
-
-    def _set_random_warmup(self, sampled: int) -> None:
-        """Tell the env runners' noise connectors whether to act at random (warm-up)."""
-        cfg = self.config
-        on = bool(cfg.random_warmup) and sampled < cfg.num_steps_sampled_before_learning_starts
-        if on == self._random_actions_on:
-            return
-        self.env_runner_group.foreach_env_runner(
-            lambda runner, on=on: set_uniform_actions(runner, on), local_env_runner=True
-        )
-        self._random_actions_on = on
-
-    @override(Algorithm)
-    def training_step(self) -> None:
-        cfg = self.config
-        if cfg.random_warmup:
-            self._set_random_warmup(sampled_lifetime(self))
-        flat_replay_training_step(self, self.replay_buffer, updates_per_step=cfg.updates_per_step,
-                                  batch_size=cfg.train_batch_size_per_learner,
-                                  async_sampling=bool(cfg.async_sampling))
-        self.metrics.log_value(HER_RELABELED_TRANSITIONS, self.replay_buffer.num_relabeled, window=1)
-
-    # --- checkpoints: the replay buffer too (algos.off_policy.FlatReplayCheckpoints) -------
-    def flat_replay_buffer(self) -> HERTransitionReplayBuffer:
-        return self.replay_buffer

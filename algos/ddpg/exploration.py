@@ -160,3 +160,19 @@ class AdaptiveExplorationCallback(RLlibCallback):
             alpha=cfg.ae_alpha,
             force_threshold_n=cfg.ae_force_threshold_n,
         )
+
+
+def insert_exploration_noise(pipeline, config):
+    """Put the exploration noise connector (:class:`OUNoiseConnector`: uniform actions
+    during the random warm-up, the added wind-adaptive noise after it) into a module-to-env
+    ``pipeline``, on the normalised action, before it is unsquashed to the env's bounds.
+    ``config`` is a DDPG or CrossQ config. Returns the pipeline."""
+    from ray.rllib.connectors.module_to_env import NormalizeAndClipActions
+
+    noise = OUNoiseConnector(theta=config.ou_theta, sigma=config.base_exploration_sigma,
+                             dt=config.ou_dt, seed=config.seed, kind=config.exploration_noise)
+    try:
+        pipeline.insert_before(NormalizeAndClipActions, noise)
+    except ValueError:
+        pipeline.append(noise)
+    return pipeline
