@@ -8,12 +8,14 @@ box with "View detailed results here" and a TensorBoard hint, and Tune's "Wrote 
 version of all result files". Warnings and errors of every library still show. The notices
 of trial and env-runner processes are ``algos.console``'s (every process runs it).
 
+:func:`duration` and :func:`fmt_value` format times and figures for the commands' lines.
 :func:`runnable` turns a command of this installation into one the user's shell runs as
 printed (``.venv/bin/mlflow`` where the venv is not active), for the hints the commands print.
 """
 from __future__ import annotations
 
 import logging
+import math
 import os
 import shutil
 import sys
@@ -74,3 +76,19 @@ def runnable(command: str) -> str:
 
 #: The module ``python -m`` runs for a console script whose module has another name.
 _MODULES = {"gustwind": "gustrun.cli"}
+
+
+def duration(seconds: float) -> str:
+    """``1h05m`` or ``4m02s``."""
+    seconds = max(0, int(round(seconds)))
+    h, rest = divmod(seconds, 3600)
+    return f"{h}h{rest // 60:02d}m" if h else f"{rest // 60}m{rest % 60:02d}s"
+
+
+def fmt_value(value) -> str:
+    """A number with two decimals, or "-" where there is none."""
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        return "-"
+    return "-" if math.isnan(f) else f"{f:.2f}"

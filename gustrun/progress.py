@@ -38,7 +38,7 @@ from typing import Callable, Iterable, Optional, TextIO
 
 from ray import tune
 
-from gustrun.console import runnable
+from gustrun.console import duration, fmt_value, runnable
 from gustrun.trial_errors import error_line
 
 #: Least time between two redraws of the live block (a terminal).
@@ -58,22 +58,6 @@ QUEUED, RUNNING, DONE, FAILED = "queued", "running", "done", "failed"
 #: Tune's trial statuses, as the grid counts them.
 _TUNE_STATUS = {"PENDING": QUEUED, "PAUSED": QUEUED, "RUNNING": RUNNING,
                 "TERMINATED": DONE, "ERROR": FAILED}
-
-
-def duration(seconds: float) -> str:
-    """``1h05m`` or ``4m02s``."""
-    seconds = max(0, int(round(seconds)))
-    h, rest = divmod(seconds, 3600)
-    return f"{h}h{rest // 60:02d}m" if h else f"{rest // 60}m{rest % 60:02d}s"
-
-
-def fmt_value(value) -> str:
-    """A number with two decimals, or "-" where there is none."""
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        return "-"
-    return "-" if math.isnan(f) else f"{f:.2f}"
 
 
 @dataclass

@@ -30,7 +30,7 @@ from gustrun import metric_names as N
 from gustrun.grid_dirs import (SMOKE_SUFFIX, RunError, budget_extended, resume_grid_dir,
                                set_resume_concurrency, write_grid_trials)
 from gustrun.progress import ProgressCallback
-from gustrun.progress import fmt_value as _fmt
+from gustrun.console import fmt_value as _fmt
 from gustrun.schema import Experiment, TrialSpec
 
 #: Default directory for Tune's experiment state and checkpoints (relative to the cwd).

@@ -5,7 +5,8 @@ import re
 
 import pytest
 
-from gustrun.progress import GridProgress, duration
+from gustrun.console import duration
+from gustrun.progress import GridProgress
 
 #: The smoke grid: three methods, each trial 8 episodes.
 GRID = [("ddpg-D_wind3_seed0", "ddpg-D"), ("sac_wind3_seed0", "sac"), ("a3c_wind3_seed0", "a3c")]
