@@ -51,6 +51,10 @@ EVAL_PREFIX = "eval/"
 EVAL_DISTANCE_M_MEAN = EVAL_PREFIX + "distance_m_mean"
 EVAL_SURVIVAL_RATE = EVAL_PREFIX + "survival_rate"
 EVAL_LEVEL_PREFIX = EVAL_PREFIX + "level"
+#: Under checkpoint.select: return, the best checkpoint by test, tested as the kept one is:
+#: the same names (and level<L>/ ones) under this prefix, plus train_env_steps and
+#: train_episodes (when it was taken).
+EVAL_TEST_CHOSEN_PREFIX = "eval_test_chosen/"
 
 
 def eval_level_prefix(level: int) -> str:

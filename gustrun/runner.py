@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import json
 import os
 import tempfile
 import time
@@ -351,8 +352,41 @@ def _evaluate_trial(exp: Experiment, result, trial_id: str, spec: TrialSpec, tra
         except Exception as e:  # noqa: BLE001 - a broken checkpoint must not lose the others
             echo(f"gustwind: {spec.trial}: cannot evaluate {checkpoint.path}: {e}")
     if not done:
+        if ev.episodes > 0:
+            _evaluate_test_chosen(result, trial_id, spec, ev, tracker, echo)
         _log_curve(tracker, trial_id, spec)
     return summary
+
+
+def _evaluate_test_chosen(result, trial_id: str, spec: TrialSpec, ev, tracker, echo) -> None:
+    """Under checkpoint.select: return, the best checkpoint by test too (the latest
+    checkpoint's TEST_CHOSEN_SUBDIR): tested as the kept one is, on the same seeds, logged
+    under ``eval_test_chosen/`` with the env steps and episodes it was taken at (``train_*``), and its
+    checkpoint as ``checkpoints/test_chosen``."""
+    from gustrun.evaluate import evaluate_checkpoint
+    from gustrun.schema import STATE_FILE, TEST_CHOSEN_SUBDIR
+
+    latest = getattr(result, "checkpoint", None)
+    path = os.path.join(latest.path, TEST_CHOSEN_SUBDIR) if latest is not None else None
+    if path is None or not os.path.isfile(os.path.join(path, STATE_FILE)):
+        return
+    prefix = N.EVAL_TEST_CHOSEN_PREFIX
+    try:
+        with open(os.path.join(path, STATE_FILE)) as f:
+            chosen = json.load(f)
+        metrics = {prefix + "train_env_steps": float(chosen["env_steps"]),
+                   prefix + "train_episodes": float(chosen["episodes"])}
+        own = spec.wind_level
+        for level in [own] + [lv for lv in (ev.wind_levels or []) if lv != own]:
+            at = evaluate_checkpoint(path, wind_level=level, episodes=ev.episodes, seed=ev.seed)
+            if level == own:
+                metrics.update(at.metrics(prefix))
+            if level in (ev.wind_levels or []):
+                metrics.update(at.metrics(f"{prefix}level{int(level)}/"))
+        tracker.log_metrics(trial_id, spec, metrics, int(result.metrics.get("episodes_total", 0)))
+        tracker.log_artifacts(trial_id, spec, path, "checkpoints/test_chosen")
+    except Exception as e:  # noqa: BLE001 - the kept checkpoint's results stand
+        echo(f"gustwind: {spec.trial}: cannot evaluate the test-chosen checkpoint {path}: {e}")
 
 
 def _log_curve(tracker, trial_id: str, spec: TrialSpec) -> None:

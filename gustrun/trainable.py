@@ -28,7 +28,8 @@ from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN
 from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
 from gustrun import metric_names as N
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
-from gustrun.schema import STATE_FILE, BudgetSpec, TrialSpec, budget_of, curriculum_level
+from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
+                            curriculum_level)
 
 #: The trial's 100-episode mean return (what the tables call return(100)).
 SCORE = "episode_return_mean_100"
@@ -178,6 +179,9 @@ class GustTrial(tune.Trainable):
         self.stage_returns: deque[float] = deque(maxlen=RETURN_WINDOW)
         self.test_score = -math.inf  # checkpoint.select: test, the last checkpoint test's
         self.best = -math.inf
+        # Under checkpoint.select: return, the best checkpoint by test so far (its module
+        # state and counters), saved with every checkpoint in TEST_CHOSEN_SUBDIR.
+        self.test_chosen: dict | None = None
         self.started = time.time()
 
     # ------------------------------------------------------------------ training --
@@ -241,7 +245,49 @@ class GustTrial(tune.Trainable):
             metrics[N.CHECKPOINT_TEST_PREFIX + "return_mean"] = sum(returns) / len(returns)
             metrics[N.CHECKPOINT_TEST_PREFIX + "episodes"] = float(len(returns))
         metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
+        if self.spec.checkpoint.select != "test" and self.test_score > (
+                self.test_chosen or {}).get("test_score", -math.inf):
+            self._keep_test_chosen(module)
         return metrics
+
+    def _keep_test_chosen(self, module) -> None:
+        """Hold a copy of the module's state as the best checkpoint by test so far."""
+        import numpy as np
+
+        self.test_chosen = {
+            "module": {k: np.array(v, copy=True) for k, v in module.get_state().items()},
+            "test_score": self.test_score, "env_steps": self.env_steps,
+            "episodes": self.episodes, "iteration": self.iteration + 1,
+        }
+
+    def _save_test_chosen(self, checkpoint_dir: str) -> None:
+        """Write the best checkpoint by test so far into ``checkpoint_dir/TEST_CHOSEN_SUBDIR``
+        as a checkpoint of its own (the module and a STATE_FILE with its counters)."""
+        from gustrun.evaluate import MODULE_SUBDIR
+
+        chosen = self.test_chosen
+        path = os.path.join(checkpoint_dir, TEST_CHOSEN_SUBDIR)
+        self.algo.get_module().save_to_path(os.path.join(path, MODULE_SUBDIR),
+                                            state=chosen["module"])
+        with open(os.path.join(path, STATE_FILE), "w") as f:
+            json.dump({k: v for k, v in chosen.items() if k != "module"}
+                      | {"spec": self.spec.to_dict(), "score": None}, f, indent=1)
+
+    def _load_test_chosen(self, checkpoint_dir: str) -> None:
+        from gustrun.evaluate import MODULE_SUBDIR
+
+        path = os.path.join(checkpoint_dir, TEST_CHOSEN_SUBDIR)
+        if not os.path.isfile(os.path.join(path, STATE_FILE)):
+            self.test_chosen = None
+            return
+        from ray.rllib.core.rl_module.rl_module import RLModule
+
+        with open(os.path.join(path, STATE_FILE)) as f:
+            chosen = json.load(f)
+        module = RLModule.from_checkpoint(os.path.join(path, MODULE_SUBDIR))
+        self.test_chosen = {k: chosen[k] for k in ("test_score", "env_steps", "episodes",
+                                                   "iteration")}
+        self.test_chosen["module"] = module.get_state()
 
     def _checkpoint_score(self, level) -> float:
         """CHECKPOINT_SCORE: with checkpoint.select: test, the last checkpoint test's mean
@@ -376,6 +422,8 @@ class GustTrial(tune.Trainable):
         }
         with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
             json.dump(state, f, indent=1)
+        if self.test_chosen is not None:
+            self._save_test_chosen(checkpoint_dir)
         return None
 
     def restore(self, checkpoint_path):
@@ -429,6 +477,7 @@ class GustTrial(tune.Trainable):
         self.stage_returns = deque(state.get("stage_returns") or [], maxlen=RETURN_WINDOW)
         test_score = state.get("test_score")
         self.test_score = float(test_score) if test_score is not None else -math.inf
+        self._load_test_chosen(candidate)
 
     def cleanup(self):
         algo = getattr(self, "algo", None)

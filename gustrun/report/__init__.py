@@ -16,10 +16,13 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
   return with the seeds' range shaded, and each seed's checkpoint-test walking rate where
   checkpoints were tested; one row per training wind level;
 - ``figure12.md``: the same numbers as a table, with the share of evaluation episodes that
-  are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed;
+  are stable walking (``gustrun.evaluate.WALKING``) and the mean forward speed; where the
+  kept checkpoint is the paper's (``checkpoint.select: return``) and the trials tested
+  their checkpoints, the best checkpoint by test beside it (``eval_test_chosen/``);
 - ``checkpoint_tests.md``, where the trials tested their periodic checkpoints
-  (``checkpoint.select: test``): when each seed's deterministic policy first walked (at
-  least 80 % of its test episodes), and the best and last rates;
+  (``checkpoint.test_episodes``): when each seed's deterministic policy first walked (at
+  least 80 % of its test episodes), the share of its later checkpoints that walk too (the
+  steadiness), and the best and last rates;
 - ``table3.md`` (Table 3): per method, the episode at which the ``window``-episode running
   mean return first reaches ``threshold`` (135) at wind level 3, mean and spread over seeds,
   and how many seeds reached it at all; the paper's figure beside it.

@@ -60,6 +60,10 @@ class RunData:
     #: each was taken, and the share of its test episodes that walked
     test_at_episodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     test_walking_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: under checkpoint.select: return, the best checkpoint by test, tested as the kept one
+    #: (``eval_test_chosen/``): by level as eval_by_level, and the env steps it was taken at
+    test_chosen_by_level: dict = field(default_factory=dict)
+    test_chosen_env_steps: Optional[float] = None
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -72,8 +76,11 @@ class RunData:
         secs = float(self.iter_seconds[i]) if i < self.iter_seconds.size else None
         return steps, secs
 
-    def tested(self) -> dict:
-        """Evaluation metrics by the level they were measured at (see the module doc)."""
+    def tested(self, chosen: str = "kept") -> dict:
+        """Evaluation metrics by the level they were measured at (see the module doc), of the
+        kept checkpoint or (``chosen="test"``) of the best checkpoint by test."""
+        if chosen == "test":
+            return self.test_chosen_by_level
         if self.eval_by_level:
             return self.eval_by_level
         if self.eval_distance_m is None:
@@ -82,15 +89,27 @@ class RunData:
                                   "survival_rate": self.eval_survival}}
 
 
-def eval_metrics_by_level(metrics: dict) -> dict:
-    """{level: {name: value}} from ``eval/level<L>/<name>`` metric keys."""
+def eval_metrics_by_level(metrics: dict, level_prefix: str = N.EVAL_LEVEL_PREFIX) -> dict:
+    """{level: {name: value}} from ``eval/level<L>/<name>`` metric keys (or another prefix's)."""
     out: dict = defaultdict(dict)
     for key, value in metrics.items():
-        if key.startswith(N.EVAL_LEVEL_PREFIX):
-            level, _, name = key[len(N.EVAL_LEVEL_PREFIX):].partition("/")
+        if key.startswith(level_prefix):
+            level, _, name = key[len(level_prefix):].partition("/")
             if level.isdigit() and name:
                 out[int(level)][name] = value
     return dict(out)
+
+
+def test_chosen_by_level(metrics: dict, own_level: int) -> dict:
+    """The ``eval_test_chosen/`` metrics by level: its level<L>/ keys, else its own level's."""
+    prefix = N.EVAL_TEST_CHOSEN_PREFIX
+    by_level = eval_metrics_by_level(metrics, prefix + "level")
+    if by_level:
+        return by_level
+    own = {k[len(prefix):]: v for k, v in metrics.items()
+           if k.startswith(prefix) and "/" not in k[len(prefix):]
+           and not k[len(prefix):].startswith("train_")}
+    return {own_level: own} if own else {}
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -174,6 +193,9 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             eval_distance_m=r.data.metrics.get(N.EVAL_DISTANCE_M_MEAN),
             eval_survival=r.data.metrics.get(N.EVAL_SURVIVAL_RATE),
             eval_by_level=eval_metrics_by_level(r.data.metrics),
+            test_chosen_by_level=test_chosen_by_level(r.data.metrics,
+                                                      int(tags.get("wind_level", -1))),
+            test_chosen_env_steps=r.data.metrics.get(N.EVAL_TEST_CHOSEN_PREFIX + "train_env_steps"),
             **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
                        _iteration_history(client, r.info.run_id))),
             **dict(zip(("test_at_episodes", "test_walking_rate"),
@@ -217,15 +239,16 @@ def return_band(runs: list[RunData], window: int, grid: np.ndarray) -> Optional[
     return c.mean(axis=0), c.min(axis=0), c.max(axis=0)
 
 
-def by_method_level(runs: list[RunData], name: str) -> dict:
-    """{method: {tested level: [value per seed]}} of one evaluation metric."""
+def by_method_level(runs: list[RunData], name: str, chosen: str = "kept") -> dict:
+    """{method: {tested level: [value per seed]}} of one evaluation metric, of the kept
+    checkpoints or (``chosen="test"``) of the best by test."""
     out: dict = {}
     for method in methods_in_order(runs):
         by_level = defaultdict(list)
         for r in runs:
             if r.method != method:
                 continue
-            for level, values in r.tested().items():
+            for level, values in r.tested(chosen).items():
                 v = values.get(name)
                 if v is not None and np.isfinite(v):
                     by_level[level].append(float(v))

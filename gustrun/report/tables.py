@@ -45,14 +45,11 @@ def _mean_std(values, fmt="{:.0f}") -> str:
 
 
 def figure12_markdown(runs: list[RunData]) -> Optional[str]:
-    """Figure 12's numbers per method and tested level, mean +- std over seeds."""
-    distance = by_method_level(runs, "distance_m_mean")
-    if not distance:
+    """Figure 12's numbers per method and tested level, mean +- std over seeds; under
+    checkpoint.select: return, the best checkpoint by test beside the kept one."""
+    table = _figure12_table(runs, "kept")
+    if table is None:
         return None
-    other = {name: by_method_level(runs, name)
-             for name in ("survival_rate", "walking_rate", "speed_mps_mean")}
-
-    m, pct = "{:.3f}", "{:.0%}"
     lines = [
         "# Figure 12: the best checkpoint's test, by wind level",
         "",
@@ -61,6 +58,32 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
         "the ground >= 90 % of steps, >= 3 alternating steps, 0.05 m/s < mean speed <= "
         "sqrt(0.5 g L), abs(y) <= 0.5 m).",
         "",
+    ] + table
+    chosen = _figure12_table(runs, "test")
+    if chosen is not None:
+        steps = [r.test_chosen_env_steps for r in runs if r.test_chosen_env_steps is not None]
+        lines += [
+            "",
+            "## Beside it: the best checkpoint by test",
+            "",
+            "The kept checkpoint above is the paper's (best 100-episode return). Each trial also "
+            "tested its periodic checkpoints on seeded deterministic episodes and kept the best "
+            "by that test (walked share first, then return; `checkpoint.select: test`'s rule): "
+            "here it is, tested on the same evaluation seeds as the kept one (taken at "
+            f"{_mean_std(steps)} env steps).",
+            "",
+        ] + chosen
+    return "\n".join(lines) + "\n"
+
+
+def _figure12_table(runs: list[RunData], chosen: str) -> Optional[list[str]]:
+    distance = by_method_level(runs, "distance_m_mean", chosen)
+    if not distance:
+        return None
+    other = {name: by_method_level(runs, name, chosen)
+             for name in ("survival_rate", "walking_rate", "speed_mps_mean")}
+    m, pct = "{:.3f}", "{:.0%}"
+    lines = [
         "| Method | Wind level | Seeds | Distance in 10 s (m) | Survival | Stable walking | Speed (m/s) |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
@@ -70,18 +93,31 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
             lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | {len(by_level[level])} | "
                          f"{_mean_std(by_level[level], m)} | {_mean_std(get('survival_rate'), pct)} | "
                          f"{_mean_std(get('walking_rate'), pct)} | {_mean_std(get('speed_mps_mean'), m)} |")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 #: The walking mark of a checkpoint test: issue 13's "at least 8 of 10 episodes".
 WALKING_MARK = 0.8
 
 
+def later_walking_share(rates, mark: float = WALKING_MARK) -> Optional[float]:
+    """The steadiness of a trial's walk: of the checkpoints tested after the first one that
+    walks at a rate >= ``mark``, the share that walk at that rate too; None if no checkpoint
+    walks or none was tested after the first that does."""
+    rates = np.asarray(rates, dtype=float)
+    hits = np.nonzero(rates >= mark - 1e-9)[0]
+    if not hits.size or hits[0] + 1 >= rates.size:
+        return None
+    return float(np.mean(rates[hits[0] + 1:] >= mark - 1e-9))
+
+
 def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -> Optional[str]:
-    """When the trials tested their periodic checkpoints (checkpoint.select: test): per seed,
-    the first checkpoint whose test episodes walked at a rate >= ``mark`` (env steps, training
-    episodes and seconds then), the best and the last rate; per method, the seeds that got
-    there and the mean +- std of when. None when no trial tested its checkpoints."""
+    """When the trials tested their periodic checkpoints (``checkpoint.test_episodes``): per
+    seed, the first checkpoint whose test episodes walked at a rate >= ``mark`` (env steps,
+    training episodes and seconds then), the share of the later checkpoints that walk too
+    (the steadiness measure: :func:`later_walking_share`), the best and the last rate; per
+    method, the seeds that got there, the mean +- std of when, and the steadiness. None when
+    no trial tested its checkpoints."""
     tested = [r for r in runs if r.test_walking_rate.size]
     if not tested:
         return None
@@ -89,13 +125,14 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
         "# Checkpoint tests: when the deterministic policy first walks",
         "",
         "Every periodic checkpoint's policy tested on deterministic episodes at the trial's wind "
-        "(checkpoint.select: test, `checkpoint_test/*`); stable walking is "
+        "(`checkpoint.test_episodes`, `checkpoint_test/*`); stable walking is "
         f"`gustrun.evaluate.WALKING`. \"First walks\": the first checkpoint at which at least "
-        f"{mark:.0%} of the test episodes walked.",
+        f"{mark:.0%} of the test episodes walked. \"Later walk\": the share of the checkpoints "
+        "after it that walk at that rate too (steadiness; - when none came after it).",
         "",
         "| Method | Wind level | Seed | Checkpoints tested | First walks: env steps | Episodes | "
-        "Training s | Best walking rate | Last walking rate |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "Training s | Later walk | Best walking rate | Last walking rate |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     summary: dict = {}
     for method in methods_in_order(tested):
@@ -104,7 +141,8 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
             hits = np.nonzero(r.test_walking_rate >= mark - 1e-9)[0]
             first = ("not yet", "-", "-")
             got = summary.setdefault((method, r.wind_level), {"seeds": 0, "episodes": [],
-                                                              "env_steps": [], "seconds": []})
+                                                              "env_steps": [], "seconds": [],
+                                                              "later": []})
             got["seeds"] += 1
             if hits.size:
                 episodes = int(r.test_at_episodes[hits[0]])
@@ -116,18 +154,24 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
                     got["env_steps"].append(steps)
                 if secs is not None and np.isfinite(secs):
                     got["seconds"].append(secs)
+            later = later_walking_share(r.test_walking_rate, mark)
+            if later is not None:
+                got["later"].append(later)
             lines.append(f"| {METHOD_TITLES.get(method, method)} | {r.wind_level} | {r.seed} | "
                          f"{r.test_walking_rate.size} | " + " | ".join(first) +
+                         f" | {'-' if later is None else f'{later:.0%}'}"
                          f" | {r.test_walking_rate.max():.0%} | {r.test_walking_rate[-1]:.0%} |")
     lines += [
         "",
-        "| Method | Wind level | Seeds that walk | Episodes then | Env steps then | Training s then |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| Method | Wind level | Seeds that walk | Episodes then | Env steps then | Training s then "
+        "| Later walk |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for (method, level), got in summary.items():
         lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | "
                      f"{len(got['episodes'])}/{got['seeds']} | {_mean_std(got['episodes'])} | "
-                     f"{_mean_std(got['env_steps'])} | {_mean_std(got['seconds'])} |")
+                     f"{_mean_std(got['env_steps'])} | {_mean_std(got['seconds'])} | "
+                     f"{_mean_std(got['later'], '{:.0%}')} |")
     return "\n".join(lines) + "\n"
 
 

@@ -35,6 +35,7 @@ from gustrun.schema.spec import (
     DDPG_VARIANTS,
     PER_TRIAL_RESOURCES,
     STATE_FILE,
+    TEST_CHOSEN_SUBDIR,
     AlgorithmSpec,
     BudgetSpec,
     CheckpointSpec,
@@ -55,8 +56,8 @@ from gustrun.schema.spec import (
 )
 
 __all__ = [
-    "ALGORITHM_NAMES", "DDPG_VARIANTS", "PER_TRIAL_RESOURCES", "STATE_FILE", "AlgorithmSpec",
-    "BudgetSpec", "CheckpointSpec", "EnvRunnersSpec", "EnvSpec", "EvaluationSpec", "Experiment",
+    "ALGORITHM_NAMES", "DDPG_VARIANTS", "PER_TRIAL_RESOURCES", "STATE_FILE", "TEST_CHOSEN_SUBDIR",
+    "AlgorithmSpec", "BudgetSpec", "CheckpointSpec", "EnvRunnersSpec", "EnvSpec", "EvaluationSpec", "Experiment",
     "ExperimentError", "Method", "ResourcesSpec", "TrackingSpec", "Trial", "TrialEnvSpec",
     "TrialResourcesSpec", "TrialSpec", "apply_override", "budget_of", "check_component_settings",
     "curriculum_level", "load_experiment", "read_yaml",

@@ -305,6 +305,10 @@ class Trial:
 #: File in every checkpoint with the trial's counters and its spec (TrialSpec.to_dict()),
 #: read by `gustwind evaluate` and `gustwind export`.
 STATE_FILE = "gustrun_trial.json"
+#: Under checkpoint.select: return, the subfolder of a trial checkpoint that holds the best
+#: checkpoint by test so far (its policy and a STATE_FILE): itself a checkpoint that
+#: `gustwind evaluate` and `gustwind export` read, evaluated after training beside the kept one.
+TEST_CHOSEN_SUBDIR = "test_chosen"
 
 
 @dataclass(frozen=True)

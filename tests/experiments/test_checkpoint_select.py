@@ -65,3 +65,49 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     md = (tmp_path / "report" / "checkpoint_tests.md").read_text()
     row = [line for line in md.splitlines() if line.startswith("| proposed method (D) | 3 | 0 |")]
     assert len(row) == 1 and row[0].split(" | ")[3] == "3", md  # three checkpoints tested
+
+
+def test_under_the_papers_rule_the_best_by_test_is_kept_and_evaluated_beside(tmp_path):
+    """select: return keeps the best-return checkpoint (the paper's rule); with checkpoint
+    tests the trial also carries the best checkpoint by test (test_chosen/ in every
+    checkpoint), which is evaluated after training beside the kept one and reported."""
+    from gustrun.trainable import GustTrial
+
+    (tmp_path / "paper.yaml").write_text(
+        EXPERIMENT.replace("name: select", "name: paper").replace("select: test", "select: return"))
+    out = gustwind("train", "paper.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("paper")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    scores = client.get_metric_history(run.info.run_id, "checkpoint_test/score")
+    steps = {m.step: m.value for m in client.get_metric_history(run.info.run_id, "train/env_steps")}
+    assert len(scores) == 3
+    best = max(scores, key=lambda m: m.value)  # the first of equal scores stays
+    best = next(m for m in scores if m.value == best.value)
+    chosen = sorted(tmp_path.glob("runs/paper/*/ddpg-D_*/checkpoint_*/test_chosen/gustrun_trial.json"))
+    assert chosen, "no checkpoint carries the test-chosen one"
+    latest = json.loads(chosen[-1].read_text())
+    assert latest["test_score"] == pytest.approx(best.value)
+    assert latest["env_steps"] == steps[best.step]
+    assert latest["spec"]["trial"] == "ddpg-D_wind3_seed0"
+    metrics = client.get_run(run.info.run_id).data.metrics
+    assert metrics["eval_test_chosen/train_env_steps"] == latest["env_steps"]
+    assert metrics["eval_test_chosen/train_episodes"] == latest["episodes"]
+    assert metrics["eval_test_chosen/episodes"] == 1.0  # evaluation episodes, as eval/episodes
+    assert 0.0 <= metrics["eval_test_chosen/survival_rate"] <= 1.0
+    assert "eval_test_chosen/distance_m_mean" in metrics and "eval/distance_m_mean" in metrics
+    arts = [a.path for a in client.list_artifacts(run.info.run_id, "checkpoints")]
+    assert "checkpoints/test_chosen" in arts and "checkpoints/best" in arts, arts
+    # It is a checkpoint of its own: evaluate reads it, and a restored trial holds it again.
+    out = gustwind("evaluate", str(chosen[-1].parent), "--episodes", "1", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    trial = GustTrial.__new__(GustTrial)
+    trial._load_test_chosen(str(chosen[-1].parent.parent))
+    assert trial.test_chosen["test_score"] == pytest.approx(best.value)
+    assert trial.test_chosen["module"] and all(
+        hasattr(v, "shape") for v in trial.test_chosen["module"].values())
+    out = gustwind("report", "paper", "--out", "report", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    md = (tmp_path / "report" / "figure12.md").read_text()
+    assert "## Beside it: the best checkpoint by test" in md, md

@@ -94,11 +94,45 @@ def test_checkpoint_tests_give_when_each_seed_first_walks_8_of_10():
                     test_walking_rate=np.array([0.0, 0.7, 0.1]))
     untested = RunData("c", "ddpg-B", 3, 0, np.zeros(300), **iters)
     md = checkpoint_tests_markdown([walks, never, untested])
-    assert "| proposed method (D) | 3 | 0 | 3 | 20000 | 200 | 200 | 80% | 60% |" in md
-    assert "| proposed method (D) | 3 | 1 | 3 | not yet | - | - | 70% | 10% |" in md
-    assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 |" in md
+    assert "| proposed method (D) | 3 | 0 | 3 | 20000 | 200 | 200 | 0% | 80% | 60% |" in md
+    assert "| proposed method (D) | 3 | 1 | 3 | not yet | - | - | - | 70% | 10% |" in md
+    assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 | 0% |" in md
     assert "reshaping" not in md  # B tested no checkpoint: not in the table
     assert checkpoint_tests_markdown([untested]) is None
+
+
+def test_steadiness_is_the_share_of_later_checkpoints_that_walk_too():
+    from gustrun.report.tables import later_walking_share
+
+    assert later_walking_share([0.0, 0.8, 1.0, 0.7, 0.9, 0.8]) == 0.75  # 3 of the 4 after
+    assert later_walking_share([0.0, 0.5]) is None  # never walked
+    assert later_walking_share([0.1, 0.9]) is None  # nothing tested after the first walk
+    assert later_walking_share([1.0, 0.0, 0.0]) == 0.0
+    assert later_walking_share([0.5, 0.6, 0.5], mark=0.5) == 1.0
+
+
+def test_figure12_puts_the_test_chosen_checkpoint_beside_the_kept_one():
+    from gustrun.report import figure12_markdown
+    from gustrun.report.runs import test_chosen_by_level
+
+    metrics = {"eval_test_chosen/distance_m_mean": 4.0, "eval_test_chosen/walking_rate": 1.0,
+               "eval_test_chosen/train_env_steps": 90000.0, "eval_test_chosen/train_episodes": 900.0,
+               "eval/distance_m_mean": 1.0}
+    assert test_chosen_by_level(metrics, 3) == {3: {"distance_m_mean": 4.0, "walking_rate": 1.0}}
+    assert test_chosen_by_level({"eval_test_chosen/level5/distance_m_mean": 2.0,
+                                 "eval_test_chosen/distance_m_mean": 4.0}, 3) == {
+        5: {"distance_m_mean": 2.0}}
+    empty = np.zeros(3)
+    kept_only = RunData("a", "ddpg-A", 3, 0, empty, 1.0, 0.5)
+    assert "best checkpoint by test" not in figure12_markdown([kept_only])
+    both = RunData("b", "ddpg-A", 3, 1, empty, 2.0, 1.0,
+                   test_chosen_by_level=test_chosen_by_level(metrics, 3),
+                   test_chosen_env_steps=90000.0)
+    md = figure12_markdown([kept_only, both])
+    kept, chosen = md.split("## Beside it: the best checkpoint by test")
+    assert "| standard DDPG (A) | 3 | 2 | 1.500 +- 0.500 |" in kept
+    assert "| standard DDPG (A) | 3 | 1 | 4.000 | - | 100% | - |" in chosen
+    assert "taken at 90000 env steps" in chosen
 
 
 def test_return_band_is_each_seeds_running_mean_at_the_env_step():
