@@ -361,8 +361,8 @@ def _evaluate_trial(exp: Experiment, result, trial_id: str, spec: TrialSpec, tra
 def _evaluate_test_chosen(result, trial_id: str, spec: TrialSpec, ev, tracker, echo) -> None:
     """Under checkpoint.select: return, the best checkpoint by test too (the latest
     checkpoint's TEST_CHOSEN_SUBDIR): tested as the kept one is, on the same seeds, logged
-    under ``eval_test_chosen/`` with the env steps and episodes it was taken at (``train_*``), and its
-    checkpoint as ``checkpoints/test_chosen``."""
+    under ``eval_test_chosen/`` with the env steps and episodes it was taken at (``train_*``),
+    and its checkpoint as ``checkpoints/test_chosen``."""
     from gustrun.evaluate import evaluate_checkpoint
     from gustrun.schema import STATE_FILE, TEST_CHOSEN_SUBDIR
 
