@@ -140,7 +140,9 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     from ray.rllib.core.rl_module.rl_module import RLModule
 
     module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
-    actor = getattr(module, "actor", None)
+    # The deterministic policy's net (DDPG's averaged actor where policy_average_tau is on).
+    inference_actor = getattr(module, "inference_actor", None)
+    actor = inference_actor() if inference_actor is not None else getattr(module, "actor", None)
     if actor is None:
         raise CheckpointError(f"checkpoint {checkpoint}: no deterministic actor to export "
                               "(export works for DDPG checkpoints)")

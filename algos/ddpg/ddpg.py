@@ -105,6 +105,18 @@ class DDPGSettings(OffPolicySettings):
     """That noise is clipped to +- this (TD3: 0.5)."""
     policy_delay: int = setting(1, "positive_int")
     """The actor and the target nets step every this many critic updates (TD3: 2; 1 is DDPG)."""
+    # --- steadiness (issue 26: does training keep the walk?), off by default ---
+    critic_layer_norm: bool = setting(False, "boolean")
+    """LayerNorm after every hidden layer of the critic(s), before the ReLU (DroQ's, BRO's)."""
+    policy_average_tau: float = setting(0.0, "in_range", 0.0, 1.0)
+    """0: off. Else an averaged copy of the actor, moved toward it by this rate after every
+    actor step (Polyak/EMA), is the deterministic policy: checkpoint tests, evaluation and
+    export use it; exploration still acts with the online actor."""
+    lr_decay_env_steps: int = setting(0, "nonneg_int")
+    """0: off. Else both learning rates fall linearly from actor_lr / critic_lr to
+    lr_final_fraction of them over this many sampled env steps, then stay there."""
+    lr_final_fraction: float = setting(0.1, "in_range", 0.0, 1.0)
+    """Where lr_decay_env_steps ends, as a fraction of the set learning rates."""
     # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
     #     or independent Gaussian per step (TD3, SB3) ---
     exploration_noise: str = setting("ou", "one_of", EXPLORATION_NOISES)
@@ -212,6 +224,8 @@ class DDPGConfig(AlgorithmConfig):
             "critic_hiddens": list(self.critic_hiddens),
             "twin_q": bool(self.twin_q),
             "critic_layout": self.critic_layout,
+            "critic_layer_norm": bool(self.critic_layer_norm),
+            "policy_average": float(self.policy_average_tau) > 0.0,
         }
 
     @override(AlgorithmConfig)

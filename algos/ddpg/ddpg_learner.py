@@ -11,6 +11,10 @@ Per update, on a batch of K transitions (s, a, r, s', terminated):
     L_mu   = -1/K sum Q1(s, mu(s))                             actor step (actor params
                                                                 only: the critic is frozen)
     theta' <- tau theta + (1 - tau) theta'                     soft targets, all nets
+    [policy_average_tau > 0: theta_avg <- the same with that rate, the averaged actor]
+
+Learning rates: actor_lr / critic_lr, or with ``lr_decay_env_steps`` falling linearly to
+``lr_final_fraction`` of them over that many sampled env steps (set once per call).
 
 The critic is stepped first and the actor's loss uses the updated critic (the order of
 Algorithm 2 and of Lillicrap et al.). The actor and the critic(s) each have an Adam optimizer
@@ -60,6 +64,27 @@ def critic_loss(q_pred, target):
 def actor_loss(q_of_policy_action):
     """Minus the mean critic value of the policy's actions (Algorithm 2, line 19)."""
     return -torch.mean(q_of_policy_action)
+
+
+def decayed_lr_fraction(sampled_lifetime: int, decay_env_steps: int, final_fraction: float) -> float:
+    """The share of the set learning rates in force after ``sampled_lifetime`` env steps:
+    1 falling linearly to ``final_fraction`` at ``decay_env_steps`` (0: no decay), then flat."""
+    if decay_env_steps <= 0:
+        return 1.0
+    done = min(max(sampled_lifetime, 0) / decay_env_steps, 1.0)
+    return 1.0 - (1.0 - final_fraction) * done
+
+
+def set_decayed_lr(*optimizers_and_lrs, sampled_lifetime: int, decay_env_steps: int,
+                   final_fraction: float) -> None:
+    """Set each optimizer's learning rate to its set rate x :func:`decayed_lr_fraction`
+    (lr_decay_env_steps); nothing changes while the decay is off."""
+    if decay_env_steps <= 0:
+        return
+    share = decayed_lr_fraction(sampled_lifetime, decay_env_steps, final_fraction)
+    for optimizer, lr in optimizers_and_lrs:
+        for group in optimizer.param_groups:
+            group["lr"] = float(lr) * share
 
 
 class DDPGTorchLearner(FlatReplayLearner):
@@ -115,6 +140,13 @@ class DDPGTorchLearner(FlatReplayLearner):
         noise_std, noise_clip = config.target_policy_noise, config.target_noise_clip
         delay = max(int(config.policy_delay), 1)
         soft_update = PolyakUpdate(module.get_target_network_pairs(), rounding="lerp")
+        average_tau = float(getattr(config, "policy_average_tau", 0.0))
+        average_update = (PolyakUpdate([(module.actor, module.average_actor)], rounding="lerp")
+                          if module.average_actor is not None and average_tau > 0 else None)
+        set_decayed_lr((critic_opt, config.critic_lr), (actor_opt, config.actor_lr),
+                       sampled_lifetime=sampled_lifetime,
+                       decay_env_steps=int(getattr(config, "lr_decay_env_steps", 0)),
+                       final_fraction=float(getattr(config, "lr_final_fraction", 1.0)))
         sum_q_loss = torch.zeros((), device=dev)
         sum_q = torch.zeros((), device=dev)
         sum_mu_loss = torch.zeros((), device=dev)
@@ -157,6 +189,8 @@ class DDPGTorchLearner(FlatReplayLearner):
             sum_mu_loss += lmu.detach()
             n_actor += 1
             soft_update(tau)  # soft targets (line 20)
+            if average_update is not None:
+                average_update(average_tau)  # the averaged actor (policy_average_tau)
         n = max(n_updates, 1)
         return {
             QF_LOSS_KEY: float(sum_q_loss) / n,

@@ -50,9 +50,10 @@ class DDPGActor(nn.Module):
 
 
 class DDPGCritic(nn.Module):
-    """Two streams: state through ``hiddens``, action through one layer of hiddens[-1]."""
+    """Two streams: state through ``hiddens``, action through one layer of hiddens[-1].
+    ``layer_norm``: LayerNorm before every ReLU (on the merged sum for the last)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int]):
+    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int], layer_norm: bool = False):
         super().__init__()
         if not hiddens:
             raise ValueError("critic_hiddens: need at least one layer, e.g. [400, 300]")
@@ -60,29 +61,31 @@ class DDPGCritic(nn.Module):
         for i, h in enumerate(hiddens):
             layers.append(nn.Linear(last, h))
             if i < len(hiddens) - 1:
-                layers.append(nn.ReLU())
+                layers += [nn.LayerNorm(h), nn.ReLU()] if layer_norm else [nn.ReLU()]
             last = h
         self.state_stream = nn.Sequential(*layers)
         self.action_stream = nn.Linear(act_dim, hiddens[-1])
+        self.merged_norm = nn.LayerNorm(hiddens[-1]) if layer_norm else nn.Identity()
         self.out = nn.Linear(hiddens[-1], 1)
 
     def forward(self, obs, action):
-        merged = torch.relu(self.state_stream(obs) + self.action_stream(action))
+        merged = torch.relu(self.merged_norm(self.state_stream(obs) + self.action_stream(action)))
         return self.out(merged).squeeze(-1)
 
 
 class ConcatCritic(nn.Module):
     """Fujimoto et al.'s (and SB3's) critic: [obs, action] --FC--ReLU-- ... --FC 1--> Q(s, a).
 
-    Unlike the two-stream critic, the action passes through every hidden layer."""
+    Unlike the two-stream critic, the action passes through every hidden layer.
+    ``layer_norm``: LayerNorm between every hidden FC and its ReLU."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int]):
+    def __init__(self, obs_dim: int, act_dim: int, hiddens: List[int], layer_norm: bool = False):
         super().__init__()
         if not hiddens:
             raise ValueError("critic_hiddens: need at least one layer, e.g. [400, 300]")
         layers, last = [], obs_dim + act_dim
         for h in hiddens:
-            layers += [nn.Linear(last, h), nn.ReLU()]
+            layers += [nn.Linear(last, h)] + ([nn.LayerNorm(h)] if layer_norm else []) + [nn.ReLU()]
             last = h
         layers.append(nn.Linear(last, 1))
         self.net = nn.Sequential(*layers)
@@ -99,7 +102,10 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     """model_config keys: ``actor_hiddens`` (default [400, 300]), ``critic_hiddens``,
     ``twin_q`` (default False: a second critic ``critic2`` of the same layout, TD3's clipped
     double Q; Fujimoto et al. 2018), ``critic_layout`` ("two_stream", the paper's Figure 5,
-    default; or "concat", Fujimoto's and SB3's)."""
+    default; or "concat", Fujimoto's and SB3's), ``critic_layer_norm`` (default False),
+    ``policy_average`` (default False: an averaged copy ``average_actor`` of the actor, which
+    the learner moves toward it, is the deterministic policy of :meth:`forward_inference`
+    and :meth:`inference_actor`; exploration acts with ``actor``)."""
 
     @override(TorchRLModule)
     def setup(self):
@@ -108,12 +114,18 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         cfg = self.model_config or {}
         self.actor = DDPGActor(obs_dim, act_dim, list(cfg.get("actor_hiddens", [400, 300])))
         self.twin_q = bool(cfg.get("twin_q", False))
+        self.average_actor = None
+        if cfg.get("policy_average", False):
+            self.average_actor = copy.deepcopy(self.actor)
+            for p in self.average_actor.parameters():
+                p.requires_grad_(False)
         if not self.inference_only:
             critic_hiddens = list(cfg.get("critic_hiddens", [400, 300]))
             critic_class = CRITIC_LAYOUTS[cfg.get("critic_layout", "two_stream")]
-            self.critic = critic_class(obs_dim, act_dim, critic_hiddens)
+            norm = bool(cfg.get("critic_layer_norm", False))
+            self.critic = critic_class(obs_dim, act_dim, critic_hiddens, layer_norm=norm)
             if self.twin_q:
-                self.critic2 = critic_class(obs_dim, act_dim, critic_hiddens)
+                self.critic2 = critic_class(obs_dim, act_dim, critic_hiddens, layer_norm=norm)
 
     # Inference and exploration both return the deterministic action; the OU noise is
     # added by the module-to-env connector (algos.ddpg.exploration), which knows each
@@ -121,6 +133,18 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     @override(TorchRLModule)
     def _forward(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
         return {Columns.ACTIONS: self.actor(batch[Columns.OBS])}
+
+    @override(TorchRLModule)
+    def _forward_exploration(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        return {Columns.ACTIONS: self.actor(batch[Columns.OBS])}
+
+    @override(TorchRLModule)
+    def _forward_inference(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        return {Columns.ACTIONS: self.inference_actor()(batch[Columns.OBS])}
+
+    def inference_actor(self):
+        """The deterministic policy's net: the averaged actor where there is one."""
+        return self.average_actor if self.average_actor is not None else self.actor
 
     @override(TorchRLModule)
     def _forward_train(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
