@@ -5,7 +5,7 @@ Euler-Maruyama discretisation of dX = theta (mu - X) dt + sigma dW, the form Mat
 
     x_{k+1} = x_k + theta (mu - x_k) dt + sigma sqrt(dt) N(0, 1)
 
-The exploration connector (algos.ddpg.exploration) calls :func:`ou_step` once per action
+The exploration connector (algos.exploration) calls :func:`ou_step` once per action
 with each sub-env's state, which lives in its episode.
 
 Stationary variance sigma^2 / (2 theta) (for theta dt << 1) and lag-l autocorrelation

@@ -58,6 +58,7 @@ from ray.rllib.utils.metrics import (
 )
 
 from algos.async_sampling import AsyncSampler, log_policy_lag
+from algos.exploration import set_uniform_actions
 from algos.flat_replay_learner import COUNT_PREFIX, NUM_UPDATES
 from algos.metrics import HER_RELABELED_TRANSITIONS
 from algos.replay.her import HERSettings
@@ -234,8 +235,6 @@ class FlatReplayAlgorithm(FlatReplayCheckpoints):
 
     def _set_random_warmup(self, sampled: int) -> None:
         """Tell the env runners' noise connectors whether to act at random (warm-up)."""
-        from algos.ddpg.exploration import set_uniform_actions  # algos.ddpg imports this module
-
         cfg = self.config
         on = bool(cfg.random_warmup) and sampled < cfg.num_steps_sampled_before_learning_starts
         if on != self._random_actions_on:

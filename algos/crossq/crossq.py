@@ -36,7 +36,7 @@ from ray.rllib.utils.annotations import override
 
 from algos.crossq.settings import MODULE_SETTINGS, SETTINGS_OF, CrossQSettings
 from algos.ddpg.ddpg import with_ddpg_callbacks
-from algos.ddpg.exploration import insert_exploration_noise
+from algos.exploration import insert_exploration_noise
 from algos.off_policy import FlatReplayAlgorithm, check_async_sampling
 from algos.settings import SettingChecker
 

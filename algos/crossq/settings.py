@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Optional, Union
 
 from algos.ddpg.ddpg import DDPGSettings
-from algos.ddpg.exploration import EXPLORATION_NOISES
+from algos.exploration import EXPLORATION_NOISES
 from algos.off_policy import OffPolicySettings
 from algos.settings import SettingChecker, set_attributes, setting
 

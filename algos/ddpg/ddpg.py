@@ -6,9 +6,11 @@ are MathWorks' biped DDPG settings (docs: reference facts) where the paper gives
 
 Files, one role each (RLlib's SAC as the model):
 - ``ddpg.py`` (this): ``DDPGSettings`` (every setting: default, doc, bound), ``DDPGConfig``
-  (the RLlib config that holds them, ``validate()``) and ``DDPG`` (training_step).
+  (the RLlib config that holds them, ``validate()``) and ``DDPG`` (the loop:
+  ``algos.off_policy.FlatReplayAlgorithm``).
 - ``ddpg_rl_module.py``: the networks.  ``ddpg_learner.py``: the losses and updates.
-- ``exploration.py``: the OU noise connector and the adaptive-exploration callback.
+- ``algos/exploration.py`` (shared with CrossQ): the OU noise connector and the
+  adaptive-exploration callback.
 - ``algos/replay/``: the flat transition buffer with the modified HER rule.
 
 One training_step is ``algos.off_policy.flat_replay_training_step`` (shared with SAC):
@@ -47,7 +49,7 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils.annotations import override
 
-from algos.ddpg.exploration import (
+from algos.exploration import (
     EXPLORATION_NOISES,
     AdaptiveExplorationCallback,
     insert_exploration_noise,

@@ -128,7 +128,7 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
                 self.critic2 = critic_class(obs_dim, act_dim, critic_hiddens, layer_norm=norm)
 
     # Inference and exploration both return the deterministic action; the OU noise is
-    # added by the module-to-env connector (algos.ddpg.exploration), which knows each
+    # added by the module-to-env connector (algos.exploration), which knows each
     # sub-env's noise state and scale.
     @override(TorchRLModule)
     def _forward(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:

@@ -4,7 +4,7 @@ import pytest
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 from algos.ddpg import DDPG_CALLBACKS, SETTINGS, DDPGConfig, make_config
-from algos.ddpg.exploration import AdaptiveExplorationCallback
+from algos.exploration import AdaptiveExplorationCallback
 from algos.registry import build_algorithm_config
 
 

@@ -6,7 +6,7 @@ import pytest
 from ray.rllib.core.columns import Columns
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
-from algos.ddpg.exploration import (
+from algos.exploration import (
     OU_RNG_KEY,
     OU_SIGMA_KEY,
     OUNoiseConnector,
@@ -206,7 +206,7 @@ def test_a_restarted_or_resumed_env_runner_draws_new_noise_streams():
     # first episodes, while a fresh run with the same seed repeats its own streams.
     from types import SimpleNamespace
 
-    from algos.ddpg.exploration import AdaptiveExplorationCallback
+    from algos.exploration import AdaptiveExplorationCallback
 
     def first_draw(lifetime):
         runner = SimpleNamespace(config=SimpleNamespace(seed=7, ou_sigma=0.1, base_exploration_sigma=0.1),

@@ -1,4 +1,5 @@
-"""DDPG exploration: OU (or Gaussian) action noise per sub-env, and wind-adaptive scale (paper 2.6).
+"""DDPG's and CrossQ's exploration: OU (or Gaussian) action noise per sub-env, and
+wind-adaptive scale (paper 2.6).
 
 Roles (RLlib's new API stack):
 - ``OUNoiseConnector`` (module-to-env ConnectorV2 piece, runs in every EnvRunner): adds an
