@@ -9,7 +9,7 @@ thread, best of ``--repeats`` with the rows interleaved in every repeat:
 1. ms per update of the learner (``update_from_arrays``, the trials' path) for: ``crossq``
    (the defaults: joint pass, batch renorm in actor and critics, policy delay 3);
    ``delay1`` (the policy and temperature every update); ``no-brn`` (no batch renorm
-   anywhere); ``droq`` (DroQ's update: target critics, dropout + LayerNorm, delay 20);
+   anywhere); ``critic-brn`` (batch renorm in the critics only, a plain actor); ``droq`` (DroQ's update: target critics, dropout + LayerNorm, delay 20);
 2. critic passes: ms of one critic forward + backward for the joint pass (2B rows at once,
    CrossQ's) against two passes (Q(s', a') without gradient, then Q(s, a): a critic with a
    target, SAC's and DroQ's shape); and the two Q nets' dense layers (ReLU between, no batch
@@ -79,6 +79,7 @@ def update_rows(hiddens, batch, updates, repeats) -> dict:
         "crossq": {},
         "delay1": {"policy_delay": 1},
         "no-brn": {"batch_renorm": False, "actor_batch_renorm": False},
+        "critic-brn": {"actor_batch_renorm": False},
         "droq": {"algo": "droq", "updates_per_step": 1.0},
     }
     arrays = _arrays(np.random.default_rng(0), updates, batch)

@@ -7,10 +7,10 @@
 #   nice -n 19 .venv/bin/gustwind train experiments/fast_walk.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 #   .venv/bin/gustwind report fast_walk --tracking-uri sqlite:///runs/mlflow.db   # first walks
-# A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[400,300]
+# A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[256,256]
 # or --set algorithms[0].settings.updates_per_step=2.
 name: fast_walk
-description: CrossQ (256-256 critics with batch renorm, UTD 1) at wind level 3 on the mathworks profile, both cores, checkpoints tested every 5k env steps, 50k env steps, 3 seeds.
+description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, checkpoints tested every 5k env steps, 50k env steps, 3 seeds.
 
 env:
   wind_levels: [3]
@@ -21,8 +21,9 @@ env:
 algorithms:
   - name: crossq
     settings:
-      critic_hiddens: [256, 256]  # sized for a CPU (the paper's 2048, sb3-contrib's 1024)
+      critic_hiddens: [128, 128]  # sized for a CPU (the paper's 2048, sb3-contrib's 1024; docs/crossq.md, probes)
       actor_hiddens: [256, 256]
+      train_batch_size: 128
       updates_per_step: 1.0
       async_sampling: true        # sample on the env runner's core while the learner updates
     env_runners:
