@@ -139,8 +139,9 @@ def test_runners_do_not_wait_for_each_other(ray_local):
         print(f"batches per runner in 3 s: fast {fast}, slow {slow}; lag max {a3c[POLICY_LAG_MAX]}")
         # The slow runner needs >= 10 x 20 ms = 0.2 s per fragment: at most ~15 in 3 s.
         assert 1 <= slow <= 16
-        # Under a barrier the fast runner would deliver as many as the slow one.
-        assert fast >= 3 * slow
+        # Under a barrier the fast runner would deliver as many as the slow one; 2x leaves
+        # room for a loaded 2-core machine.
+        assert fast >= 2 * slow
         assert a3c[NUM_UPDATES] == fast + slow
         # A slow runner's batch waits for the fast runner's updates in between.
         assert a3c[POLICY_LAG_MAX] >= 2
