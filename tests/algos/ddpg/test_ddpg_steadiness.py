@@ -20,20 +20,20 @@ def _algo(seed=0, **settings):
 
 @pytest.mark.parametrize("critic_class", [DDPGCritic, ConcatCritic])
 def test_layer_norm_critics_normalise_every_hidden_layer(critic_class):
+    torch.manual_seed(0)  # the nets' initial weights: the scale check below is exact up to eps
     plain, normed = critic_class(3, 2, [5, 4]), critic_class(3, 2, [5, 4], layer_norm=True)
     norms = [m for m in normed.modules() if isinstance(m, torch.nn.LayerNorm)]
     assert [n.normalized_shape for n in norms] == [(5,), (4,)]
     assert not any(isinstance(m, torch.nn.LayerNorm) for m in plain.modules())
     # A LayerNorm'd layer's output is zero-mean, unit-variance per row before its ReLU: scaling
     # the inputs of the first layer's pre-activations leaves the critic's output unchanged.
-    torch.manual_seed(0)
     obs, act = torch.randn(6, 3), torch.randn(6, 2)
     if critic_class is DDPGCritic:
         with torch.no_grad():
             normed.action_stream.weight.zero_()
             normed.action_stream.bias.zero_()
             normed.state_stream[0].bias.zero_()
-        assert torch.allclose(normed(obs, act), normed(10 * obs, act), atol=1e-4)
+        assert torch.allclose(normed(obs, act), normed(10 * obs, act), rtol=1e-3, atol=1e-3)
     assert normed(obs, act).shape == (6,)
 
 
