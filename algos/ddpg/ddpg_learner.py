@@ -140,13 +140,13 @@ class DDPGTorchLearner(FlatReplayLearner):
         noise_std, noise_clip = config.target_policy_noise, config.target_noise_clip
         delay = max(int(config.policy_delay), 1)
         soft_update = PolyakUpdate(module.get_target_network_pairs(), rounding="lerp")
-        average_tau = float(getattr(config, "policy_average_tau", 0.0))
+        average_tau = float(config.policy_average_tau)
         average_update = (PolyakUpdate([(module.actor, module.average_actor)], rounding="lerp")
                           if module.average_actor is not None and average_tau > 0 else None)
         set_decayed_lr((critic_opt, config.critic_lr), (actor_opt, config.actor_lr),
                        sampled_lifetime=sampled_lifetime,
-                       decay_env_steps=int(getattr(config, "lr_decay_env_steps", 0)),
-                       final_fraction=float(getattr(config, "lr_final_fraction", 1.0)))
+                       decay_env_steps=int(config.lr_decay_env_steps),
+                       final_fraction=float(config.lr_final_fraction))
         sum_q_loss = torch.zeros((), device=dev)
         sum_q = torch.zeros((), device=dev)
         sum_mu_loss = torch.zeros((), device=dev)
