@@ -46,6 +46,7 @@ checkpoint:
   best: true
   select: test
   test_episodes: 10
+  test_stop_below: 0.8              # a test stops at its 3rd episode that does not walk (>= 8/10 is decided exactly)
 
 evaluation:
   episodes: 10

@@ -226,7 +226,8 @@ class GustTrial(tune.Trainable):
             summaries = [evaluate_policy(module_policy(module), self.spec.env.test_env_kwargs(),
                                          wind_level=level,
                                          episodes=int(self.spec.checkpoint.test_episodes),
-                                         seed=CHECKPOINT_TEST_SEED)
+                                         seed=CHECKPOINT_TEST_SEED,
+                                         stop_below=self.spec.checkpoint.test_stop_below)
                          for level in levels]
         finally:
             module.train(was_training)

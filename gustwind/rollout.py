@@ -12,6 +12,7 @@ and the largest lateral offset. ``gustrun.evaluate`` (checkpoints, exported poli
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -190,14 +191,24 @@ def evaluate_policy(
     wind_level: int,
     episodes: int = 10,
     seed: int = 10_000,
+    stop_below: Optional[float] = None,
 ) -> EvaluationSummary:
     """Run ``episodes`` seeded episodes of ``policy`` (obs -> action) on a GustyBipedEnv made
     with ``env_kwargs`` at ``wind_level``: the one evaluation rollout (checkpoints, exported
-    policies, the reference learner and the optimised gaits all go through it)."""
+    policies, the reference learner and the optimised gaits all go through it).
+
+    ``stop_below`` (a share in (0, 1]): stop as soon as the share of the ``episodes`` that
+    walk can no longer reach it, i.e. after more than ``episodes * (1 - stop_below)`` episodes
+    that do not walk (0.8 of 10: at the third); the summary then holds only the episodes run.
+    A policy that reaches the share always runs every episode, so whether it reaches it is
+    decided exactly as without the stop."""
     from gustwind.env import GustyBipedEnv
 
     env = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
     summary = EvaluationSummary(wind_level=int(wind_level))
+    # Episodes that may fail to walk with the share still reachable (tolerance: 0.8 x 10).
+    allowed_misses = (math.inf if stop_below is None
+                      else math.floor(episodes * (1.0 - float(stop_below)) + 1e-9))
     try:
         for i in range(episodes):
             episode = run_episode(env, policy, seed=seed + i)
@@ -219,6 +230,8 @@ def evaluate_policy(
             summary.walking.append(walks(
                 fell=fell, ground_share=ground, alternating_steps=alternating, speed_mps=speed,
                 max_abs_y_m=max_y, leg_length_m=env.config.robot.leg_length_m))
+            if len(summary.walking) - sum(summary.walking) > allowed_misses:
+                break
     finally:
         env.close()
     return summary

@@ -135,6 +135,11 @@ def check_semantics(exp: Experiment, err) -> None:
     if exp.checkpoint.test_episodes < 0:
         err("checkpoint.test_episodes", f"must be >= 0 (0: no checkpoint tests), got "
                                         f"{exp.checkpoint.test_episodes}")
+    stop = exp.checkpoint.test_stop_below
+    if stop is not None and not (isinstance(stop, (int, float)) and not isinstance(stop, bool)
+                                 and 0.0 < stop <= 1.0):
+        err("checkpoint.test_stop_below", f"expected a walking share in (0, 1] (e.g. 0.8) or "
+                                          f"null (every test episode runs), got {stop!r}")
     if exp.checkpoint.select == "test":
         if exp.checkpoint.test_episodes < 1:
             err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "

@@ -163,6 +163,12 @@ class CheckpointSpec:
     test_wind_levels: Optional[list[int]] = None
     """The wind levels of those tests (default: the trial's level, a curriculum's last, or
     every level of env.settings.episode_wind_levels when each episode draws its wind)."""
+    test_stop_below: Optional[float] = None
+    """Stop a level's test as soon as its walking share can no longer reach this share (0.8
+    of 10 episodes: at the third that does not walk); the test's checkpoint_test/* then count
+    the episodes it ran (checkpoint_test/episodes). A checkpoint that reaches the share runs
+    every episode, so which checkpoints walk at it is decided exactly as without the stop;
+    the tests of those that do not cost less. null = every episode runs."""
     max_failures: int = 2
     """Times a failed trial (its process or its node lost, e.g. a spot node taken back) is
     restarted from its latest checkpoint before it counts as failed (Tune's

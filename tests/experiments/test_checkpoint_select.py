@@ -69,18 +69,23 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
 
 def test_under_the_papers_rule_the_best_by_test_is_kept_and_evaluated_beside(tmp_path):
     """select: return keeps the best-return checkpoint (the paper's rule); with checkpoint
-    tests the trial also carries the best checkpoint by test (test_chosen/ in every
+    tests (here stopped early: checkpoint.test_stop_below) the trial also carries the best checkpoint by test (test_chosen/ in every
     checkpoint), which is evaluated after training beside the kept one and reported."""
     from gustrun.trainable import GustTrial
 
     (tmp_path / "paper.yaml").write_text(
-        EXPERIMENT.replace("name: select", "name: paper").replace("select: test", "select: return"))
+        EXPERIMENT.replace("name: select", "name: paper").replace("select: test", "select: return")
+        .replace("test_episodes: 2", "test_episodes: 2, test_stop_below: 1.0"))
     out = gustwind("train", "paper.yaml", "--local", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("paper")
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
     scores = client.get_metric_history(run.info.run_id, "checkpoint_test/score")
+    # test_stop_below 1.0: each test stops at its first episode that does not walk (a
+    # 600-step policy does not), and counts only that one.
+    episodes = client.get_metric_history(run.info.run_id, "checkpoint_test/episodes")
+    assert [m.value for m in episodes] == [1.0, 1.0, 1.0]
     steps = {m.step: m.value for m in client.get_metric_history(run.info.run_id, "train/env_steps")}
     assert len(scores) == 3
     best = max(scores, key=lambda m: m.value)  # the first of equal scores stays

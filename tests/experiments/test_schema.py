@@ -151,6 +151,10 @@ BAD = [
      "every_iterations >= 1"),
     ("no test episodes", GOOD + "checkpoint: {select: test, test_episodes: 0}\n",
      "checkpoint.test_episodes", ">= 1"),
+    ("test stop share above 1", GOOD + "checkpoint: {test_stop_below: 8}\n",
+     "checkpoint.test_stop_below", "(0, 1]"),
+    ("test stop share of 0", GOOD + "checkpoint: {test_stop_below: 0}\n",
+     "checkpoint.test_stop_below", "(0, 1]"),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
     ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
 ]

@@ -1,0 +1,41 @@
+"""gustwind.rollout.evaluate_policy's early stop (checkpoint.test_stop_below): a test stops once
+its walking share can no longer be reached, and never stops one that reaches it."""
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gustwind import gaits
+from gustwind.env import GustyBipedEnv
+from gustwind.rollout import evaluate_policy
+
+GAIT = Path(__file__).resolve().parents[2] / "docs" / "results" / "gaits" / "mathworks.json"
+
+
+def zero_policy(obs):
+    return np.zeros(10, dtype=np.float32)
+
+
+@pytest.mark.parametrize("episodes,share,runs", [(10, 0.8, 3), (10, 1.0, 1), (5, 0.5, 3),
+                                                 (10, None, 10)])
+def test_a_policy_that_never_walks_stops_at_the_first_miss_too_many(episodes, share, runs):
+    summary = evaluate_policy(zero_policy, {}, wind_level=3, episodes=episodes, seed=0,
+                              stop_below=share)
+    assert summary.episodes == runs
+    assert not any(summary.walking)
+    assert summary.metrics("t/")["t/episodes"] == runs
+
+
+def test_a_policy_that_walks_runs_every_episode_and_scores_as_without_the_stop():
+    config, env_kwargs = gaits.load(str(GAIT))
+    probe = GustyBipedEnv(wind_level=3, **env_kwargs)
+    gait = gaits.make_gait(probe, dataclasses.replace(config,
+                                                      control_period_s=probe.control_period_s))
+    probe.close()
+    full = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000)
+    assert full.walking_rate == 1.0  # the committed gait walks at level 3
+    stopped = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000,
+                              stop_below=1.0)
+    assert stopped.episodes == 3
+    assert stopped.returns == full.returns and stopped.distances_m == full.distances_m
