@@ -84,6 +84,7 @@ checkpoint:
   best: true
   select: test
   test_episodes: 10
+  test_stop_below: 0.8            # a test stops at its 3rd non-walking episode: the >= 8/10 verdict is exact
 
 evaluation:
   episodes: 10

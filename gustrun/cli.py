@@ -265,13 +265,13 @@ def _evaluate(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         try:
             source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
+            used = source if is_policy_file(source) else find_checkpoint(source)
             if not levels:
-                level = default_wind_level(source)
+                level = default_wind_level(used)
                 if level is None:
                     return _fail(f"{args.checkpoint}: its training wind level is unknown; give "
                                  "--wind-level L")
                 levels = [int(level)]
-            used = source if is_policy_file(source) else find_checkpoint(source)
         except CheckpointError as e:
             return _fail(str(e))
         if not args.json:

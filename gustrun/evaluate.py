@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from typing import Callable, Optional
 
 import numpy as np
@@ -57,22 +58,66 @@ def local_path(path: str) -> str:
 
 
 def find_checkpoint(path: str) -> str:
-    """The absolute path of ``path`` itself if it is a checkpoint, else of its best
-    checkpoint_* (a trial directory)."""
+    """The absolute path of the checkpoint ``path`` names: ``path`` itself if it is one; a
+    trial directory's best checkpoint_*; a grid directory's (``<storage>/<experiment>/<stamp>``)
+    only trial's; an experiment directory's (``<storage>/<experiment>``) newest grid's only
+    trial's. A grid of several trials is a one-line error that names them."""
     path = local_path(path)
-    if os.path.isdir(os.path.join(path, MODULE_SUBDIR)):
+    if _is_checkpoint(path):
         return path
+    best = _best_checkpoint_in(path)
+    if best is not None:
+        return best
+    subdirs = _subdirs(path)
+    grids = sorted((sub for sub in subdirs if _GRID_STAMP.match(os.path.basename(sub))),
+                   key=os.path.basename)
+    for grid in reversed(grids):  # an experiment directory: its newest grid with a trial
+        if _trial_dirs(grid):
+            return _only_trial_checkpoint(grid)
+    if _trial_dirs(path):
+        return _only_trial_checkpoint(path)
+    raise CheckpointError(f"checkpoint {path}: not an RLlib checkpoint (no {MODULE_SUBDIR}) "
+                          f"and no checkpoint_* inside; give a trial's checkpoint directory")
+
+
+#: A grid directory's name: its start time, then -local / -smoke (gustrun.runner).
+_GRID_STAMP = re.compile(r"^\d{8}-\d{6}")
+
+
+def _is_checkpoint(path: str) -> bool:
+    return os.path.isdir(os.path.join(path, MODULE_SUBDIR))
+
+
+def _subdirs(path: str) -> list[str]:
+    if not os.path.isdir(path):
+        return []
+    return [os.path.join(path, n) for n in sorted(os.listdir(path))
+            if os.path.isdir(os.path.join(path, n))]
+
+
+def _best_checkpoint_in(trial_dir: str) -> Optional[str]:
+    """A trial directory's checkpoint_* with the best score its state records, or None."""
     candidates = []
-    if os.path.isdir(path):
-        for name in sorted(os.listdir(path)):
-            sub = os.path.join(path, name)
-            if name.startswith("checkpoint_") and os.path.isdir(os.path.join(sub, MODULE_SUBDIR)):
-                score = _read_state(sub).get("score")
-                candidates.append((score if score is not None else float("-inf"), name, sub))
-    if not candidates:
-        raise CheckpointError(f"checkpoint {path}: not an RLlib checkpoint (no {MODULE_SUBDIR}) "
-                              f"and no checkpoint_* inside; give a trial's checkpoint directory")
-    return max(candidates)[2]
+    for sub in _subdirs(trial_dir):
+        if os.path.basename(sub).startswith("checkpoint_") and _is_checkpoint(sub):
+            score = _read_state(sub).get("score")
+            candidates.append((score if score is not None else float("-inf"),
+                               os.path.basename(sub), sub))
+    return max(candidates)[2] if candidates else None
+
+
+def _trial_dirs(grid_dir: str) -> list[str]:
+    return [sub for sub in _subdirs(grid_dir) if _best_checkpoint_in(sub) is not None]
+
+
+def _only_trial_checkpoint(grid_dir: str) -> str:
+    trials = _trial_dirs(grid_dir)
+    if len(trials) > 1:
+        names = [os.path.basename(t) for t in trials]
+        shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+        raise CheckpointError(f"{grid_dir}: a grid of {len(trials)} trials ({shown}); give one "
+                              f"of them, e.g. {trials[0]}")
+    return _best_checkpoint_in(trials[0])
 
 
 def _read_state(checkpoint: str) -> dict:

@@ -300,6 +300,15 @@ def _after_training(exp: Experiment, results, tracker, echo,
         echo(f"{name:<{width}}  {status:<6}  {eps:>8}  {ret:>11}  {ev}")
     if unfinished:
         echo(f"gustwind: {unfinished} trial(s) did not finish; continue with: {resume_command}")
+    done = [str(r.path) for r in results if r.error is None and r.path and r.metrics
+            and r.metrics.get("done", False) and os.path.isdir(str(r.path))]
+    if done:
+        # A trial's directory means its kept checkpoint (gustrun.evaluate.find_checkpoint).
+        echo(f"gustwind: test a kept policy at other winds or on video, e.g.: "
+             f"{console.runnable('gustwind')} evaluate {done[0]} --wind-level 0 3 6 "
+             f"--episodes 10 --video walk.mp4" +
+             (f"  (each of the {len(done)} trials is a directory of {os.path.dirname(done[0])})"
+              if len(done) > 1 else ""))
     return failed, unfinished
 
 

@@ -11,7 +11,8 @@ lines of a block (output, YAML, formulas) are not. Each command is then one of:
   `python -m gustwind.wind`;
 - **checked** where it trains, needs a cluster, a server or the runs of an earlier command:
   a `gustwind` command is parsed by gustwind's own parser, and `train`'s file and grid options
-  (`--set`, `--seed`, `--only`, `--smoke`) validated by `gustwind check`; a `ray` command is
+  (`--set`, `--seed`, `--only`, `--smoke`) validated by `gustwind check` (`gustwind evaluate
+  runs/...`, the trials of such a training, is parsed only); a `ray` command is
   parsed by Ray's own CLI (its entrypoint or script checked in turn); a script's options are
   looked up in its `--help`; a pytest command is collected; `mlflow ui`'s options are looked up
   in its help; `bash` scripts are syntax-checked;
@@ -194,6 +195,8 @@ def _gustwind(args: list[str], command: str) -> None:
             grid.append(args[i])
             i += 1
         _run([str(VENV_BIN / "gustwind"), "check", args[1], *grid], command)
+    elif parsed.command == "evaluate" and str(parsed.checkpoint).startswith("runs/"):
+        pass  # parsed: a trained trial in the default storage, from a `train` before it
     elif parsed.command == "evaluate" and parsed.robustness:
         # The map as written runs 500 episodes: run it on one cell (the last flag wins).
         with tempfile.TemporaryDirectory() as out:

@@ -183,6 +183,17 @@ def test_evaluate_a_checkpoint_through_the_cli(smoke_run, tmp_path):
     summaries = [ln for ln in out.stdout.splitlines() if ln.startswith("wind level ")]
     assert [ln.split(":")[0] for ln in summaries] == ["wind level 3", "wind level 6"]
     assert all("stable walking" in ln for ln in summaries)
+    # The closing hint of `train` names a trial directory that evaluate reads.
+    hint = next(ln for ln in smoke_run[1].stdout.splitlines() if "test a kept policy" in ln)
+    named = hint.split(" evaluate ", 1)[1].split(" --wind-level ", 1)[0]
+    assert os.path.basename(named).split("_wind3_seed0_")[0] in ("ddpg-D", "sac", "a3c"), hint
+    assert "each of the 3 trials is a directory of" in hint
+    out = gustwind("evaluate", named, "--wind-level", "0", "--episodes", "1", cwd=tmp_path)
+    assert out.returncode == 0 and "wind level 0: distance" in out.stdout, out.stderr[-2000:]
+    # The experiment's directory: its newest grid, here of three trials, which it names.
+    out = gustwind("evaluate", str(cwd / "runs" / "smoke"), "--episodes", "1", cwd=tmp_path)
+    assert out.returncode != 0
+    assert "a grid of 3 trials" in out.stderr and "ddpg-D_wind3_seed0_" in out.stderr, out.stderr
 
 
 def test_export_a_policy_and_evaluate_it_without_the_checkpoint(smoke_run, tmp_path):
