@@ -96,7 +96,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="only trials that finished (trained to their budget and tested), "
                         "not those still training or interrupted")
 
-    x = sub.add_parser("export", help="write a DDPG checkpoint's actor as a small policy file")
+    x = sub.add_parser("export", help="write a checkpoint's deterministic policy as a small policy file")
     x.add_argument("checkpoint", metavar="CHECKPOINT", help=_CHECKPOINT_HELP)
     x.add_argument("--tracking-uri", help="with runs:/RUN_ID: the store the run is in (as for train)")
     x.add_argument("--out", required=True, help="policy file to write (.pt)")

@@ -175,9 +175,11 @@ def is_policy_file(path: str) -> bool:
 
 
 def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
-    """Write the deterministic actor of a DDPG checkpoint as one small TorchScript file that
-    carries the env settings it was trained on (``gustwind evaluate FILE`` runs it with no
-    training checkpoint, Ray or RLlib). Returns the path written."""
+    """Write the deterministic policy of a checkpoint (DDPG's actor, or its averaged actor;
+    the mode of SAC's, A3C's, CrossQ's and DroQ's action distribution: what
+    :func:`module_policy` runs) as one small TorchScript file that carries the env settings
+    it was trained on (``gustwind evaluate FILE`` runs it with no training checkpoint, Ray or
+    RLlib). Returns the path written."""
     import torch
 
     checkpoint = find_checkpoint(checkpoint_path)
@@ -185,12 +187,12 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     from ray.rllib.core.rl_module.rl_module import RLModule
 
     module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
+    module.eval()
     # The deterministic policy's net (DDPG's averaged actor where policy_average_tau is on).
     inference_actor = getattr(module, "inference_actor", None)
     actor = inference_actor() if inference_actor is not None else getattr(module, "actor", None)
     if actor is None:
-        raise CheckpointError(f"checkpoint {checkpoint}: no deterministic actor to export "
-                              "(export works for DDPG checkpoints)")
+        actor = _deterministic_policy(module)
     actor.eval()
     state = _read_state(checkpoint)
     spec = state.get("spec", {})
@@ -215,6 +217,31 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     torch.jit.save(scripted, out, _extra_files={POLICY_META: json.dumps(meta, indent=1)})
     return out
+
+
+def _deterministic_policy(module):
+    """obs -> the deterministic action of a module whose forward gives its action
+    distribution's inputs (SAC, A3C, CrossQ, DroQ): the mode of that distribution, clipped
+    to [-1, 1], as :func:`module_policy` computes it; an nn.Module that traces into
+    TorchScript (torch is imported here, not with this file)."""
+    import torch
+    from ray.rllib.core.columns import Columns
+
+    dist_cls = module.get_inference_action_dist_cls()
+
+    class DeterministicPolicy(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.module = module
+
+        def forward(self, obs):
+            out = self.module.forward_inference({Columns.OBS: obs})
+            if Columns.ACTIONS in out:
+                return out[Columns.ACTIONS].clamp(-1.0, 1.0)
+            dist = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic()
+            return dist.sample().clamp(-1.0, 1.0)
+
+    return DeterministicPolicy()
 
 
 def load_policy_file(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:

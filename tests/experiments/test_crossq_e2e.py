@@ -63,6 +63,20 @@ def test_crossq_and_droq_train_test_and_evaluate_on_the_biped(fastq_run):
     out = gustwind("evaluate", str(trial), "--wind-level", "3", "--episodes", "1", cwd=cwd)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "wind level 3: distance in 10 s" in out.stdout
+    # Exported (the mode of the squashed Gaussian, batch renorm on its running statistics),
+    # the policy file walks the same episodes as the checkpoint.
+    import json
+
+    policy = cwd / "crossq.pt"
+    out = gustwind("export", str(trial), "--out", str(policy), cwd=cwd)
+    assert out.returncode == 0, out.stderr[-2000:]
+    verdicts = []
+    for source in (trial, policy):
+        out = gustwind("evaluate", str(source), "--episodes", "2", "--json", cwd=cwd)
+        assert out.returncode == 0, out.stderr[-2000:]
+        verdicts.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    for key in ("distance_m_mean", "return_mean", "length_mean"):
+        assert verdicts[1][key] == pytest.approx(verdicts[0][key], abs=1e-4), key
 
 
 def test_the_fast_walk_recipe_runs_on_both_cores(tmp_path):

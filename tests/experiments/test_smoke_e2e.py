@@ -226,6 +226,16 @@ def test_export_a_policy_and_evaluate_it_without_the_checkpoint(smoke_run, tmp_p
     bad.write_bytes(b"not a policy")
     out = gustwind("evaluate", str(bad), "--wind-level", "3", cwd=tmp_path)
     assert out.returncode == 2 and "not an exported gustwind policy" in out.stderr
+    # SAC and A3C export the mode of their action distributions: the same episodes again.
+    for algo in ("sac", "a3c"):
+        trial = next((cwd / "runs" / "smoke").glob(f"*/{algo}_wind3_seed0_*"))
+        policy = tmp_path / f"{algo}.pt"
+        assert gustwind("export", str(trial), "--out", str(policy), cwd=tmp_path).returncode == 0
+        pair = [json.loads(gustwind("evaluate", str(src), "--episodes", "1", "--json",
+                                    cwd=tmp_path).stdout.strip().splitlines()[-1])
+                for src in (trial, policy)]
+        assert pair[1]["distance_m_mean"] == pytest.approx(pair[0]["distance_m_mean"], abs=1e-4)
+        assert pair[1]["length_mean"] == pair[0]["length_mean"], algo
 
 
 def test_evaluate_an_mlflow_trial_run_by_its_id(smoke_run, tmp_path):
