@@ -129,6 +129,9 @@ class CrossQTorchLearner(FlatReplayLearner):
         targets = module.uses_target_networks
         # The soft update's tensors, gathered once for this chunk (algos.flat_replay_learner).
         soft_update = PolyakUpdate(module.get_target_network_pairs()) if targets else None
+        average_tau = float(config.policy_average_tau)
+        average_update = (PolyakUpdate([(pi, module.average_pi)])
+                          if module.average_pi is not None and average_tau > 0 else None)
         target_entropy = self.target_entropy(module)
         log_alpha = module.log_alpha
         gen = self._generator
@@ -181,6 +184,8 @@ class CrossQTorchLearner(FlatReplayLearner):
             if clip:
                 torch.nn.utils.clip_grad_norm_(actor_params, clip, foreach=True)
             actor_opt.step()
+            if average_update is not None:
+                average_update(average_tau)  # the averaged policy (policy_average_tau)
             lalpha = -(log_alpha * (logp.detach() + target_entropy)).mean()
             alpha_opt.zero_grad(set_to_none=True)
             lalpha.backward()

@@ -127,6 +127,13 @@ class CrossQTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         self.pi = build_mlp(obs_dim, list(cfg["actor_hiddens"]), 2 * act_dim,
                             batch_renorm=brn if cfg["actor_batch_renorm"] else None)
         self.action_dist_cls = SquashedGaussian
+        # The averaged policy (policy_average_tau > 0): the deterministic policy of
+        # forward_inference, moved toward pi by the learner; exploration samples from pi.
+        self.average_pi = None
+        if float(cfg["policy_average_tau"]) > 0.0:
+            self.average_pi = copy.deepcopy(self.pi)
+            for p in self.average_pi.parameters():
+                p.requires_grad_(False)
         self.twin_q = bool(cfg["twin_q"])
         self.uses_target_networks = bool(cfg["target_networks"])
         if not self.inference_only:
@@ -143,6 +150,12 @@ class CrossQTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
     @override(TorchRLModule)
     def _forward(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
         return {Columns.ACTION_DIST_INPUTS: self.pi(batch[Columns.OBS])}
+
+    @override(TorchRLModule)
+    def _forward_inference(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+        net = self.average_pi if self.average_pi is not None else self.pi
+        with torch.no_grad():
+            return {Columns.ACTION_DIST_INPUTS: net(batch[Columns.OBS])}
 
     @override(TorchRLModule)
     def _forward_train(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:

@@ -66,6 +66,11 @@ class CrossQSettings(OffPolicySettings):
     """LayerNorm after each hidden dense layer of the critics, before the ReLU (DroQ)."""
     target_networks: bool = setting(False, "boolean")
     """Bootstrap from Polyak-averaged copies of the critics (tau; DroQ, SAC); CrossQ has none."""
+    policy_average_tau: float = setting(0.0, "in_range", 0.0, 1.0)
+    """0: off. Else an averaged copy of the policy (its weights and batch-renorm statistics),
+    moved toward it by this rate after every policy step (Polyak/EMA), is the deterministic
+    policy: checkpoint tests, evaluation and export use it; exploration still samples from
+    the online policy (DDPG's policy_average_tau)."""
 
     # --- optimisation --------------------------------------------------------------------
     alpha_lr: float = setting(1e-3, "positive")
@@ -178,7 +183,7 @@ DROQ_PRESET = {name: value for name, value in DroQSettings.defaults().items()
 MODULE_SETTINGS = ("actor_hiddens", "critic_hiddens", "twin_q", "batch_renorm",
                    "actor_batch_renorm", "batch_renorm_momentum", "batch_renorm_warmup_steps",
                    "batch_renorm_eps", "critic_dropout", "critic_layer_norm", "target_networks",
-                   "initial_alpha")
+                   "initial_alpha", "policy_average_tau")
 
 #: Algorithm name in experiment files -> its settings class.
 SETTINGS_OF = {"crossq": CrossQSettings, "droq": DroQSettings}

@@ -156,3 +156,47 @@ def test_a_non_finite_loss_stops_the_update_with_the_fix():
     a["rewards"][0, 0] = np.inf
     with pytest.raises(FloatingPointError, match="CrossQ update 1-1: non-finite loss"):
         learner.update_from_arrays(a, 100)
+
+
+def _float_tensors(net):
+    return [t for t in list(net.parameters()) + list(net.buffers()) if t.is_floating_point()]
+
+
+def test_the_averaged_policy_follows_pi_by_polyak_after_each_policy_step():
+    assert _module(_learner()).average_pi is None  # off by default
+    learner = _learner(policy_average_tau=0.25, policy_delay=2)
+    module = _module(learner)
+    avg, pi = module.average_pi, module.pi
+    assert all(torch.equal(a, b) for a, b in zip(_float_tensors(avg), _float_tensors(pi)))
+    assert not any(p.requires_grad for p in avg.parameters())
+    start = [t.detach().clone() for t in _float_tensors(avg)]
+    learner.update_from_arrays(_arrays(), 100)  # critic update 1: no policy step
+    assert all(torch.equal(a, b) for a, b in zip(_float_tensors(avg), start))
+    learner.update_from_arrays(_arrays(seed=1), 100)  # critic update 2: a policy step
+    moved = 0
+    for old, online, got in zip(start, _float_tensors(pi), _float_tensors(avg)):
+        # weights, and batch renorm's running statistics (its step counter is not averaged)
+        torch.testing.assert_close(got, old + 0.25 * (online.detach() - old))
+        moved += int(not torch.equal(got, old))
+    assert moved > 0
+
+
+def test_inference_acts_with_the_averaged_policy_and_exploration_with_pi():
+    from ray.rllib.core.columns import Columns
+
+    learner = _learner(policy_average_tau=0.01)
+    module = _module(learner)
+    module.eval()
+    obs = torch.randn(4, 5)
+    with torch.no_grad():
+        for p in module.pi.parameters():
+            p.add_(0.5)
+        explore = module.forward_exploration({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+        infer = module.forward_inference({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+    torch.testing.assert_close(explore, module.pi(obs))
+    torch.testing.assert_close(infer, module.average_pi(obs))
+    assert not torch.allclose(explore, infer)
+    # The env runners' (inference-only) state carries it: checkpoint tests and export use it.
+    state = module.get_state(inference_only=True)
+    assert any(k.startswith("average_pi.") for k in state) and not any(
+        k.startswith("critic.") for k in state)
