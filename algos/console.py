@@ -3,13 +3,15 @@
 ``quiet_known_notices()`` runs in the gustwind driver, in each trial (GustTrial.setup) and
 in each env runner (``algos.episode_metrics.EpisodeMetricsCallback`` and DDPG's exploration
 callback are built before the env runner's module). It lowers a few loggers and drops, by a
-piece of their text, the lines listed in ``_KNOWN_NOTICES``; every other warning still shows.
+piece of their text, the lines listed in ``_KNOWN_NOTICES``, and the traceback of a SystemExit raised into a
+finalizer as the process exits; every other warning still shows.
 ``GUSTWIND_VERBOSE=1`` (``gustwind train --verbose``) keeps everything.
 """
 from __future__ import annotations
 
 import logging
 import os
+import sys
 
 #: Loggers whose INFO/WARNING lines in a trial process are known to be harmless here: a line
 #: per checkpoint, RLlib's per-config "new API stack" and RLModule(config=...) deprecation
@@ -45,12 +47,24 @@ class _KnownNoticeFilter(logging.Filter):
 _FILTER = _KnownNoticeFilter()
 
 
+def _quiet_exit_in_finalizers(unraisable) -> None:
+    """sys.unraisablehook: a SystemExit (or KeyboardInterrupt) raised into a finalizer is this
+    process exiting (Ray ends an actor by raising SystemExit in it, which can land inside an
+    RLlib ``LearnerGroup.__del__``), not an error: drop its "Exception ignored in" traceback;
+    every other unraisable exception prints as Python prints it."""
+    if isinstance(unraisable.exc_value, (SystemExit, KeyboardInterrupt)):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def quiet_known_notices() -> None:
     """Drop the known-harmless notices in this process (GUSTWIND_VERBOSE=1 keeps them);
     every other warning still shows."""
     if os.environ.get("GUSTWIND_VERBOSE"):
         return
     import ray.rllib  # noqa: F401  (importing it sets its loggers' levels: do it first)
+
+    sys.unraisablehook = _quiet_exit_in_finalizers
 
     for name, level in _QUIET_LOGGERS.items():
         logging.getLogger(name).setLevel(level)
