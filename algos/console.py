@@ -3,8 +3,8 @@
 ``quiet_known_notices()`` runs in the gustwind driver, in each trial (GustTrial.setup) and
 in each env runner (``algos.episode_metrics.EpisodeMetricsCallback`` and DDPG's exploration
 callback are built before the env runner's module). It lowers a few loggers and drops, by a
-piece of their text, the lines listed in ``_KNOWN_NOTICES``, and the traceback of a SystemExit raised into a
-finalizer as the process exits; every other warning still shows.
+piece of their text, the lines listed in ``_KNOWN_NOTICES``, and the traceback of a
+SystemExit raised into a finalizer as the process exits; every other warning still shows.
 ``GUSTWIND_VERBOSE=1`` (``gustwind train --verbose``) keeps everything.
 """
 from __future__ import annotations
