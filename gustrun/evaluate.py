@@ -31,7 +31,7 @@ __all__ = [
     "WALKING", "CheckpointError", "EvaluationSummary", "WalkingCriteria", "evaluate_checkpoint",
     "evaluate_policy", "export_policy", "find_checkpoint", "is_policy_file", "load_any_policy",
     "load_policy",
-    "module_policy",
+    "module_policy", "deterministic_policy",
     "load_policy_file", "walks",
 ]
 
@@ -68,14 +68,15 @@ def find_checkpoint(path: str) -> str:
     best = _best_checkpoint_in(path)
     if best is not None:
         return best
-    subdirs = _subdirs(path)
-    grids = sorted((sub for sub in subdirs if _GRID_STAMP.match(os.path.basename(sub))),
+    grids = sorted((sub for sub in _subdirs(path) if _GRID_STAMP.match(os.path.basename(sub))),
                    key=os.path.basename)
     for grid in reversed(grids):  # an experiment directory: its newest grid with a trial
-        if _trial_dirs(grid):
-            return _only_trial_checkpoint(grid)
-    if _trial_dirs(path):
-        return _only_trial_checkpoint(path)
+        trials = _trials(grid)
+        if trials:
+            return _only_trial_checkpoint(grid, trials)
+    trials = _trials(path)
+    if trials:
+        return _only_trial_checkpoint(path, trials)
     raise CheckpointError(f"checkpoint {path}: not an RLlib checkpoint (no {MODULE_SUBDIR}) "
                           f"and no checkpoint_* inside; give a trial's checkpoint directory")
 
@@ -106,18 +107,19 @@ def _best_checkpoint_in(trial_dir: str) -> Optional[str]:
     return max(candidates)[2] if candidates else None
 
 
-def _trial_dirs(grid_dir: str) -> list[str]:
-    return [sub for sub in _subdirs(grid_dir) if _best_checkpoint_in(sub) is not None]
+def _trials(grid_dir: str) -> list[tuple[str, str]]:
+    """(trial directory, its best checkpoint) of each trial in a grid directory."""
+    found = ((sub, _best_checkpoint_in(sub)) for sub in _subdirs(grid_dir))
+    return [(trial, best) for trial, best in found if best is not None]
 
 
-def _only_trial_checkpoint(grid_dir: str) -> str:
-    trials = _trial_dirs(grid_dir)
+def _only_trial_checkpoint(grid_dir: str, trials: list[tuple[str, str]]) -> str:
     if len(trials) > 1:
-        names = [os.path.basename(t) for t in trials]
+        names = [os.path.basename(trial) for trial, _ in trials]
         shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
         raise CheckpointError(f"{grid_dir}: a grid of {len(trials)} trials ({shown}); give one "
-                              f"of them, e.g. {trials[0]}")
-    return _best_checkpoint_in(trials[0])
+                              f"of them, e.g. {trials[0][0]}")
+    return trials[0][1]
 
 
 def _read_state(checkpoint: str) -> dict:
@@ -141,25 +143,17 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
 
 def module_policy(module) -> Callable[[np.ndarray], np.ndarray]:
     """A deterministic obs -> action callable of an RLModule (DDPG's actions, or the
-    deterministic action of a distribution's inputs: SAC, A3C)."""
+    deterministic action of a distribution's inputs: SAC, A3C, CrossQ, DroQ): the net
+    :func:`deterministic_policy` builds, on one observation at a time."""
     import torch
-    from ray.rllib.core.columns import Columns
 
     module.eval()
-    dist_cls = None
+    net = deterministic_policy(module)
 
     def policy(obs: np.ndarray) -> np.ndarray:
-        nonlocal dist_cls
         with torch.no_grad():
-            out = module.forward_inference({Columns.OBS: torch.as_tensor(obs[None], dtype=torch.float32)})
-            if Columns.ACTIONS in out:
-                action = out[Columns.ACTIONS]
-            else:
-                if dist_cls is None:
-                    dist_cls = module.get_inference_action_dist_cls()
-                dist = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic()
-                action = dist.sample()
-        return np.clip(action[0].cpu().numpy().astype(np.float32), -1.0, 1.0)
+            action = net(torch.as_tensor(obs[None], dtype=torch.float32))
+        return action[0].cpu().numpy().astype(np.float32)
 
     return policy
 
@@ -192,7 +186,7 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     inference_actor = getattr(module, "inference_actor", None)
     actor = inference_actor() if inference_actor is not None else getattr(module, "actor", None)
     if actor is None:
-        actor = _deterministic_policy(module)
+        actor = deterministic_policy(module)
     actor.eval()
     state = _read_state(checkpoint)
     spec = state.get("spec", {})
@@ -219,26 +213,28 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     return out
 
 
-def _deterministic_policy(module):
-    """obs -> the deterministic action of a module whose forward gives its action
-    distribution's inputs (SAC, A3C, CrossQ, DroQ): the mode of that distribution, clipped
-    to [-1, 1], as :func:`module_policy` computes it; an nn.Module that traces into
-    TorchScript (torch is imported here, not with this file)."""
+def deterministic_policy(module):
+    """obs (B, obs_dim) -> the deterministic action (B, act_dim) of an RLModule, clipped to
+    [-1, 1]: its actions where its forward gives them (DDPG: the actor, or the averaged one),
+    else the mode of its action distribution (SAC, A3C, CrossQ, DroQ). An nn.Module that
+    traces into TorchScript (export) and that the checkpoint tests and the evaluation run
+    (:func:`module_policy`); torch is imported here, not with this file."""
     import torch
     from ray.rllib.core.columns import Columns
-
-    dist_cls = module.get_inference_action_dist_cls()
 
     class DeterministicPolicy(torch.nn.Module):
         def __init__(self):
             super().__init__()
             self.module = module
+            self.dist_cls = None  # looked up on the first distribution (DDPG has none)
 
         def forward(self, obs):
             out = self.module.forward_inference({Columns.OBS: obs})
             if Columns.ACTIONS in out:
                 return out[Columns.ACTIONS].clamp(-1.0, 1.0)
-            dist = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic()
+            if self.dist_cls is None:
+                self.dist_cls = self.module.get_inference_action_dist_cls()
+            dist = self.dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic()
             return dist.sample().clamp(-1.0, 1.0)
 
     return DeterministicPolicy()
