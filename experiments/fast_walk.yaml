@@ -1,8 +1,9 @@
 # Issue 27 item 3, the candidate fast recipe: CrossQ (batch renormalisation in the critics, no
 # target networks; algos/crossq) on the default mathworks profile at wind level 3 with the
 # reshaped reward, one trial on both cores (the env runner samples while the learner
-# updates), every 5k env steps a checkpoint tested on 10 deterministic episodes; the goal is
-# a first checkpoint walking >= 8/10 at a median of <= 30k env steps and <= 5 minutes.
+# updates), the policy tested on 10 deterministic episodes after every iteration (1k env
+# steps; a checkpoint is written every 5k and at each test that scores best so far); the goal
+# is a first checkpoint walking >= 8/10 at a median of <= 30k env steps and <= 5 minutes.
 # Probe one seed first (docs/crossq.md, "Probes"), e.g.:
 #   nice -n 19 .venv/bin/gustwind train experiments/fast_walk.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
@@ -10,7 +11,7 @@
 # A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[256,256]
 # or --set algorithms[0].settings.updates_per_step=2.
 name: fast_walk
-description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, checkpoints tested every 5k env steps, 50k env steps, 3 seeds.
+description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, tested after every 1k env steps, 50k env steps, 3 seeds.
 
 env:
   wind_levels: [3]
@@ -42,7 +43,8 @@ resources:
   local_num_cpus: 2
 
 checkpoint:
-  every_iterations: 5             # 5k env steps
+  every_iterations: 5             # 5k env steps: what --resume restarts from
+  test_every_iterations: 1        # a test after every iteration, saved only when best so far
   best: true
   select: test
   test_episodes: 10

@@ -389,9 +389,12 @@ class GustTrial(tune.Trainable):
         ck = self.spec.checkpoint
         # Every periodic checkpoint is tested (when test_episodes > 0), whatever ranks them:
         # under the paper's select: return too, so its grids show which checkpoints walk.
-        if ck.test_episodes > 0 and ck.every_iterations and (
-                (self.iteration + 1) % int(ck.every_iterations) == 0 or done):
-            tracked.update(self._checkpoint_test())  # this iteration's periodic checkpoint's
+        # test_every_iterations adds tests between them; one of those is saved only when it
+        # scores best so far (`improved` below, under select: test).
+        periods = [int(p) for p in (ck.every_iterations, ck.test_every_iterations) if p]
+        if ck.test_episodes > 0 and periods and (
+                done or any((self.iteration + 1) % p == 0 for p in periods)):
+            tracked.update(self._checkpoint_test())
         score = self._checkpoint_score(level)
         improved = ck.best and self.returns and score > self.best
         if improved:

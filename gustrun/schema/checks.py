@@ -135,6 +135,10 @@ def check_semantics(exp: Experiment, err) -> None:
     if exp.checkpoint.test_episodes < 0:
         err("checkpoint.test_episodes", f"must be >= 0 (0: no checkpoint tests), got "
                                         f"{exp.checkpoint.test_episodes}")
+    every_test = exp.checkpoint.test_every_iterations
+    if isinstance(every_test, int) and every_test < 1:  # the type: convert.py
+        err("checkpoint.test_every_iterations", f"expected an iteration count >= 1 or null "
+                                                f"(only periodic checkpoints are tested), got {every_test!r}")
     stop = exp.checkpoint.test_stop_below
     if stop is not None and not (isinstance(stop, (int, float)) and not isinstance(stop, bool)
                                  and 0.0 < stop <= 1.0):
@@ -144,7 +148,7 @@ def check_semantics(exp: Experiment, err) -> None:
         if exp.checkpoint.test_episodes < 1:
             err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "
                                             f"{exp.checkpoint.test_episodes}")
-        if exp.checkpoint.every_iterations < 1:
+        if exp.checkpoint.every_iterations < 1 and not every_test:
             err("checkpoint.select", "'test' (the default) runs at the periodic checkpoints: "
                                      "set checkpoint.every_iterations >= 1, or select: return")
         for i, level in enumerate(exp.checkpoint.test_wind_levels or []):

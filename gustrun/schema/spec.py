@@ -163,6 +163,12 @@ class CheckpointSpec:
     test_wind_levels: Optional[list[int]] = None
     """The wind levels of those tests (default: the trial's level, a curriculum's last, or
     every level of env.settings.episode_wind_levels when each episode draws its wind)."""
+    test_every_iterations: Optional[int] = None
+    """Also test the policy every this many iterations between the periodic checkpoints
+    (the periodic ones are always tested); a test there that scores best so far (under
+    select: test) is saved as a checkpoint too, the others save nothing. null = only the
+    periodic checkpoints are tested. 1 finds a first walk to the iteration without writing
+    a checkpoint and replay buffer at every test."""
     test_stop_below: Optional[float] = None
     """Stop a level's test as soon as its walking share can no longer reach this share (0.8
     of 10 episodes: at the third that does not walk); the test's checkpoint_test/* then count

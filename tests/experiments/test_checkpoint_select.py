@@ -116,3 +116,32 @@ def test_under_the_papers_rule_the_best_by_test_is_kept_and_evaluated_beside(tmp
     assert out.returncode == 0, out.stderr[-2000:]
     md = (tmp_path / "report" / "figure12.md").read_text()
     assert "## Beside it: the best checkpoint by test" in md, md
+
+
+def test_tests_between_checkpoints_save_only_a_new_best(tmp_path):
+    """checkpoint.test_every_iterations: 1 tests the policy after every iteration while the
+    periodic checkpoints stay every 3; a test between them writes a checkpoint only when it
+    scores best so far, and the kept checkpoint is the best tested."""
+    (tmp_path / "between.yaml").write_text(
+        EXPERIMENT.replace("name: select", "name: between")
+        .replace("every_iterations: 2,", "every_iterations: 3, test_every_iterations: 1,"))
+    out = gustwind("train", "between.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("between")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    scores = [m.value for m in client.get_metric_history(run.info.run_id, "checkpoint_test/score")]
+    assert len(scores) == 6, scores  # a test after each of the 6 iterations
+    (result_file,) = tmp_path.glob("runs/between/*/ddpg-D_*/result.json")
+    results = [json.loads(line) for line in result_file.read_text().splitlines()]
+    asked = [r["should_checkpoint"] for r in results]
+    new_best = [s > max(scores[:i], default=-math.inf) for i, s in enumerate(scores)]
+    assert asked == new_best, (asked, scores)
+    assert not all(new_best), scores  # so that the count below tells saving from not
+    # Checkpoints written: the periodic ones (iterations 3 and 6) and each new best between.
+    written = {3, 6} | {i + 1 for i, best in enumerate(new_best) if best}
+    (trial_dir,) = tmp_path.glob("runs/between/*/ddpg-D_*")
+    indices = [int(p.name.split("_")[1]) for p in trial_dir.glob("checkpoint_*")]
+    assert max(indices) + 1 == len(written), (sorted(indices), written)
+    kept = [json.loads(p.read_text())["test_score"] for p in trial_dir.glob("checkpoint_*/gustrun_trial.json")]
+    assert max(kept) == pytest.approx(max(scores)), (kept, scores)

@@ -155,6 +155,10 @@ BAD = [
      "checkpoint.test_stop_below", "(0, 1]"),
     ("test stop share of 0", GOOD + "checkpoint: {test_stop_below: 0}\n",
      "checkpoint.test_stop_below", "(0, 1]"),
+    ("test every 0 iterations", GOOD + "checkpoint: {test_every_iterations: 0}\n",
+     "checkpoint.test_every_iterations", ">= 1"),
+    ("test every half iteration", GOOD + "checkpoint: {test_every_iterations: 0.5}\n",
+     "checkpoint.test_every_iterations", ""),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
     ("broken YAML", "name: [unclosed\n", "line", "not valid YAML"),
 ]
