@@ -2,7 +2,8 @@
 # target networks; algos/crossq) on the default mathworks profile at wind level 3 with the
 # reshaped reward, one trial on both cores (the env runner samples while the learner
 # updates), the policy tested on 10 deterministic episodes after every iteration (1k env
-# steps; a checkpoint is written every 5k and at each test that scores best so far); the goal
+# steps; two episodes at a time, the second on the env runner's core, idle while the learner
+# waits; a checkpoint is written every 5k and at each test that scores best so far); the goal
 # is a first checkpoint walking >= 8/10 at a median of <= 30k env steps and <= 5 minutes.
 # Probe one seed first (docs/crossq.md, "Probes"), e.g.:
 #   nice -n 19 .venv/bin/gustwind train experiments/fast_walk.yaml --local --seed 0 \
@@ -45,6 +46,7 @@ resources:
 checkpoint:
   every_iterations: 5             # 5k env steps: what --resume restarts from
   test_every_iterations: 1        # a test after every iteration, saved only when best so far
+  test_workers: 2                 # its episodes two at a time: here and on the env runner's core
   best: true
   select: test
   test_episodes: 10

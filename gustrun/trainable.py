@@ -222,12 +222,23 @@ class GustTrial(tune.Trainable):
         module = self.algo.get_module()
         was_training = module.training
         levels = self.spec.checkpoint_test_levels
+        env_kwargs = self.spec.env.test_env_kwargs()
+        workers = self._test_workers()
         try:
-            summaries = [evaluate_policy(module_policy(module), self.spec.env.test_env_kwargs(),
-                                         wind_level=level,
+            if workers is None:
+                policy = module_policy(module)
+            else:  # one TorchScript net for every process (gustrun.test_workers)
+                from gustrun.test_workers import policy_of, scripted_policy_bytes
+
+                script = scripted_policy_bytes(module, int(module.observation_space.shape[0]))
+                workers.load(script)
+                workers.played = 0
+                policy = policy_of(script)
+            summaries = [evaluate_policy(policy, env_kwargs, wind_level=level,
                                          episodes=int(self.spec.checkpoint.test_episodes),
                                          seed=CHECKPOINT_TEST_SEED,
-                                         stop_below=self.spec.checkpoint.test_stop_below)
+                                         stop_below=self.spec.checkpoint.test_stop_below,
+                                         helpers=workers.helpers(env_kwargs, level) if workers else ())
                          for level in levels]
         finally:
             module.train(was_training)
@@ -246,10 +257,23 @@ class GustTrial(tune.Trainable):
             metrics[N.CHECKPOINT_TEST_PREFIX + "return_mean"] = sum(returns) / len(returns)
             metrics[N.CHECKPOINT_TEST_PREFIX + "episodes"] = float(len(returns))
         metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
+        if workers is not None:
+            metrics[N.CHECKPOINT_TEST_PREFIX + "episodes_on_workers"] = float(workers.played)
         if self.spec.checkpoint.select != "test" and self.test_score > (
                 self.test_chosen or {}).get("test_score", -math.inf):
             self._keep_test_chosen(module)
         return metrics
+
+    def _test_workers(self):
+        """The episode workers of checkpoint.test_workers (started at the first test)."""
+        count = int(self.spec.checkpoint.test_workers or 1) - 1
+        if count < 1:
+            return None
+        if getattr(self, "_workers", None) is None:
+            from gustrun.test_workers import TestWorkers
+
+            self._workers = TestWorkers(count)
+        return self._workers
 
     def _keep_test_chosen(self, module) -> None:
         """Hold a copy of the module's state as the best checkpoint by test so far."""
@@ -484,6 +508,9 @@ class GustTrial(tune.Trainable):
         self._load_test_chosen(candidate)
 
     def cleanup(self):
+        workers = getattr(self, "_workers", None)
+        if workers is not None:
+            workers.stop()
         algo = getattr(self, "algo", None)
         if algo is not None:
             algo.stop()

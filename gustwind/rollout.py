@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -116,6 +116,17 @@ class EvaluationSummary:
     max_abs_y_m: list[float] = field(default_factory=list)
     walking: list[bool] = field(default_factory=list)
 
+    def add(self, facts: EpisodeFacts) -> None:
+        self.distances_m.append(facts.distance_m)
+        self.returns.append(facts.total_return)
+        self.lengths.append(facts.steps)
+        self.fell.append(facts.fell)
+        self.speeds_mps.append(facts.speed_mps)
+        self.ground_shares.append(facts.ground_share)
+        self.alternating_steps.append(facts.alternating_steps)
+        self.max_abs_y_m.append(facts.max_abs_y_m)
+        self.walking.append(facts.walking)
+
     @property
     def episodes(self) -> int:
         return len(self.distances_m)
@@ -184,6 +195,40 @@ class EvaluationSummary:
         return out
 
 
+@dataclass(frozen=True)
+class EpisodeFacts:
+    """One evaluation episode as :class:`EvaluationSummary` counts it (plain numbers, so an
+    episode run in another process comes back as it would have here)."""
+
+    distance_m: float
+    total_return: float
+    steps: int
+    fell: bool
+    speed_mps: float
+    ground_share: float
+    alternating_steps: int
+    max_abs_y_m: float
+    walking: bool
+
+
+def judged_episode(env, policy: Callable[[np.ndarray], np.ndarray], seed: int) -> EpisodeFacts:
+    """Run one seeded episode of ``policy`` on ``env`` and judge it (:func:`walks`)."""
+    episode = run_episode(env, policy, seed=seed)
+    info, steps = episode.info, episode.steps
+    distance = float(info.get(K.DISTANCE_M, 0.0))
+    fell = bool(info.get(K.FELL, False))
+    speed = distance / (steps * env.config.physics.control_period_s)
+    ground = 1.0 - float(info.get(K.EPISODE_FLIGHT_FRACTION, 0.0))
+    alternating = int(info.get(K.EPISODE_ALTERNATING_STEPS, 0))
+    return EpisodeFacts(
+        distance_m=distance, total_return=float(episode.total_return), steps=int(steps),
+        fell=fell, speed_mps=speed, ground_share=ground, alternating_steps=alternating,
+        max_abs_y_m=float(episode.max_abs_y_m),
+        walking=walks(fell=fell, ground_share=ground, alternating_steps=alternating,
+                      speed_mps=speed, max_abs_y_m=episode.max_abs_y_m,
+                      leg_length_m=env.config.robot.leg_length_m))
+
+
 def evaluate_policy(
     policy: Callable[[np.ndarray], np.ndarray],
     env_kwargs: dict,
@@ -192,6 +237,7 @@ def evaluate_policy(
     episodes: int = 10,
     seed: int = 10_000,
     stop_below: Optional[float] = None,
+    helpers: Sequence[Callable[[int], Callable[[], EpisodeFacts]]] = (),
 ) -> EvaluationSummary:
     """Run ``episodes`` seeded episodes of ``policy`` (obs -> action) on a GustyBipedEnv made
     with ``env_kwargs`` at ``wind_level``: the one evaluation rollout (checkpoints, exported
@@ -201,7 +247,14 @@ def evaluate_policy(
     walk can no longer reach it, i.e. after more than ``episodes * (1 - stop_below)`` episodes
     that do not walk (0.8 of 10: at the third); the summary then holds only the episodes run.
     A policy that reaches the share always runs every episode, so whether it reaches it is
-    decided exactly as without the stop."""
+    decided exactly as without the stop.
+
+    ``helpers`` run episodes elsewhere at the same time (another process: the checkpoint
+    tests' ``checkpoint.test_workers``): each is ``start(seed)``, which begins the episode of
+    that seed with the same policy, env and wind level and returns a function that waits for
+    its :class:`EpisodeFacts`. Episodes then go in rounds, episode i here and i+1, ... on the
+    helpers; they are counted in seed order and the stop applies as above, so the summary is
+    the one this process alone would give (the rest of a stopped round is dropped)."""
     from gustwind.env import GustyBipedEnv
 
     env = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
@@ -210,28 +263,16 @@ def evaluate_policy(
     allowed_misses = (math.inf if stop_below is None
                       else math.floor(episodes * (1.0 - float(stop_below)) + 1e-9))
     try:
-        for i in range(episodes):
-            episode = run_episode(env, policy, seed=seed + i)
-            info, steps, total, max_y = (episode.info, episode.steps, episode.total_return,
-                                         episode.max_abs_y_m)
-            distance = float(info.get(K.DISTANCE_M, 0.0))
-            fell = bool(info.get(K.FELL, False))
-            speed = distance / (steps * env.config.physics.control_period_s)
-            ground = 1.0 - float(info.get(K.EPISODE_FLIGHT_FRACTION, 0.0))
-            alternating = int(info.get(K.EPISODE_ALTERNATING_STEPS, 0))
-            summary.distances_m.append(distance)
-            summary.returns.append(total)
-            summary.lengths.append(steps)
-            summary.fell.append(fell)
-            summary.speeds_mps.append(speed)
-            summary.ground_shares.append(ground)
-            summary.alternating_steps.append(alternating)
-            summary.max_abs_y_m.append(max_y)
-            summary.walking.append(walks(
-                fell=fell, ground_share=ground, alternating_steps=alternating, speed_mps=speed,
-                max_abs_y_m=max_y, leg_length_m=env.config.robot.leg_length_m))
-            if len(summary.walking) - sum(summary.walking) > allowed_misses:
-                break
+        first = 0
+        while first < episodes:
+            seeds = range(seed + first, seed + min(episodes, first + 1 + len(helpers)))
+            waits = [start(s) for start, s in zip(helpers, seeds[1:])]
+            round_facts = [judged_episode(env, policy, seeds[0])] + [wait() for wait in waits]
+            first += len(seeds)
+            for facts in round_facts:
+                summary.add(facts)
+                if len(summary.walking) - sum(summary.walking) > allowed_misses:
+                    return summary
     finally:
         env.close()
     return summary

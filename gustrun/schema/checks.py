@@ -139,6 +139,9 @@ def check_semantics(exp: Experiment, err) -> None:
     if isinstance(every_test, int) and every_test < 1:  # the type: convert.py
         err("checkpoint.test_every_iterations", f"expected an iteration count >= 1 or null "
                                                 f"(only periodic checkpoints are tested), got {every_test!r}")
+    if exp.checkpoint.test_workers < 1:
+        err("checkpoint.test_workers", f"must be >= 1 (1: the trial's own process), got "
+                                       f"{exp.checkpoint.test_workers}")
     stop = exp.checkpoint.test_stop_below
     if stop is not None and not (isinstance(stop, (int, float)) and not isinstance(stop, bool)
                                  and 0.0 < stop <= 1.0):

@@ -169,6 +169,12 @@ class CheckpointSpec:
     select: test) is saved as a checkpoint too, the others save nothing. null = only the
     periodic checkpoints are tested. 1 finds a first walk to the iteration without writing
     a checkpoint and replay buffer at every test."""
+    test_workers: int = 1
+    """Processes a checkpoint test plays its episodes in, that many at a time: the trial's
+    own and test_workers - 1 episode workers beside it, asking no CPUs (they use the
+    trial's cores while the learner waits for the test, e.g. an async env runner's); every
+    process runs the same TorchScript net and episodes count in seed order, so the test
+    decides what one process decides (gustrun.test_workers)."""
     test_stop_below: Optional[float] = None
     """Stop a level's test as soon as its walking share can no longer reach this share (0.8
     of 10 episodes: at the third that does not walk); the test's checkpoint_test/* then count

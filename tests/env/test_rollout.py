@@ -39,3 +39,45 @@ def test_a_policy_that_walks_runs_every_episode_and_scores_as_without_the_stop()
                               stop_below=1.0)
     assert stopped.episodes == 3
     assert stopped.returns == full.returns and stopped.distances_m == full.distances_m
+
+
+def _in_process_helper(policy, env_kwargs, wind_level, started):
+    """A helper as checkpoint.test_workers gives one, on its own env in this process."""
+    from gustwind.rollout import judged_episode
+
+    env = GustyBipedEnv(wind_level=wind_level, **env_kwargs)
+
+    def start(seed):
+        started.append(seed)
+        facts = judged_episode(env, policy, seed)
+        return lambda: facts
+    return start
+
+
+@pytest.mark.parametrize("helpers", [1, 2])
+def test_helpers_play_episodes_beside_and_the_summary_is_the_one_process_one(helpers):
+    """Episodes go in rounds over the helpers; counted in seed order with the same stop."""
+    started = []
+    alone = evaluate_policy(zero_policy, {}, wind_level=3, episodes=10, seed=0, stop_below=0.8)
+    shared = evaluate_policy(zero_policy, {}, wind_level=3, episodes=10, seed=0, stop_below=0.8,
+                             helpers=[_in_process_helper(zero_policy, {}, 3, started)
+                                      for _ in range(helpers)])
+    assert shared.episodes == alone.episodes == 3
+    assert shared.returns == alone.returns and shared.lengths == alone.lengths
+    # The helpers took seeds 1.. of each round: (0 | 1) (2 | 3), or (0 | 1 2) and the
+    # third miss ends the first round (episode 3 of a second round is never started).
+    assert started == ([1, 3] if helpers == 1 else [1, 2])
+
+    config, env_kwargs = gaits.load(str(GAIT))
+    probe = GustyBipedEnv(wind_level=3, **env_kwargs)
+    gait = gaits.make_gait(probe, dataclasses.replace(config,
+                                                      control_period_s=probe.control_period_s))
+    probe.close()
+    full = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000)
+    started = []
+    beside = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000,
+                             stop_below=1.0,
+                             helpers=[_in_process_helper(gait, env_kwargs, 3, started)
+                                      for _ in range(helpers)])
+    assert beside.returns == full.returns and beside.walking == full.walking == [True] * 3
+    assert started == ([10_001] if helpers == 1 else [10_001, 10_002])

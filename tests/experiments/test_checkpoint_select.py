@@ -145,3 +145,30 @@ def test_tests_between_checkpoints_save_only_a_new_best(tmp_path):
     assert max(indices) + 1 == len(written), (sorted(indices), written)
     kept = [json.loads(p.read_text())["test_score"] for p in trial_dir.glob("checkpoint_*/gustrun_trial.json")]
     assert max(kept) == pytest.approx(max(scores)), (kept, scores)
+
+
+def test_tests_on_two_processes_decide_what_one_does(tmp_path):
+    """checkpoint.test_workers: 2 plays each test's episodes two at a time, the trial's
+    process and an episode worker beside it; the tests report what one process reports."""
+    series = {}
+    for workers in (1, 2):
+        name = f"workers{workers}"
+        (tmp_path / f"{name}.yaml").write_text(
+            EXPERIMENT.replace("name: select", f"name: {name}")
+            .replace("test_episodes: 2", f"test_episodes: 3, test_workers: {workers}"))
+        out = gustwind("train", f"{name}.yaml", "--local", cwd=tmp_path)
+        assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+        client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+        exp = client.get_experiment_by_name(name)
+        (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+        series[workers] = {key: [m.value for m in client.get_metric_history(run.info.run_id, key)]
+                           for key in ("checkpoint_test/episodes", "checkpoint_test/return_mean",
+                                       "checkpoint_test/length_mean",
+                                       "checkpoint_test/walking_rate",
+                                       "checkpoint_test/episodes_on_workers")}
+    assert series[1]["checkpoint_test/episodes"] == [3.0, 3.0, 3.0]
+    # Of each test's 3 episodes the worker played one: rounds (0 | 1) and (2).
+    assert series[1].pop("checkpoint_test/episodes_on_workers") == []
+    assert series[2].pop("checkpoint_test/episodes_on_workers") == [1.0, 1.0, 1.0]
+    for key, values in series[1].items():
+        assert series[2][key] == pytest.approx(values, rel=1e-5), key

@@ -157,6 +157,8 @@ BAD = [
      "checkpoint.test_stop_below", "(0, 1]"),
     ("test every 0 iterations", GOOD + "checkpoint: {test_every_iterations: 0}\n",
      "checkpoint.test_every_iterations", ">= 1"),
+    ("no test workers", GOOD + "checkpoint: {test_workers: 0}\n",
+     "checkpoint.test_workers", ">= 1"),
     ("test every half iteration", GOOD + "checkpoint: {test_every_iterations: 0.5}\n",
      "checkpoint.test_every_iterations", ""),
     ("not a mapping", "- 1\n- 2\n", "", "must be a mapping"),
