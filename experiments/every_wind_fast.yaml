@@ -50,6 +50,7 @@ checkpoint:
   best: true
   select: test
   test_episodes: 3
+  test_workers: 2                  # two episodes at a time: here and on the env runner's core
 
 evaluation:
   episodes: 10
