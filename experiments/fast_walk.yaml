@@ -12,7 +12,7 @@
 # A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[256,256]
 # or --set algorithms[0].settings.updates_per_step=2.
 name: fast_walk
-description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, tested after every 1k env steps, 50k env steps, 3 seeds.
+description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, tested after every 1k env steps, 40k env steps, 3 seeds.
 
 env:
   wind_levels: [3]
@@ -35,7 +35,7 @@ algorithms:
 seeds: [0, 1, 2]
 
 budget:
-  env_steps: 50000
+  env_steps: 40000                # the first walks come at 22-31k; a trial takes 8-9 minutes
   iteration_env_steps: 1000
 
 resources:
