@@ -14,7 +14,8 @@ Every ``--every`` env steps a progress row gives the training rate (env steps/s,
 tests' time left out). Every ``--test-every`` env steps training pauses and the deterministic policy runs
 ``--test-episodes`` seeded episodes through ``gustrun.evaluate.evaluate_policy`` at the
 training wind, from seed 20000 on (the seeds of our trials' checkpoint tests,
-``gustrun.trainable.CHECKPOINT_TEST_SEED``). A row per test: env steps, training episodes,
+``gustrun.trainable.CHECKPOINT_TEST_SEED``), stopping at the third that does not walk
+(``--test-stop-below 0.8``, as experiments/fast_walk.yaml's tests). A row per test: env steps, training episodes,
 training minutes (the tests' own time left out), how many episodes walked and survived,
 distance, return. The first test at which at least 8 of 10 episodes walk (the report's
 ``WALKING_MARK``) is the first walk; the last line printed is the run as JSON: first walk
@@ -44,6 +45,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--learning-starts", type=int, default=100)
     ap.add_argument("--stop-at-first-walk", action="store_true")
+    ap.add_argument("--test-stop-below", type=float, default=0.8,
+                    help="a test stops once this walking share is out of reach (0.8: at the "
+                         "third episode that does not walk; checkpoint.test_stop_below); 0: never")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="an env setting (gustwind.config field), repeatable")
     args = ap.parse_args(argv)
@@ -95,7 +99,7 @@ def main(argv=None) -> dict:
             summary = evaluate_policy(
                 lambda obs: self.model.predict(obs, deterministic=True)[0], env_kwargs,
                 wind_level=args.wind_level, episodes=args.test_episodes,
-                seed=CHECKPOINT_TEST_SEED)
+                seed=CHECKPOINT_TEST_SEED, stop_below=args.test_stop_below or None)
             self.test_s += time.perf_counter() - started
             row = {"env_steps": self.num_timesteps, "episodes": self.episodes,
                    "train_minutes": round(minutes, 2),
@@ -104,9 +108,10 @@ def main(argv=None) -> dict:
                    "return_mean": round(float(sum(summary.returns) / len(summary.returns)), 2)}
             self.tests.append(row)
             print(f"test at {row['env_steps']:>7} env steps  episodes {row['episodes']:>5}  "
-                  f"{row['train_minutes']:6.2f} min  walked {row['walked']:>2}/{args.test_episodes}"
+                  f"{row['train_minutes']:6.2f} min  walked {row['walked']:>2}/{summary.episodes}"
                   f"  survived {row['survived']:>2}  distance {row['distance_m_mean']:6.2f} m  "
                   f"return {row['return_mean']:8.2f}", flush=True)
+            row["test_episodes"] = summary.episodes  # fewer when the test stopped early
             walked = row["walked"] >= WALKING_MARK * args.test_episodes - 1e-9
             return not (walked and args.stop_at_first_walk)
 
