@@ -62,9 +62,12 @@ class Cell:
 
 @functools.lru_cache(maxsize=1)
 def _policy(path: str):
-    """The policy, loaded once per process (it does not pickle, so each worker loads it)."""
+    """The policy, loaded once per process (it does not pickle, so each worker loads it; a
+    worker drops RLlib's known notices as the driver does)."""
+    from algos.console import quiet_known_notices
     from gustrun.evaluate import load_any_policy
 
+    quiet_known_notices()
     return load_any_policy(path)[0]
 
 
