@@ -88,3 +88,17 @@ def test_the_fast_walk_recipe_runs_on_both_cores(tmp_path):
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
     assert run.info.status == "FINISHED" and run.data.metrics["train/env_steps"] >= 300
     assert "train/policy_lag_updates_max" in run.data.metrics  # async sampling ran
+
+
+def test_the_robustness_map_of_a_trial_prints_only_its_own_lines(fastq_run):
+    """`gustwind evaluate TRIAL --robustness --workers 2`: each worker process loads the
+    RLModule itself, and drops RLlib's known notices as the driver does."""
+    cwd, _, _ = fastq_run
+    trial = next((cwd / "runs" / "fastq").glob("*/crossq_wind3_seed0_*"))
+    out = gustwind("evaluate", str(trial), "--robustness", "--wind-level", "0", "3",
+                   "--directions", "tail", "--episodes", "1", "--workers", "2",
+                   "--out", "map", cwd=cwd)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "[2/2] level" in out.stdout
+    console = out.stdout + out.stderr
+    assert "RLModule(config" not in console and "DeprecationWarning" not in console, console[-2000:]
