@@ -27,12 +27,18 @@ def test_a_policy_that_never_walks_stops_at_the_first_miss_too_many(episodes, sh
     assert summary.metrics("t/")["t/episodes"] == runs
 
 
-def test_a_policy_that_walks_runs_every_episode_and_scores_as_without_the_stop():
+def _committed_gait():
+    """The committed mathworks gait (it walks at level 3) and its env settings."""
     config, env_kwargs = gaits.load(str(GAIT))
     probe = GustyBipedEnv(wind_level=3, **env_kwargs)
     gait = gaits.make_gait(probe, dataclasses.replace(config,
                                                       control_period_s=probe.control_period_s))
     probe.close()
+    return gait, env_kwargs
+
+
+def test_a_policy_that_walks_runs_every_episode_and_scores_as_without_the_stop():
+    gait, env_kwargs = _committed_gait()
     full = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000)
     assert full.walking_rate == 1.0  # the committed gait walks at level 3
     stopped = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000,
@@ -68,11 +74,7 @@ def test_helpers_play_episodes_beside_and_the_summary_is_the_one_process_one(hel
     # third miss ends the first round (episode 3 of a second round is never started).
     assert started == ([1, 3] if helpers == 1 else [1, 2])
 
-    config, env_kwargs = gaits.load(str(GAIT))
-    probe = GustyBipedEnv(wind_level=3, **env_kwargs)
-    gait = gaits.make_gait(probe, dataclasses.replace(config,
-                                                      control_period_s=probe.control_period_s))
-    probe.close()
+    gait, env_kwargs = _committed_gait()
     full = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000)
     started = []
     beside = evaluate_policy(gait, env_kwargs, wind_level=3, episodes=3, seed=10_000,

@@ -28,6 +28,17 @@ resources: {local_num_cpus: 1}
 """
 
 
+def _train_one_trial(tmp_path, name: str, text: str):
+    """`gustwind train NAME.yaml --local` in tmp_path; the MLflow client and the trial's run."""
+    (tmp_path / f"{name}.yaml").write_text(text)
+    out = gustwind("train", f"{name}.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name(name)
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    return client, run
+
+
 def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     (tmp_path / "select.yaml").write_text(EXPERIMENT)
     out = gustwind("train", "select.yaml", "--local", cwd=tmp_path)
@@ -122,14 +133,9 @@ def test_tests_between_checkpoints_save_only_a_new_best(tmp_path):
     """checkpoint.test_every_iterations: 1 tests the policy after every iteration while the
     periodic checkpoints stay every 3; a test between them writes a checkpoint only when it
     scores best so far, and the kept checkpoint is the best tested."""
-    (tmp_path / "between.yaml").write_text(
-        EXPERIMENT.replace("name: select", "name: between")
+    client, run = _train_one_trial(tmp_path, "between", EXPERIMENT.replace(
+        "name: select", "name: between")
         .replace("every_iterations: 2,", "every_iterations: 3, test_every_iterations: 1,"))
-    out = gustwind("train", "between.yaml", "--local", cwd=tmp_path)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    exp = client.get_experiment_by_name("between")
-    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
     scores = [m.value for m in client.get_metric_history(run.info.run_id, "checkpoint_test/score")]
     assert len(scores) == 6, scores  # a test after each of the 6 iterations
     (result_file,) = tmp_path.glob("runs/between/*/ddpg-D_*/result.json")
@@ -153,14 +159,9 @@ def test_tests_on_two_processes_decide_what_one_does(tmp_path):
     series = {}
     for workers in (1, 2):
         name = f"workers{workers}"
-        (tmp_path / f"{name}.yaml").write_text(
-            EXPERIMENT.replace("name: select", f"name: {name}")
+        client, run = _train_one_trial(tmp_path, name, EXPERIMENT.replace(
+            "name: select", f"name: {name}")
             .replace("test_episodes: 2", f"test_episodes: 3, test_workers: {workers}"))
-        out = gustwind("train", f"{name}.yaml", "--local", cwd=tmp_path)
-        assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-        client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-        exp = client.get_experiment_by_name(name)
-        (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
         series[workers] = {key: [m.value for m in client.get_metric_history(run.info.run_id, key)]
                            for key in ("checkpoint_test/episodes", "checkpoint_test/return_mean",
                                        "checkpoint_test/length_mean",
