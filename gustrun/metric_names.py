@@ -23,7 +23,8 @@ TRAIN_ENV_STEPS = "train/env_steps"
 TRAIN_FALLS = "train/falls"
 TRAIN_NON_FINITE_EPISODES = "train/non_finite_episodes"
 TRAIN_ITERATION = "train/iteration"
-#: With env.wind_curriculum: the Beaufort level the iteration's new episodes trained at.
+#: With env.wind_curriculum: the Beaufort level the iteration's new episodes trained at
+#: (a stage of level lists: the strongest level they draw from).
 TRAIN_WIND_LEVEL = "train/wind_level"
 #: Off-policy learners: gradient updates per env step since learning started (the
 #: update-to-data ratio that ran) and, with async sampling, how many updates behind the

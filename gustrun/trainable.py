@@ -192,14 +192,19 @@ class GustTrial(tune.Trainable):
         if level is None or level == getattr(self, "_wind_level_now", None):
             return level
 
-        def set_level(runner, level=level):
+        # An integer stage blows one level; a list stage has each episode draw from it.
+        method = "set_episode_wind_levels" if isinstance(level, list) else "set_wind_level"
+
+        def set_level(runner, level=level, method=method):
             env = getattr(runner, "env", None)
             if env is not None:  # a driver-side runner without an env samples nothing
-                env.unwrapped.call("set_wind_level", level)  # every sub-env
+                env.unwrapped.call(method, level)  # every sub-env
 
         self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
         self._wind_level_now = level
-        print(f"gustwind: {self.spec.trial}: training wind now level {level} "
+        what = (f"levels {', '.join(map(str, level))} drawn per episode"
+                if isinstance(level, list) else f"level {level}")
+        print(f"gustwind: {self.spec.trial}: training wind now {what} "
               f"(from env step {self.env_steps})", flush=True)
         return level
 
@@ -407,7 +412,7 @@ class GustTrial(tune.Trainable):
                     tracked[N.LOSS_PREFIX + key] = v
         tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
         if level is not None:
-            tracked[N.TRAIN_WIND_LEVEL] = level
+            tracked[N.TRAIN_WIND_LEVEL] = max(level) if isinstance(level, list) else level
 
         done = self._budget_met(budget)
         ck = self.spec.checkpoint

@@ -257,6 +257,18 @@ class GustyBipedEnv(gym.Env):
         self.config = dataclasses.replace(
             self.config, wind_level=check_wind_level(level, "set_wind_level"))
 
+    def set_episode_wind_levels(self, levels) -> None:
+        """From the next reset on, draw each episode's Beaufort level from ``levels`` (as
+        ``episode_wind_levels`` does; a curriculum of level sets). The episode under way
+        keeps its wind."""
+        if isinstance(levels, (str, bytes)) or not hasattr(levels, "__iter__"):
+            raise ValueError(f"set_episode_wind_levels takes a list of Beaufort levels, got {levels!r}")
+        checked = tuple(check_wind_level(level, "set_episode_wind_levels") for level in levels)
+        if not checked:
+            raise ValueError("set_episode_wind_levels needs at least one Beaufort level, got []")
+        self.config = dataclasses.replace(
+            self.config, wind=dataclasses.replace(self.config.wind, episode_wind_levels=checked))
+
     @property
     def wind_level(self) -> int:
         """The Beaufort level new episodes blow at (``config.wind_level``)."""

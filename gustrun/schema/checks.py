@@ -16,14 +16,24 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
         err(where, f"give at least one [env_steps, level] stage, {example}, or leave it out")
         return
     last = -1
+    lists = [isinstance(stage, (list, tuple)) and len(stage) == 2 and isinstance(stage[1], list)
+             for stage in stages]
     for i, stage in enumerate(stages):
         if (not isinstance(stage, (list, tuple)) or len(stage) != 2
-                or not all(isinstance(v, int) and not isinstance(v, bool) for v in stage)):
-            err(f"{where}[{i}]", f"expected [env_steps, level] (two integers), got {stage!r}")
+                or isinstance(stage[0], bool) or not isinstance(stage[0], int)
+                or not (lists[i] or (isinstance(stage[1], int) and not isinstance(stage[1], bool)))):
+            err(f"{where}[{i}]", f"expected [env_steps, level] (two integers) or [env_steps, "
+                                 f"[levels]], got {stage!r}")
             return
         steps, level = stage
         try:
-            check_wind_level(level, "the level")
+            if lists[i]:
+                if not level:
+                    raise ValueError("a stage's list needs at least one level, e.g. [0, 1, 2, 3]")
+                for value in level:
+                    check_wind_level(value, "each level of the list")
+            else:
+                check_wind_level(level, "the level")
         except ValueError as e:
             err(f"{where}[{i}]", str(e))
         if steps <= last:
@@ -31,7 +41,17 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
         last = steps
     if stages[0][0] != 0:
         err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
-    if list(exp.env.wind_levels) != [stages[0][1]]:
+    if any(lists):
+        if not all(lists):
+            err(where, "give every stage's level as a list (e.g. [60000, [0, 1, 2, 3, 4]]) "
+                       "or none: a list stage draws each episode's level, an integer blows one")
+        if "episode_wind_levels" in exp.env.settings:
+            err("env.settings.episode_wind_levels", "a wind_curriculum of level lists gives "
+                "the levels the episodes draw from; remove episode_wind_levels")
+        if len(exp.env.wind_levels) != 1:
+            err("env.wind_levels", f"with a wind_curriculum, one level (it names the trial), "
+                                   f"got {exp.env.wind_levels}")
+    elif list(exp.env.wind_levels) != [stages[0][1]]:
         err("env.wind_levels", f"with a wind_curriculum, the one level it starts at: "
                                f"[{stages[0][1]}], got {exp.env.wind_levels}")
 

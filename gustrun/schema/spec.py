@@ -54,7 +54,11 @@ class EnvSpec:
     """Training wind that grows: [[env_steps, level], ...], e.g. [[0, 3], [50000, 4],
     [100000, 6]]; from a trial's env step N on, its new training episodes blow at the level
     of the last stage at or before N. Starts at 0 with env.wind_levels' one level. The best
-    checkpoint (the one tested after training) is ranked within the last stage reached."""
+    checkpoint (the one tested after training) is ranked within the last stage reached.
+    A stage's level may be a list of levels, e.g. [[0, [0, 1, 2, 3]], [60000, [0, 1, 2, 3, 4,
+    5, 6]]]: from then each new episode draws its level from the list, as
+    env.settings.episode_wind_levels does (which the curriculum then replaces; every stage
+    is a list, and env.wind_levels names the trial)."""
 
 
 @dataclass(frozen=True)
@@ -304,6 +308,11 @@ class Trial:
         boundary: TrialSpec.to_dict)."""
         e = self.experiment
         stages = e.env.wind_curriculum
+        settings = {"profile": EnvConfig.profile, **e.env.settings}
+        if stages and isinstance(stages[0][1], list):
+            # A curriculum of level sets: its first stage is what the env draws from at the
+            # start (the trial then sets each later stage's list on its env runners).
+            settings["episode_wind_levels"] = list(stages[0][1])
         return TrialSpec(
             experiment=e.name, trial=self.name, method=self.method.label,
             algorithm=self.method.algorithm, variant=self.method.variant or "",
@@ -311,7 +320,7 @@ class Trial:
             # The profile is always recorded, so the run still means the same robot if the
             # default changes (gustwind.config.stored_env_settings).
             env=TrialEnvSpec(reward=self.method.reward,
-                             settings={"profile": EnvConfig.profile, **e.env.settings},
+                             settings=settings,
                              wind_curriculum=[list(s) for s in stages] if stages else None),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
@@ -337,7 +346,7 @@ class TrialEnvSpec:
     settings: dict = field(default_factory=dict)
     """gustwind.config fields by name, ``profile`` among them."""
     wind_curriculum: Optional[list] = None
-    """[[env_steps, level], ...] (EnvSpec.wind_curriculum), or None."""
+    """[[env_steps, level or [levels]], ...] (EnvSpec.wind_curriculum), or None."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":
@@ -396,14 +405,20 @@ class TrialSpec:
     def test_level(self) -> int:
         """The wind a trained policy is tested at: the trial's, or its curriculum's last."""
         stages = self.env.wind_curriculum
-        return int(stages[-1][1]) if stages else int(self.wind_level)
+        if stages and not isinstance(stages[-1][1], list):
+            return int(stages[-1][1])
+        return int(self.wind_level)
 
     @property
     def checkpoint_test_levels(self) -> list[int]:
-        """The wind levels of the checkpoint tests (CheckpointSpec.test_wind_levels)."""
+        """The wind levels of the checkpoint tests (CheckpointSpec.test_wind_levels): by
+        default every level the training episodes draw from (a curriculum's last stage
+        when its stages are level lists), else the test level."""
         if self.checkpoint.test_wind_levels:
             return [int(level) for level in self.checkpoint.test_wind_levels]
-        drawn = self.env.settings.get("episode_wind_levels")
+        stages = self.env.wind_curriculum
+        drawn = (stages[-1][1] if stages and isinstance(stages[-1][1], list)
+                 else self.env.settings.get("episode_wind_levels"))
         return sorted({int(level) for level in drawn}) if drawn else [self.test_level]
 
     def to_dict(self) -> dict:
@@ -444,12 +459,13 @@ def budget_of(data: Mapping) -> BudgetSpec:
 
 
 def curriculum_level(stages, env_steps: int):
-    """The curriculum's level at ``env_steps`` (None without a curriculum)."""
+    """The curriculum's level at ``env_steps``: an int, or the list of levels episodes draw
+    from when its stages are lists (None without a curriculum)."""
     if not stages:
         return None
     level = stages[0][1]
     for steps, stage_level in stages:
         if env_steps >= steps:
             level = stage_level
-    return int(level)
+    return [int(v) for v in level] if isinstance(level, (list, tuple)) else int(level)
 

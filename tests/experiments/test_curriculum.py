@@ -36,6 +36,10 @@ def test_the_level_is_the_last_stage_reached():
     stages = [[0, 3], [100, 4], [250, 6]]
     assert [curriculum_level(stages, n) for n in (0, 99, 100, 249, 250, 10**6)] == [3, 3, 4, 4, 6, 6]
     assert curriculum_level(None, 500) is None
+    # a curriculum of level sets: the list the episodes draw from
+    sets = [[0, [0, 1, 2, 3]], [100, [0, 1, 2, 3, 4, 5, 6]]]
+    assert curriculum_level(sets, 99) == [0, 1, 2, 3]
+    assert curriculum_level(sets, 100) == [0, 1, 2, 3, 4, 5, 6]
 
 
 @pytest.mark.parametrize("levels, stages, words", [
@@ -45,6 +49,11 @@ def test_the_level_is_the_last_stage_reached():
     ("[3]", "[[0, 3], [200]]", "env.wind_curriculum[1]: expected [env_steps, level]"),
     ("[3]", "[]", "env.wind_curriculum: give at least one"),
     ("[3, 4]", "[[0, 3], [200, 5]]", "env.wind_levels: with a wind_curriculum, the one level it starts at: [3]"),
+    ("[3]", "[[0, [0, 3]], [200, 5]]", "env.wind_curriculum: give every stage's level as a list"),
+    ("[3]", "[[0, [0, 3]], [200, [0, 13]]]", "env.wind_curriculum[1]: each level of the list must be a Beaufort level 0..12"),
+    ("[3]", "[[0, []], [200, [5]]]", "env.wind_curriculum[0]: a stage's list needs at least one level"),
+    ("[3]", "[[0, [0, 3]], [200, [0, 1.5]]]", "env.wind_curriculum[1]: each level of the list must be an integer"),
+    ("[3, 4]", "[[0, [0, 3]], [200, [6]]]", "env.wind_levels: with a wind_curriculum, one level (it names the trial)"),
 ])
 def test_a_bad_curriculum_is_a_one_line_error(tmp_path, levels, stages, words):
     with pytest.raises(ExperimentError, match=re.escape(words)):
@@ -57,6 +66,46 @@ def test_the_trial_spec_carries_the_curriculum(tmp_path):
     assert spec.env.wind_curriculum == [[0, 3], [200, 5]]
     assert spec.wind_level == 3 and spec.test_level == 5
     assert TrialSpec.from_dict(spec.to_dict()) == spec
+
+
+def test_a_curriculum_of_level_sets_starts_with_its_first_list_and_tests_its_last(tmp_path):
+    (trial,) = _load(tmp_path, "[3]", "[[0, [0, 1, 2, 3]], [200, [0, 2, 4, 4, 6]]]").trials()
+    spec = trial.spec()
+    # the env is built drawing from the first stage's levels; the trial sets the later ones
+    assert spec.env.settings["episode_wind_levels"] == [0, 1, 2, 3]
+    # checkpoint tests at every level of the last stage; the test level names the trial
+    assert spec.checkpoint_test_levels == [0, 2, 4, 6]
+    assert spec.test_level == 3
+    assert TrialSpec.from_dict(spec.to_dict()) == spec
+
+
+def test_a_curriculum_of_level_sets_replaces_episode_wind_levels(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(BASE.format(levels="[3]", stages="[[0, [0, 3]], [200, [6]]]").replace(
+        "wind_curriculum:", "settings: {episode_wind_levels: [0, 6]}, wind_curriculum:"))
+    with pytest.raises(ExperimentError, match=re.escape(
+            "env.settings.episode_wind_levels: a wind_curriculum of level lists gives")):
+        load_experiment(str(path))
+
+
+def test_the_env_draws_from_new_levels_at_the_next_reset():
+    env = GustyBipedEnv(wind_level=3, episode_wind_levels=[0])
+    try:
+        _, info = env.reset(seed=0)
+        assert info[K.WIND_LEVEL] == 0
+        env.set_episode_wind_levels([5, 6])
+        *_, info = env.step(env.action_space.sample() * 0)
+        assert info[K.WIND_LEVEL] == 0  # the episode under way keeps its wind
+        drawn = {env.reset(seed=seed)[1][K.WIND_LEVEL] for seed in range(12)}
+        assert drawn == {5, 6}
+        assert env.config.wind.episode_wind_levels == (5, 6)
+        for bad, words in (([], "at least one Beaufort level"), ([3, 13], "Beaufort level 0..12"),
+                           (4, "a list of Beaufort levels")):
+            with pytest.raises(ValueError, match=re.escape(words)):
+                env.set_episode_wind_levels(bad)
+        assert env.config.wind.episode_wind_levels == (5, 6)
+    finally:
+        env.close()
 
 
 def test_the_env_takes_a_new_level_at_the_next_reset():
@@ -105,6 +154,37 @@ def test_a_trial_follows_its_curriculum(tmp_path):
     assert kept
     for state in kept:
         assert json.loads(state.read_text())["env_steps"] >= 200, state
+
+
+@pytest.mark.slow
+def test_a_trial_follows_a_curriculum_of_level_sets(tmp_path):
+    """Calm air drawn first (the wind force exactly 0), then levels 5 and 6 drawn per episode:
+    the list reaches the env runners' envs, and the checkpoints test the last list's levels."""
+    (tmp_path / "c.yaml").write_text(
+        BASE.format(levels="[3]", stages="[[0, [0]], [200, [5, 6]]]")
+        .replace("checkpoint: {every_iterations: 2}",
+                 "checkpoint: {every_iterations: 2, select: test, test_episodes: 1}"))
+    out = gustwind("train", "c.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    logged = out.stdout + out.stderr
+    assert "training wind now levels 0 drawn per episode (from env step 0)" in logged
+    assert re.search(r"training wind now levels 5, 6 drawn per episode \(from env step 2\d\d\)",
+                     logged)
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("curriculum")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    levels = history("train/wind_level")  # a list stage logs its strongest level
+    assert levels[0] == 0.0 and levels[-1] == 6.0 and set(levels) == {0.0, 6.0}, levels
+    force = history("env/wind_force_n")
+    assert force[0] == 0.0 and force[-1] > 0.3, force  # level 5 pushes 0.44 N, 6 0.71 N
+    assert set(run.data.metrics) >= {"checkpoint_test/level5/walking_rate",
+                                     "checkpoint_test/level6/walking_rate"}
+    assert not any(k.startswith("checkpoint_test/level0/") for k in run.data.metrics)
 
 
 def _trial_at(stages, env_steps, all_returns, stage_returns):
