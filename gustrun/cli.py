@@ -3,7 +3,7 @@
     gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
-    gustwind report EXPERIMENT [--tracking-uri URI] [--out DIR] [--threshold 135] [--finished-only]
+    gustwind report EXPERIMENT [--tracking-uri URI ...] [--out DIR] [--threshold 135] [--finished-only]
     gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
 
@@ -83,7 +83,9 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("report", help="the paper's figures and Table 3 from the tracked runs")
     r.add_argument("experiment", help="MLflow experiment name, or the experiment YAML")
-    r.add_argument("--tracking-uri", help="as for train")
+    r.add_argument("--tracking-uri", action="append",
+                   help="as for train; give it again for each more store whose trials the "
+                        "report takes too (a grid tracked on several machines)")
     r.add_argument("--out", help="output directory (default reports/<experiment>)")
     r.add_argument("--threshold", type=float, default=None,
                    help="Table 3 reward threshold (default 135, paper 3.4)")

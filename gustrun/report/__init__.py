@@ -33,13 +33,19 @@ only, so the earliest possible answer is episode 100; seeds that never reach it 
 counted as "not reached", not averaged in. All of it is then logged to MLflow as artifacts
 of the grid's parent run (``report/``).
 
+Several tracking stores (``tracking_uri`` a list; ``--tracking-uri`` given more than once)
+make one report: a grid's methods trained on different machines or sessions, each with its
+own store. Each store gives its latest grid's trials (every grid with ``all_grids``); a
+trial (method, level, seed) found in two stores is an error naming both, and the report is
+logged to the first store.
+
 The package: ``runs`` (loading the tracked runs, the numbers), ``tables`` (Table 3, Figure 12's
 table), ``plots`` (the figures); :func:`make_report` writes them all.
 """
 from __future__ import annotations
 
 import os
-from typing import Optional
+from typing import Optional, Sequence, Union
 
 from gustrun.report.plots import plot_distance, plot_methods, plot_reward_curves, plot_run_curve
 from gustrun.report.runs import (
@@ -63,7 +69,7 @@ __all__ = [
 def make_report(
     experiment: str,
     *,
-    tracking_uri: Optional[str] = None,
+    tracking_uri: Union[None, str, Sequence[str]] = None,
     out_dir: Optional[str] = None,
     threshold: Optional[float] = None,
     window: Optional[int] = None,
@@ -71,7 +77,8 @@ def make_report(
     all_grids: bool = False,
     finished_only: bool = False,
 ) -> list[str]:
-    """Write the report files for ``experiment`` (name or YAML path); returns their paths."""
+    """Write the report files for ``experiment`` (name or YAML path) from one tracking store
+    or several (``tracking_uri`` a list: their trials together); returns their paths."""
     from mlflow.tracking import MlflowClient
 
     from gustrun.tracking import check_reachable, resolve_tracking_uri
@@ -85,15 +92,32 @@ def make_report(
         from gustrun.schema import load_experiment
 
         name = load_experiment(experiment, check_settings=False).experiment_name
-    uri = resolve_tracking_uri(tracking_uri)
-    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
-        # Reading a store that is not there would create an empty one (MLflow makes the file).
-        raise ReportError(f"no tracking store at {uri[len('sqlite:///'):]}: nothing to report; "
-                          "give --tracking-uri of the store the runs were tracked in")
-    check_reachable(uri)
-    client = MlflowClient(uri)
+    flags = [tracking_uri] if tracking_uri is None or isinstance(tracking_uri, str) else list(tracking_uri)
+    uris = [resolve_tracking_uri(flag) for flag in flags]
+    for uri in uris:  # all checked before any is read
+        if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
+            # Reading a store that is not there would create an empty one (MLflow makes the file).
+            raise ReportError(f"no tracking store at {uri[len('sqlite:///'):]}: nothing to report; "
+                              "give --tracking-uri of the store the runs were tracked in")
+        check_reachable(uri)
+    if len(set(uris)) != len(uris):
+        raise ReportError(f"--tracking-uri: a store is given twice in {uris}; give each once")
+    client = MlflowClient(uris[0])
     experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids,
                                             finished_only=finished_only)
+    found = {(r.method, r.wind_level, r.seed): uris[0] for r in runs}
+    for uri in uris[1:]:
+        _, _, more = load_runs(MlflowClient(uri), name, all_grids=all_grids,
+                               finished_only=finished_only)
+        for r in more:
+            key = (r.method, r.wind_level, r.seed)
+            if key in found:
+                raise ReportError(
+                    f"trial {r.method} / wind {r.wind_level} / seed {r.seed} is in two stores, "
+                    f"{found[key]} and {uri}; report from one of them (leave the other's "
+                    "--tracking-uri out, or give --finished-only if one copy was cut)")
+            found[key] = uri
+        runs += more
     out_dir = os.path.abspath(out_dir or os.path.join("reports", name))
     os.makedirs(out_dir, exist_ok=True)
 

@@ -328,6 +328,39 @@ def test_report_from_the_tracked_runs(smoke_run):
     assert "report/methods_env_steps.png" in logged
 
 
+def test_one_report_from_two_stores(smoke_run, tmp_path):
+    """A grid's methods tracked in two stores (two machines, two sessions) make one report;
+    a trial in both is a one-line error naming the two, before anything is written."""
+    import shutil
+
+    cwd, _, _, _, by_algorithm = smoke_run
+    stores = {}
+    for name, dropped in (("ddpg", ("sac", "a3c")), ("rest", ("ddpg",)), ("all", ())):
+        path = tmp_path / f"{name}.db"
+        shutil.copy(cwd / "mlflow.db", path)
+        copy = MlflowClient(f"sqlite:///{path}")
+        for algorithm in dropped:
+            copy.delete_run(by_algorithm[algorithm].info.run_id)
+        stores[name] = f"sqlite:///{path}"
+    out = gustwind("report", "smoke", "--tracking-uri", stores["ddpg"], "--tracking-uri",
+                   stores["rest"], "--out", str(tmp_path / "two"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    fig12 = (tmp_path / "two" / "figure12.md").read_text()
+    for row in ("| proposed method (D) | 3 | 1 |", "| SAC | 3 | 1 |", "| A3C | 3 | 1 |"):
+        assert row in fig12, fig12
+    table = (tmp_path / "two" / "table3.md").read_text().split("## Where each method got to")[0]
+    assert [ln.split("|")[1].strip() for ln in table.splitlines()
+            if ln.startswith("| ") and "---" not in ln][1:] == ["proposed method (D)", "SAC", "A3C"]
+    for stores_given, words in (((stores["ddpg"], stores["all"]),
+                                 "trial ddpg-D / wind 3 / seed 0 is in two stores"),
+                                ((stores["ddpg"], stores["ddpg"]), "a store is given twice")):
+        out = gustwind("report", "smoke", *[a for uri in stores_given for a in ("--tracking-uri", uri)],
+                       "--out", str(tmp_path / "dup"), cwd=tmp_path)
+        assert out.returncode == 2 and out.stderr.strip().count("\n") == 0, out.stderr
+        assert words in out.stderr, out.stderr
+        assert not (tmp_path / "dup").exists()
+
+
 def test_unreachable_tracking_server_fails_before_training(tmp_path):
     from gw_exp_helpers import free_port
 
