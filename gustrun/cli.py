@@ -91,6 +91,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="Table 3 reward threshold (default 135, paper 3.4)")
     r.add_argument("--window", type=int, default=None,
                    help="episodes in the smoothed return the threshold applies to (default 100)")
+    r.add_argument("--reward-marks", metavar="REWARD=RETURN,...",
+                   help="also write table3_marks.md: Table 3 with each method's threshold the "
+                        "mark of its reward, e.g. standard=117,reshaped=100 (a 10 s walk at "
+                        "0.33 m/s on each: docs/results/standard_reward.md)")
     r.add_argument("--no-mlflow", action="store_true", help="do not log the report to MLflow")
     r.add_argument("--all-grids", action="store_true",
                    help="merge every grid (run) of the experiment, not only the newest")
@@ -198,6 +202,31 @@ def _is_int(text: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _reward_marks(text: str) -> dict[str, float]:
+    """--reward-marks "standard=117,reshaped=100" as {reward: mark}; ReportError naming the
+    flag for anything else (an unknown reward, a mark that is not a finite number)."""
+    import math
+
+    from gustrun.report import ReportError
+    from gustrun.schema.spec import REWARD_NAMES
+
+    marks = {}
+    for item in text.split(","):
+        reward, sep, value = item.strip().partition("=")
+        try:
+            mark = float(value) if sep else math.nan
+        except ValueError:
+            mark = math.nan
+        if not math.isfinite(mark):
+            raise ReportError(f"--reward-marks: expected REWARD=RETURN,..., e.g. "
+                              f"standard=117,reshaped=100, got {item.strip()!r}")
+        if reward not in REWARD_NAMES:
+            raise ReportError(f"--reward-marks: unknown reward {reward!r}; the rewards are "
+                              f"{', '.join(REWARD_NAMES)}")
+        marks[reward] = mark
+    return marks
 
 
 def _checkpoint_source(arg: str, tracking_uri, tmp_dir: str) -> str:
@@ -373,10 +402,11 @@ def main(argv=None) -> int:
             from gustrun.tracking import TrackingError
 
             try:
+                marks = _reward_marks(args.reward_marks) if args.reward_marks else None
                 out = make_report(args.experiment, tracking_uri=args.tracking_uri, out_dir=args.out,
                                   threshold=args.threshold, window=args.window,
                                   log_to_mlflow=not args.no_mlflow, all_grids=args.all_grids,
-                                  finished_only=args.finished_only)
+                                  finished_only=args.finished_only, reward_marks=marks)
             except (ReportError, TrackingError) as e:
                 return _fail(str(e))
             for path in out:

@@ -23,6 +23,9 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
   (``checkpoint.test_episodes``): when each seed's deterministic policy first walked (at
   least 80 % of its test episodes), the share of its later checkpoints that walk too (the
   steadiness), and the best and last rates;
+- ``table3_marks.md``, with ``reward_marks`` ({reward: return}, ``--reward-marks
+  standard=117,reshaped=100``): Table 3 with each method's threshold the mark of its own
+  reward (a walk returns different sums on different rewards);
 - ``table3.md`` (Table 3): per method, the episode at which the ``window``-episode running
   mean return first reaches ``threshold`` (135) at wind level 3, mean and spread over seeds,
   and how many seeds reached it at all; the paper's figure beside it.
@@ -54,7 +57,8 @@ from gustrun.report.runs import (
     running_mean,
 )
 from gustrun.report.tables import (
-    WALKING_MARK, Table3Row, checkpoint_tests_markdown, figure12_markdown, table3, table3_markdown,
+    WALKING_MARK, ReportMarkError, Table3Row, checkpoint_tests_markdown, figure12_markdown, table3,
+    table3_markdown,
 )
 
 __all__ = [
@@ -76,6 +80,7 @@ def make_report(
     log_to_mlflow: bool = True,
     all_grids: bool = False,
     finished_only: bool = False,
+    reward_marks: Optional[dict[str, float]] = None,
 ) -> list[str]:
     """Write the report files for ``experiment`` (name or YAML path) from one tracking store
     or several (``tracking_uri`` a list: their trials together); returns their paths."""
@@ -118,6 +123,10 @@ def make_report(
                     "--tracking-uri out, or give --finished-only if one copy was cut)")
             found[key] = uri
         runs += more
+    try:  # before anything is written: a reward without a mark is the user's to fix
+        marked = table3(runs, threshold, window, marks=reward_marks) if reward_marks else None
+    except ReportMarkError as e:
+        raise ReportError(str(e)) from None
     out_dir = os.path.abspath(out_dir or os.path.join("reports", name))
     os.makedirs(out_dir, exist_ok=True)
 
@@ -133,6 +142,8 @@ def make_report(
         "table3.md": (table3_markdown(rows, threshold, window) if rows else
                       f"# Table 3\n\nNo trial ran at wind level {TABLE3_WIND_LEVEL}.\n"),
     }
+    if marked:
+        tables["table3_marks.md"] = table3_markdown(marked, threshold, window, marks=reward_marks)
     for filename, text in tables.items():
         if text:  # a table with nothing to show is not written
             path = os.path.join(out_dir, filename)

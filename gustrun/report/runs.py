@@ -64,6 +64,8 @@ class RunData:
     #: (``eval_test_chosen/``): by level as eval_by_level, and the env steps it was taken at
     test_chosen_by_level: dict = field(default_factory=dict)
     test_chosen_env_steps: Optional[float] = None
+    #: the env reward the trial trained on (its ``reward`` tag; "" where it has none)
+    reward: str = ""
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -189,6 +191,7 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
         data.append(RunData(
             run_id=r.info.run_id, method=tags.get("method", "?"),
             wind_level=int(tags.get("wind_level", -1)), seed=int(tags.get("seed", -1)),
+            reward=tags.get("reward", ""),
             returns=metric_history(client, r.info.run_id, N.EPISODE_RETURN),
             eval_distance_m=r.data.metrics.get(N.EVAL_DISTANCE_M_MEAN),
             eval_survival=r.data.metrics.get(N.EVAL_SURVIVAL_RATE),

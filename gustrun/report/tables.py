@@ -16,6 +16,10 @@ from gustrun.report.runs import (
 class Table3Row:
     method: str
     runs: int
+    #: the return the method's running mean had to reach (the report's threshold, or with
+    #: reward marks its reward's), and that reward
+    threshold: float = float("nan")
+    reward: str = ""
     reached: list[int] = field(default_factory=list)
     reached_env_steps: list[float] = field(default_factory=list)
     reached_seconds: list[float] = field(default_factory=list)
@@ -175,16 +179,35 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
     return "\n".join(lines) + "\n"
 
 
+class ReportMarkError(ValueError):
+    """A reward mark is missing for a method's reward (the message names both)."""
+
+
 def table3(runs: list[RunData], threshold: float, window: int,
-           wind_level: int = TABLE3_WIND_LEVEL) -> list[Table3Row]:
+           wind_level: int = TABLE3_WIND_LEVEL,
+           marks: Optional[dict[str, float]] = None) -> list[Table3Row]:
+    """Table 3's rows: per method, when its running mean first reached ``threshold``, or
+    with ``marks`` ({reward: return}) the mark of the method's reward (a walk-equivalent
+    return differs between rewards)."""
     rows = []
     for method in methods_in_order(runs):
         mine = [r for r in runs if r.method == method and r.wind_level == wind_level]
         if not mine:
             continue
-        row = Table3Row(method, len(mine))
+        rewards = sorted({r.reward for r in mine})
+        if marks is not None:
+            missing = [w for w in rewards if w not in marks]
+            if missing:
+                raise ReportMarkError(
+                    f"--reward-marks: no mark for reward {missing[0] or '(not tagged)'!r} "
+                    f"of {method}; give one, e.g. {missing[0] or 'standard'}=117")
+            if len(rewards) > 1:
+                raise ReportMarkError(f"--reward-marks: {method}'s seeds trained on different "
+                                      f"rewards {rewards}; report them apart")
+        row = Table3Row(method, len(mine), reward=",".join(rewards),
+                        threshold=float(marks[rewards[0]] if marks is not None else threshold))
         for r in mine:
-            hit = episodes_to_threshold(r.returns, threshold, window)
+            hit = episodes_to_threshold(r.returns, row.threshold, window)
             if hit is not None:
                 row.reached.append(hit)
                 steps, secs = r.at_episode(hit)
@@ -206,23 +229,38 @@ def table3(runs: list[RunData], threshold: float, window: int,
 
 
 def table3_markdown(rows: list[Table3Row], threshold: float, window: int,
-                    wind_level: int = TABLE3_WIND_LEVEL) -> str:
-    lines = [
-        f"# Table 3: episodes to first reach reward {threshold:g} at wind level {wind_level}",
-        "",
-        f"Episode at which the {window}-episode running mean return first reaches {threshold:g} "
-        "(full windows only), over seeds. Paper: Zhang et al. 2024, Table 3 (one run per method).",
-        "",
-        "| Method | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper | Env steps | Training s |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
-    ]
+                    wind_level: int = TABLE3_WIND_LEVEL,
+                    marks: Optional[dict[str, float]] = None) -> str:
+    if marks is None:
+        lines = [
+            f"# Table 3: episodes to first reach reward {threshold:g} at wind level {wind_level}",
+            "",
+            f"Episode at which the {window}-episode running mean return first reaches {threshold:g} "
+            "(full windows only), over seeds. Paper: Zhang et al. 2024, Table 3 (one run per method).",
+            "",
+            "| Method | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper | Env steps | Training s |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
+    else:
+        given = ", ".join(f"{reward} {mark:g}" for reward, mark in sorted(marks.items()))
+        lines = [
+            f"# Table 3 at each reward's mark, wind level {wind_level}",
+            "",
+            f"Episode at which the {window}-episode running mean return first reaches the mark "
+            f"of the method's reward ({given}: --reward-marks), over seeds (full windows only). "
+            "The paper's column is its Table 3, at 135 on its own rewards.",
+            "",
+            "| Method | Reward | Mark | Seeds | Reached | Episodes (mean) | Std | Min | Max | Paper (135) | Env steps | Training s |",
+            "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
     for row in rows:
         if row.reached:
             stats = (f"{row.mean:.0f}", f"{row.std:.0f}", str(min(row.reached)), str(max(row.reached)))
         else:
             stats = ("not reached", "-", "-", "-")
         paper = PAPER_TABLE3.get(row.method)
-        lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {row.runs} | "
+        mark = f"{row.reward} | {row.threshold:g} | " if marks is not None else ""
+        lines.append(f"| {METHOD_TITLES.get(row.method, row.method)} | {mark}{row.runs} | "
                      f"{len(row.reached)}/{row.runs} | " + " | ".join(stats) +
                      f" | {paper if paper is not None else 'not reached'} | "
                      f"{_mean_std(row.reached_env_steps)} | {_mean_std(row.reached_seconds)} |")

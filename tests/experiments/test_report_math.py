@@ -157,3 +157,33 @@ def test_return_band_is_each_seeds_running_mean_at_the_env_step():
     alone, _, _ = return_band([a], 2, grid)
     assert np.allclose(alone, [np.nan, 0.0, 1.0, 3.0, 5.0], equal_nan=True)
     assert return_band([RunData("x", "sac", 3, 0, np.zeros(0))], 2, grid) is None
+
+
+def test_table3_at_each_rewards_mark():
+    """With reward marks each method's threshold is its reward's: a standard-reward method
+    whose mean sits at 120 reaches its 117 and not 135; a reshaped one at 105 reaches 100."""
+    import pytest
+
+    from gustrun.report import ReportMarkError
+
+    def run(method, seed, reward, level_return):
+        r = np.zeros(300)
+        r[100:] = level_return  # the 100-mean passes x when enough of the window is at level_return
+        return RunData(f"{method}{seed}", method, 3, seed, r, reward=reward)
+
+    runs = [run("ddpg-A", 0, "standard", 120.0), run("ddpg-A", 1, "standard", 120.0),
+            run("ddpg-B", 0, "reshaped", 105.0)]
+    marks = {"standard": 117.0, "reshaped": 100.0}
+    rows = table3(runs, 135.0, 100, marks=marks)
+    assert [(r.method, r.reward, r.threshold) for r in rows] == [
+        ("ddpg-A", "standard", 117.0), ("ddpg-B", "reshaped", 100.0)]
+    # 100-mean = 120 k / 100 after k episodes at 120: 117 first at k = 98 (episode 198)
+    assert rows[0].reached == [198, 198]
+    assert rows[1].reached == [196]  # 105 k / 100 >= 100 at k = 96
+    assert table3(runs, 135.0, 100)[0].reached == []  # at 135 neither seed gets there
+    md = table3_markdown(rows, 135.0, 100, marks=marks)
+    assert "at each reward's mark" in md and "reshaped 100, standard 117" in md
+    assert "| standard DDPG (A) | standard | 117 | 2 | 2/2 | 198 | 0 | 198 | 198 | 2578 |" in md, md
+    assert "| DDPG + reward reshaping (B) | reshaped | 100 | 1 | 1/1 | 196 |" in md, md
+    with pytest.raises(ReportMarkError, match="no mark for reward 'reshaped' of ddpg-B"):
+        table3(runs, 135.0, 100, marks={"standard": 117.0})

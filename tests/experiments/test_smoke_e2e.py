@@ -343,19 +343,30 @@ def test_one_report_from_two_stores(smoke_run, tmp_path):
             copy.delete_run(by_algorithm[algorithm].info.run_id)
         stores[name] = f"sqlite:///{path}"
     out = gustwind("report", "smoke", "--tracking-uri", stores["ddpg"], "--tracking-uri",
-                   stores["rest"], "--out", str(tmp_path / "two"), cwd=tmp_path)
+                   stores["rest"], "--out", str(tmp_path / "two"),
+                   "--reward-marks", "standard=117,reshaped=100", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
+    # each method at its own reward's mark: D reshaped, SAC and A3C on the standard reward
+    marked = (tmp_path / "two" / "table3_marks.md").read_text()
+    for row in ("| proposed method (D) | reshaped | 100 | 1 | 0/1 |", "| SAC | standard | 117 | 1 | 0/1 |",
+                "| A3C | standard | 117 | 1 | 0/1 |"):
+        assert row in marked, marked
     fig12 = (tmp_path / "two" / "figure12.md").read_text()
     for row in ("| proposed method (D) | 3 | 1 |", "| SAC | 3 | 1 |", "| A3C | 3 | 1 |"):
         assert row in fig12, fig12
     table = (tmp_path / "two" / "table3.md").read_text().split("## Where each method got to")[0]
     assert [ln.split("|")[1].strip() for ln in table.splitlines()
             if ln.startswith("| ") and "---" not in ln][1:] == ["proposed method (D)", "SAC", "A3C"]
-    for stores_given, words in (((stores["ddpg"], stores["all"]),
-                                 "trial ddpg-D / wind 3 / seed 0 is in two stores"),
-                                ((stores["ddpg"], stores["ddpg"]), "a store is given twice")):
+    for stores_given, marks, words in (
+            ((stores["ddpg"], stores["all"]), "standard=117",
+             "trial ddpg-D / wind 3 / seed 0 is in two stores"),
+            ((stores["ddpg"], stores["ddpg"]), "standard=117", "a store is given twice"),
+            ((stores["ddpg"], stores["rest"]), "standard=117",
+             "--reward-marks: no mark for reward 'reshaped' of ddpg-D"),
+            ((stores["all"],), "standard=1e999", "--reward-marks: expected REWARD=RETURN"),
+            ((stores["all"],), "walking=100", "--reward-marks: unknown reward 'walking'")):
         out = gustwind("report", "smoke", *[a for uri in stores_given for a in ("--tracking-uri", uri)],
-                       "--out", str(tmp_path / "dup"), cwd=tmp_path)
+                       "--reward-marks", marks, "--out", str(tmp_path / "dup"), cwd=tmp_path)
         assert out.returncode == 2 and out.stderr.strip().count("\n") == 0, out.stderr
         assert words in out.stderr, out.stderr
         assert not (tmp_path / "dup").exists()
