@@ -107,6 +107,27 @@ class PolyakUpdate:
             torch._foreach_add_(self.target, scaled)
 
 
+def decayed_lr_fraction(sampled_lifetime: int, decay_env_steps: int, final_fraction: float) -> float:
+    """The share of the set learning rates in force after ``sampled_lifetime`` env steps:
+    1 falling linearly to ``final_fraction`` at ``decay_env_steps`` (0: no decay), then flat."""
+    if decay_env_steps <= 0:
+        return 1.0
+    done = min(max(sampled_lifetime, 0) / decay_env_steps, 1.0)
+    return 1.0 - (1.0 - final_fraction) * done
+
+
+def set_decayed_lr(*optimizers_and_lrs, sampled_lifetime: int, decay_env_steps: int,
+                   final_fraction: float) -> None:
+    """Set each optimizer's learning rate to its set rate x :func:`decayed_lr_fraction`
+    (lr_decay_env_steps); nothing changes while the decay is off."""
+    if decay_env_steps <= 0:
+        return
+    share = decayed_lr_fraction(sampled_lifetime, decay_env_steps, final_fraction)
+    for optimizer, lr in optimizers_and_lrs:
+        for group in optimizer.param_groups:
+            group["lr"] = float(lr) * share
+
+
 class FlatReplayLearner(TorchLearner):
     """A TorchLearner trained by ``update_from_arrays`` on the flat replay buffer's batches
     (see the module docstring for what a subclass overrides)."""

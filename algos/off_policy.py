@@ -138,6 +138,12 @@ class OffPolicySettings(LearnerSettings):
     last one (one trial on two cores; needs env_runners.num_env_runners >= 1). The update
     ratio stays updates_per_step; a fragment's policy is at most one training step's updates
     old (the lag is logged)."""
+    lr_decay_env_steps: int = setting(0, "nonneg_int")
+    """0: off. Else the actor's and the critics' learning rates fall linearly from actor_lr /
+    critic_lr to lr_final_fraction of them over this many sampled env steps, then stay there
+    (DDPG, CrossQ; SAC keeps RLlib's schedules and refuses it)."""
+    lr_final_fraction: float = setting(0.1, "in_range", 0.0, 1.0)
+    """Where lr_decay_env_steps ends, as a fraction of the set learning rates."""
     store_buffer_in_checkpoints: bool = setting(True, "boolean")
     """Save the filled part of the replay buffer with each checkpoint, so that a --resume
     continues with the experience it had (100k transitions of the 44-dim obs: about 40 MB)."""

@@ -40,7 +40,7 @@ from ray.rllib.utils.numpy import MAX_LOG_NN_OUTPUT, MIN_LOG_NN_OUTPUT
 from ray.rllib.utils.typing import ModuleID
 
 from algos.crossq.crossq_rl_module import set_batch_renorm_training
-from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam, set_decayed_lr
 
 torch, nn = try_import_torch()
 
@@ -133,6 +133,10 @@ class CrossQTorchLearner(FlatReplayLearner):
         average_update = (PolyakUpdate([(pi, module.average_pi)])
                           if module.average_pi is not None and average_tau > 0 else None)
         target_entropy = self.target_entropy(module)
+        set_decayed_lr((critic_opt, config.critic_lr), (actor_opt, config.actor_lr),
+                       sampled_lifetime=sampled_lifetime,
+                       decay_env_steps=int(config.lr_decay_env_steps),
+                       final_fraction=float(config.lr_final_fraction))
         log_alpha = module.log_alpha
         gen = self._generator
         t = batches

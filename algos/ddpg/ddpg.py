@@ -114,11 +114,6 @@ class DDPGSettings(OffPolicySettings):
     """0: off. Else an averaged copy of the actor, moved toward it by this rate after every
     actor step (Polyak/EMA), is the deterministic policy: checkpoint tests, evaluation and
     export use it; exploration still acts with the online actor."""
-    lr_decay_env_steps: int = setting(0, "nonneg_int")
-    """0: off. Else both learning rates fall linearly from actor_lr / critic_lr to
-    lr_final_fraction of them over this many sampled env steps, then stay there."""
-    lr_final_fraction: float = setting(0.1, "in_range", 0.0, 1.0)
-    """Where lr_decay_env_steps ends, as a fraction of the set learning rates."""
     # --- exploration noise: OU (MathWorks: mean attraction 1, sigma 0.1, sample time Ts)
     #     or independent Gaussian per step (TD3, SB3) ---
     exploration_noise: str = setting("ou", "one_of", EXPLORATION_NOISES)

@@ -40,7 +40,7 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.framework import try_import_torch
 from ray.rllib.utils.typing import ModuleID
 
-from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam
+from algos.flat_replay_learner import FlatReplayLearner, PolyakUpdate, fused_adam, set_decayed_lr
 
 torch, nn = try_import_torch()
 
@@ -64,27 +64,6 @@ def critic_loss(q_pred, target):
 def actor_loss(q_of_policy_action):
     """Minus the mean critic value of the policy's actions (Algorithm 2, line 19)."""
     return -torch.mean(q_of_policy_action)
-
-
-def decayed_lr_fraction(sampled_lifetime: int, decay_env_steps: int, final_fraction: float) -> float:
-    """The share of the set learning rates in force after ``sampled_lifetime`` env steps:
-    1 falling linearly to ``final_fraction`` at ``decay_env_steps`` (0: no decay), then flat."""
-    if decay_env_steps <= 0:
-        return 1.0
-    done = min(max(sampled_lifetime, 0) / decay_env_steps, 1.0)
-    return 1.0 - (1.0 - final_fraction) * done
-
-
-def set_decayed_lr(*optimizers_and_lrs, sampled_lifetime: int, decay_env_steps: int,
-                   final_fraction: float) -> None:
-    """Set each optimizer's learning rate to its set rate x :func:`decayed_lr_fraction`
-    (lr_decay_env_steps); nothing changes while the decay is off."""
-    if decay_env_steps <= 0:
-        return
-    share = decayed_lr_fraction(sampled_lifetime, decay_env_steps, final_fraction)
-    for optimizer, lr in optimizers_and_lrs:
-        for group in optimizer.param_groups:
-            group["lr"] = float(lr) * share
 
 
 class DDPGTorchLearner(FlatReplayLearner):

@@ -109,6 +109,9 @@ class SACSettings(OffPolicySettings):
         if self.prioritized_replay is True and self.flat_replay is True:
             check.fail("flat_replay", self.flat_replay,
                        "false with prioritized_replay: true (the flat buffer is uniform)")
+        if isinstance(self.lr_decay_env_steps, int) and self.lr_decay_env_steps > 0:
+            check.fail("lr_decay_env_steps", self.lr_decay_env_steps,
+                       "0: SAC's learning rates are RLlib's schedules (DDPG and CrossQ decay theirs)")
         if self.async_sampling is True and self.flat_replay is False:
             check.fail("async_sampling", self.async_sampling,
                        "false with flat_replay: false (the async loop is the flat buffer's)")

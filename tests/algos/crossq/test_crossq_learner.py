@@ -200,3 +200,33 @@ def test_inference_acts_with_the_averaged_policy_and_exploration_with_pi():
     state = module.get_state(inference_only=True)
     assert any(k.startswith("average_pi.") for k in state) and not any(
         k.startswith("critic.") for k in state)
+
+
+def test_the_learning_rates_decay_with_the_sampled_env_steps():
+    """lr_decay_env_steps (the shared off-policy setting, issue 26 item 2): the actor's and the
+    critics' rates at the share the env steps sampled so far give; the temperature's keeps its
+    own; off, nothing moves."""
+    learner = _learner(lr_decay_env_steps=1000, lr_final_fraction=0.2, actor_lr=1e-3,
+                       critic_lr=2e-3, alpha_lr=5e-4)
+
+    def rates():
+        return [learner.get_optimizer("default_policy", name).param_groups[0]["lr"]
+                for name in (ACTOR_OPTIMIZER, CRITIC_OPTIMIZER, ALPHA_OPTIMIZER)]
+
+    learner.update_from_arrays(_arrays(), sampled_lifetime=500)  # 1 - 0.8 x 0.5 = 0.6
+    assert rates() == pytest.approx([6e-4, 1.2e-3, 5e-4])
+    learner.update_from_arrays(_arrays(seed=1), sampled_lifetime=5000)  # past the end: 0.2
+    assert rates() == pytest.approx([2e-4, 4e-4, 5e-4])
+    plain = _learner(actor_lr=1e-3, critic_lr=2e-3, alpha_lr=5e-4)
+    plain.update_from_arrays(_arrays(), sampled_lifetime=5000)
+    assert [plain.get_optimizer("default_policy", name).param_groups[0]["lr"]
+            for name in (ACTOR_OPTIMIZER, CRITIC_OPTIMIZER, ALPHA_OPTIMIZER)] == pytest.approx(
+        [1e-3, 2e-3, 5e-4])
+
+
+def test_sac_refuses_a_learning_rate_decay():
+    from algos.sac import make_config as sac_config
+
+    with pytest.raises(ValueError, match="lr_decay_env_steps"):
+        sac_config(lr_decay_env_steps=1000)
+    sac_config(lr_decay_env_steps=0)

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from algos.ddpg import make_config
-from algos.ddpg.ddpg_learner import decayed_lr_fraction, set_decayed_lr
+from algos.flat_replay_learner import decayed_lr_fraction, set_decayed_lr
 from algos.ddpg.ddpg_rl_module import ConcatCritic, DDPGCritic
 
 TINY = dict(actor_hiddens=[8], critic_hiddens=[8, 8], train_batch_size=16, twin_q=True,
