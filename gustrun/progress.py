@@ -40,6 +40,7 @@ from ray import tune
 
 from gustrun.console import duration, fmt_value, runnable
 from gustrun.trial_errors import error_line
+from gustrun.schema.spec import curriculum_level
 
 #: Least time between two redraws of the live block (a terminal).
 LIVE_REFRESH_S = 0.5
@@ -169,6 +170,14 @@ class GridProgress:
                   or now - trial.last_plain_line >= PLAIN_TRIAL_INTERVAL_S):
                 trial.last_plain_line = now
                 self._write_line(self.plain_trial_line(trial, now))
+
+    def wind(self, name: str, level, from_env_step: int) -> None:
+        """The trial's training wind changed (env.wind_curriculum): an int level, or the
+        levels its episodes draw from."""
+        what = (f"levels {', '.join(map(str, level))} drawn per episode"
+                if isinstance(level, list) else f"level {level}")
+        with self._lock:
+            self._event(f"[{name}] training wind now {what} (from env step {from_env_step})")
 
     def finished(self, name: str) -> None:
         with self._lock:
@@ -446,6 +455,11 @@ def _name(trial) -> str:
 class ProgressCallback(tune.Callback):
     """Tune's events, passed to the active :class:`GridProgress` (none: nothing shown)."""
 
+    def __init__(self):
+        super().__init__()
+        #: trial name -> the curriculum wind last said (GridProgress.wind)
+        self._winds: dict = {}
+
     def on_step_end(self, iteration, trials, **info):
         if _ACTIVE is not None:
             _ACTIVE.statuses({_name(t): t.status for t in trials})
@@ -461,6 +475,15 @@ class ProgressCallback(tune.Callback):
         if _ACTIVE is None:
             return
         spec = trial.config["trial"]
+        stages = (spec.get("env") or {}).get("wind_curriculum")
+        if stages:
+            # The wind this iteration's episodes trained at (the trial sets it before each
+            # iteration from its env steps): said here, once per change, not by the trial.
+            before = int(result.get("env_steps_total", 0)) - int(result.get("env_steps_this_iter", 0))
+            level = curriculum_level(stages, before)
+            if self._winds.get(spec["trial"]) != level:
+                self._winds[spec["trial"]] = level
+                _ACTIVE.wind(spec["trial"], level, before)
         # The run's budget (the file's; a --resume may have raised the trials' own).
         _ACTIVE.result(spec["trial"], result,
                        read_budget_override(spec["experiment"]) or spec["budget"])

@@ -201,11 +201,7 @@ class GustTrial(tune.Trainable):
                 env.unwrapped.call(method, level)  # every sub-env
 
         self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
-        self._wind_level_now = level
-        what = (f"levels {', '.join(map(str, level))} drawn per episode"
-                if isinstance(level, list) else f"level {level}")
-        print(f"gustwind: {self.spec.trial}: training wind now {what} "
-              f"(from env step {self.env_steps})", flush=True)
+        self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
 
     def _budget(self) -> BudgetSpec:

@@ -134,8 +134,11 @@ def test_a_trial_follows_its_curriculum(tmp_path):
     out = gustwind("train", "c.yaml", "--local", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     logged = out.stdout + out.stderr
-    assert "training wind now level 3 (from env step 0)" in logged
-    assert re.search(r"training wind now level 5 \(from env step 2\d\d\)", logged)
+    # said once per change by the driver's progress display, not by the trial's process
+    assert "[ddpg-D_wind3_seed0] training wind now level 3 (from env step 0)\n" in out.stdout
+    assert re.search(r"^\[ddpg-D_wind3_seed0\] training wind now level 5 \(from env step 2\d\d\)$",
+                     out.stdout, re.M)
+    assert logged.count("training wind now") == 2 and "pid=" not in logged
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("curriculum")
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
@@ -167,9 +170,9 @@ def test_a_trial_follows_a_curriculum_of_level_sets(tmp_path):
     out = gustwind("train", "c.yaml", "--local", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     logged = out.stdout + out.stderr
-    assert "training wind now levels 0 drawn per episode (from env step 0)" in logged
-    assert re.search(r"training wind now levels 5, 6 drawn per episode \(from env step 2\d\d\)",
-                     logged)
+    assert "[ddpg-D_wind3_seed0] training wind now levels 0 drawn per episode (from env step 0)" in logged
+    assert re.search(r"^\[ddpg-D_wind3_seed0\] training wind now levels 5, 6 drawn per episode "
+                     r"\(from env step 2\d\d\)$", logged, re.M)
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("curriculum")
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
