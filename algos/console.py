@@ -15,11 +15,13 @@ import sys
 
 #: Loggers whose INFO/WARNING lines in a trial process are known to be harmless here: a line
 #: per checkpoint, RLlib's per-config "new API stack" and RLModule(config=...) deprecation
-#: notices, Tune's "Install gputil". Errors from them still show.
+#: notices, Tune's "Install gputil", a trial's "Restored on ... from checkpoint" on --resume
+#: (gustwind says "(resuming)"). Errors from them still show.
 _QUIET_LOGGERS = {
     "ray.train._internal.storage": logging.WARNING,
     "ray.tune.utils.util": logging.ERROR,
     "ray.rllib": logging.ERROR,
+    "ray.tune.trainable.trainable": logging.WARNING,  # "Restored on <ip> from checkpoint: ..."
 }
 
 

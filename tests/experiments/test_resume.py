@@ -104,6 +104,7 @@ def test_resume_after_sigkill_continues_without_gaps_or_duplicates(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "(resuming)" in out.stdout
     assert "is gone (deleted by Tune" in out.stdout + out.stderr
+    assert "Restored on" not in out.stdout + out.stderr  # Tune's per-trial INFO line
     # Tune restored the trial from a checkpoint: its first iteration after resume is not 1
     first = next(ln for ln in out.stdout.splitlines() if ln.startswith("[ddpg-A_wind3_seed0] iter"))
     assert int(first.split("iter")[1].split()[0]) >= 2, first
