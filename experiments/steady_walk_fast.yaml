@@ -5,7 +5,10 @@
 #              steps, 600 updates) is the deterministic policy that is tested and exported;
 #   lrdecay    the policy's and critics' learning rates fall linearly to 0.1 of theirs by 150k;
 #   batch256   batch 256 instead of 128;
-#   layernorm  LayerNorm before every ReLU of the critics, beside batch renorm (DroQ, BRO).
+#   layernorm  LayerNorm before every ReLU of the critics, beside batch renorm (DroQ, BRO);
+#   actorplain no batch renorm in the policy net (the critics keep theirs): the deterministic
+#              policy's output then does not ride on running statistics that follow the last
+#              ~100 batches (momentum 0.01).
 # The mathworks profile, level 3, 3 seeds, 150k env steps. Every periodic checkpoint (10k env
 # steps) is tested on 10 deterministic episodes (stopping at the third that does not walk, so
 # >= 8/10 is decided exactly). The steadiness figure is the report's "later walk"
@@ -17,7 +20,7 @@
 #       --only method=recipe,ema --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 #   .venv/bin/gustwind report steady_walk_fast --all-grids --tracking-uri sqlite:///runs/mlflow.db
 name: steady_walk_fast
-description: fast_walk.yaml's CrossQ against four steadiness candidates, one change each (mathworks, level 3, 3 seeds, 150k env steps, checkpoints tested every 10k).
+description: fast_walk.yaml's CrossQ against five steadiness candidates, one change each (mathworks, level 3, 3 seeds, 150k env steps, checkpoints tested every 10k).
 
 env:
   wind_levels: [3]
@@ -45,6 +48,9 @@ algorithms:
   - name: crossq
     label: layernorm
     settings: {<<: *recipe, critic_layer_norm: true}
+  - name: crossq
+    label: actorplain
+    settings: {<<: *recipe, actor_batch_renorm: false}
 
 seeds: [0, 1, 2]
 
