@@ -2,7 +2,9 @@
 # every_wind_fast.yaml's CrossQ (fast_walk.yaml's, one trial on both cores) and its four wind
 # directions that wander, but the levels the episodes draw from grow: Beaufort 0-3 first (the
 # every-wind policy walks there by 60-90k env steps), then 4, 5 and 6 join, each newest level
-# drawn twice as often as an older one while it is new, to 300k env steps. Every periodic
+# drawn twice as often as an older one while it is new, to 300k env steps. The deterministic
+# policy is an average of the policy's weights (policy_average_tau 0.001), which kept
+# fast_walk.yaml's walk from test to test where the policy itself came and went. Every periodic
 # checkpoint (10k env steps) is tested on 3 deterministic episodes at each level 0-6, the best
 # kept by the walked share first (select: test). The goal: the chosen policy walks >= 9/10 at
 # each of levels 0-6 and in each of the four directions, in 3 of 3 seeds;
@@ -11,7 +13,7 @@
 #   .venv/bin/gustwind train experiments/every_wind_curriculum.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: every_wind_curriculum
-description: CrossQ (fast_walk.yaml's) in every wind, the levels drawn per episode growing 0-3 -> 0-6 from four wandering directions (mathworks, 3 seeds, 300k env steps, both cores).
+description: CrossQ (fast_walk.yaml's, its policy averaged) in every wind, the levels drawn per episode growing 0-3 -> 0-6 from four wandering directions (mathworks, 3 seeds, 300k env steps, both cores).
 
 env:
   wind_levels: [3]                 # the trial's name and its evaluation's level; episodes draw theirs
@@ -33,6 +35,7 @@ algorithms:
       actor_hiddens: [256, 256]
       train_batch_size: 128
       updates_per_step: 1.0
+      policy_average_tau: 0.001     # the averaged policy is the one tested and kept (steady: docs/crossq.md)
       async_sampling: true
     env_runners:
       num_env_runners: 1
