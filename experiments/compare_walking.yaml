@@ -74,7 +74,7 @@ env_runners:
 resources:
   num_cpus_for_main_process: 1
   max_concurrent_trials: 1
-  local_num_cpus: 1
+  local_num_cpus: 2               # A3C's trial holds 2 (its main process and two 0.5-CPU workers); the others 1
 
 checkpoint:
   select: return                  # the paper's rule (3.2), for the comparison; every checkpoint is still tested

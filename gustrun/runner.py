@@ -50,6 +50,16 @@ def _trial_dirname(trial) -> str:
     return f"{trial.config['trial']['trial']}_{trial.trial_id}"
 
 
+def local_cpus(exp: Experiment) -> int:
+    """The CPUs of the local Ray a run starts: resources.local_num_cpus, else this machine's."""
+    return exp.resources.local_num_cpus or os.cpu_count() or 1
+
+
+def starts_local_ray(*, local: bool, address: Optional[str]) -> bool:
+    """Whether :func:`connect_ray` starts a local Ray (no address given or in RAY_ADDRESS)."""
+    return not (address or (None if local else os.environ.get("RAY_ADDRESS")))
+
+
 def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
     """Start or attach to Ray; returns a line saying which."""
     import ray
@@ -58,15 +68,17 @@ def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
     if address:
         ray.init(address=address, log_to_driver=True, logging_level=console.ray_logging_level())
         return f"attached to the Ray cluster at {address}"
-    num_cpus = exp.resources.local_num_cpus or os.cpu_count() or 1
+    num_cpus = local_cpus(exp)
     # An isolated cluster, never whatever else runs on this machine (address="local").
     ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=True,
              logging_level=console.ray_logging_level())
     return f"started a local Ray with {num_cpus} CPUs"
 
 
-def check_resources(exp: Experiment) -> None:
-    """Each method's trial must fit the cluster, or Tune would wait forever (gustrun.resources)."""
+def check_resources(exp: Experiment, capacity=None) -> None:
+    """Each method's trial must fit the cluster, or Tune would wait forever (gustrun.resources).
+    ``capacity``: (totals, nodes) to check against instead of the connected cluster's (the
+    local Ray a run is about to start: its CPUs, before it starts)."""
     from gustrun.resources import TrialResources, check_trial_fits, cluster_capacity
     from gustrun.rllib_config import build_rllib_config
 
@@ -76,13 +88,22 @@ def check_resources(exp: Experiment) -> None:
             continue
         seen.add(trial.method.label)
         needs = TrialResources.from_algorithm_config(build_rllib_config(trial.spec()))
-        # Count what an autoscaler can still add (a GPU group at 0 nodes, KubeRay's one pod).
-        totals, nodes = cluster_capacity()
+        if capacity is None:
+            # Count what an autoscaler can still add (a GPU group at 0 nodes, KubeRay's one pod).
+            totals, nodes = cluster_capacity()
+        else:
+            totals, nodes = capacity
+            # Only what is known before the cluster starts (its CPUs) is checked here.
+            needs = TrialResources.from_bundles(
+                (b.role, {k: v for k, v in b.resources.items() if k in totals}) for b in needs.bundles)
         try:
             check_trial_fits(needs, totals, nodes=nodes)
         except ValueError as e:
             where = trial.method.where
-            raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}") from None
+            local = ("" if capacity is None else
+                     f" Locally: resources.local_num_cpus sets the local Ray's CPUs (now "
+                     f"{totals['CPU']:g}; --set resources.local_num_cpus=N).")
+            raise RunError(f"{exp.path}: {where} ({trial.method.label}): {e}{local}") from None
 
 
 def check_storage_shared(storage_root: str, timeout_s: float = 60.0) -> None:
@@ -153,6 +174,9 @@ def run_experiment(
     from gustrun import tracking
 
     console.quiet_driver()  # other tools' chatter only with --verbose, from the first line on
+    if starts_local_ray(local=local, address=address):
+        # A trial the local Ray cannot hold is a one-line error before anything starts.
+        check_resources(exp, capacity=({"CPU": float(local_cpus(exp))}, None))
     uri = tracking.resolve_tracking_uri(tracking_uri)
     tracking.check_reachable(uri)  # before Ray: an unreachable store is a one-line error
 

@@ -122,3 +122,18 @@ def test_hints_name_commands_the_users_shell_runs(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)  # elsewhere: the full path
     assert runnable("mlflow") == str(bin_dir / "mlflow")
     assert runnable("no-such-tool") == f"{sys.executable} -m no-such-tool"
+
+
+def test_a_trial_too_big_for_the_local_ray_is_one_line_before_anything_starts(tmp_path):
+    """--local starts a Ray of resources.local_num_cpus CPUs: a trial that needs more is said
+    in one line, with the setting to change, before a store, a grid directory or Ray exist."""
+    from gw_exp_helpers import SMOKE
+
+    out = gustwind("train", SMOKE, "--local", "--set", "resources.local_num_cpus=1",
+                   "--set", "env_runners.num_env_runners=2", cwd=tmp_path)
+    assert out.returncode == 2, out.stdout[-2000:] + out.stderr[-2000:]
+    (line,) = out.stderr.strip().splitlines()
+    assert "trial needs 3 CPUs: main process 1 CPU + 2 env runners x 1 CPU; the cluster has 1 CPU" in line
+    assert "resources.local_num_cpus" in line and "(now 1;" in line
+    assert "started a local Ray" not in out.stdout
+    assert not (tmp_path / "mlflow.db").exists() and not (tmp_path / "runs").exists()

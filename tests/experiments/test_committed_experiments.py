@@ -24,3 +24,15 @@ def test_a_committed_experiment_file_validates_and_expands(path):
     if "\nsmoke:" in raw:
         smoke = load_experiment(str(path), smoke=True)
         assert smoke.trials()
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.name)
+def test_every_trial_of_a_committed_file_fits_its_local_ray(path):
+    """`gustwind train FILE --local` starts a Ray of resources.local_num_cpus CPUs (else the
+    machine's): each method's trial must fit it, or the run stops at its first line. (The
+    comparison's A3C needs 2 and the file once gave 1.)"""
+    from gustrun.runner import check_resources, local_cpus
+
+    exp = load_experiment(str(path))
+    if exp.resources.local_num_cpus:
+        check_resources(exp, capacity=({"CPU": float(local_cpus(exp))}, None))
