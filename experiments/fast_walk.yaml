@@ -5,6 +5,9 @@
 # steps; two episodes at a time, the second on the env runner's core, idle while the learner
 # waits; a checkpoint is written every 5k and at each test that scores best so far); the goal
 # is a first checkpoint walking >= 8/10 at a median of <= 30k env steps and <= 5 minutes.
+# The tested and kept policy is an average of the policy's weights (policy_average_tau 0.001,
+# issue 26 item 2): with it 45 of the 47 tests after the first walk (to 40k) walked too, in
+# 3 of 3 seeds; without it 17 of 41 (docs/crossq.md, "An averaged policy keeps the walk").
 # Probe one seed first (docs/crossq.md, "Probes"), e.g.:
 #   nice -n 19 .venv/bin/gustwind train experiments/fast_walk.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
@@ -12,7 +15,7 @@
 # A width or UTD probe is a --set, e.g. --set algorithms[0].settings.critic_hiddens=[256,256]
 # or --set algorithms[0].settings.updates_per_step=2.
 name: fast_walk
-description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1) at wind level 3 on the mathworks profile, both cores, tested after every 1k env steps, 40k env steps, 3 seeds.
+description: CrossQ (128-128 critics with batch renorm, batch 128, UTD 1, its policy averaged) at wind level 3 on the mathworks profile, both cores, tested after every 1k env steps, 40k env steps, 3 seeds.
 
 env:
   wind_levels: [3]
@@ -27,6 +30,7 @@ algorithms:
       actor_hiddens: [256, 256]
       train_batch_size: 128
       updates_per_step: 1.0
+      policy_average_tau: 0.001   # the averaged policy is the one tested, kept and exported
       async_sampling: true        # sample on the env runner's core while the learner updates
     env_runners:
       num_env_runners: 1
@@ -66,7 +70,8 @@ smoke:
   algorithms:
     - name: crossq
       settings: {critic_hiddens: [32, 32], actor_hiddens: [32, 32], train_batch_size: 32,
-                 num_steps_sampled_before_learning_starts: 100, async_sampling: true}
+                 num_steps_sampled_before_learning_starts: 100, async_sampling: true,
+                 policy_average_tau: 0.001}
       env_runners: {num_env_runners: 1, num_cpus_per_env_runner: 1}
   checkpoint: {every_iterations: 1, test_episodes: 1}
   evaluation: {episodes: 1}

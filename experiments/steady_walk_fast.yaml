@@ -1,8 +1,9 @@
 # Issue 26 item 2 with the fast learner: does training keep the walk? fast_walk.yaml's CrossQ
-# (128-128 batch-renorm critics, 256-256 actor, batch 128, UTD 1) against the steadiness
-# candidates, each that recipe with one change:
-#   ema        an averaged policy (policy_average_tau 0.005: a time constant of 200 policy
-#              steps, 600 updates) is the deterministic policy that is tested and exported;
+# as it was before its policy was averaged (128-128 batch-renorm critics, 256-256 actor,
+# batch 128, UTD 1) against the steadiness candidates, each that recipe with one change:
+#   ema        an averaged policy (policy_average_tau 0.001: a time constant of 1,000 policy
+#              steps, 3,000 updates) is the deterministic policy that is tested and exported
+#              (fast_walk.yaml's now; its per-iteration tests to 40k: docs/crossq.md);
 #   lrdecay    the policy's and critics' learning rates fall linearly to 0.1 of theirs by 150k;
 #   batch256   batch 256 instead of 128;
 #   layernorm  LayerNorm before every ReLU of the critics, beside batch renorm (DroQ, BRO);
@@ -38,7 +39,7 @@ algorithms:
       updates_per_step: 1.0
   - name: crossq
     label: ema
-    settings: {<<: *recipe, policy_average_tau: 0.005}
+    settings: {<<: *recipe, policy_average_tau: 0.001}
   - name: crossq
     label: lrdecay
     settings: {<<: *recipe, lr_decay_env_steps: 150000, lr_final_fraction: 0.1}

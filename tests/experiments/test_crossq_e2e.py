@@ -88,6 +88,8 @@ def test_the_fast_walk_recipe_runs_on_both_cores(tmp_path):
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
     assert run.info.status == "FINISHED" and run.data.metrics["train/env_steps"] >= 300
     assert "train/policy_lag_updates_max" in run.data.metrics  # async sampling ran
+    assert run.data.params["rllib.policy_average_tau"] == "0.001"  # the averaged policy
+    assert "eval/walking_rate" in run.data.metrics  # ... is what the evaluation ran
 
 
 def test_the_robustness_map_of_a_trial_prints_only_its_own_lines(fastq_run):
