@@ -55,16 +55,17 @@ def local_cpus(exp: Experiment) -> int:
     return exp.resources.local_num_cpus or os.cpu_count() or 1
 
 
-def starts_local_ray(*, local: bool, address: Optional[str]) -> bool:
-    """Whether :func:`connect_ray` starts a local Ray (no address given or in RAY_ADDRESS)."""
-    return not (address or (None if local else os.environ.get("RAY_ADDRESS")))
+def ray_address(*, local: bool, address: Optional[str]) -> Optional[str]:
+    """The cluster a run attaches to: --address, else RAY_ADDRESS unless --local; None: it
+    starts a local Ray (:func:`connect_ray`)."""
+    return address or (None if local else os.environ.get("RAY_ADDRESS"))
 
 
 def connect_ray(exp: Experiment, *, local: bool, address: Optional[str]) -> str:
     """Start or attach to Ray; returns a line saying which."""
     import ray
 
-    address = address or (None if local else os.environ.get("RAY_ADDRESS"))
+    address = ray_address(local=local, address=address)
     if address:
         ray.init(address=address, log_to_driver=True, logging_level=console.ray_logging_level())
         return f"attached to the Ray cluster at {address}"
@@ -174,7 +175,7 @@ def run_experiment(
     from gustrun import tracking
 
     console.quiet_driver()  # other tools' chatter only with --verbose, from the first line on
-    if starts_local_ray(local=local, address=address):
+    if ray_address(local=local, address=address) is None:
         # A trial the local Ray cannot hold is a one-line error before anything starts.
         check_resources(exp, capacity=({"CPU": float(local_cpus(exp))}, None))
     uri = tracking.resolve_tracking_uri(tracking_uri)

@@ -309,7 +309,7 @@ class Trial:
         e = self.experiment
         stages = e.env.wind_curriculum
         settings = {"profile": EnvConfig.profile, **e.env.settings}
-        if stages and isinstance(stages[0][1], list):
+        if draws_levels(stages):
             # A curriculum of level sets: its first stage is what the env draws from at the
             # start (the trial then sets each later stage's list on its env runners).
             settings["episode_wind_levels"] = list(stages[0][1])
@@ -405,7 +405,7 @@ class TrialSpec:
     def test_level(self) -> int:
         """The wind a trained policy is tested at: the trial's, or its curriculum's last."""
         stages = self.env.wind_curriculum
-        if stages and not isinstance(stages[-1][1], list):
+        if stages and not draws_levels(stages):
             return int(stages[-1][1])
         return int(self.wind_level)
 
@@ -417,7 +417,7 @@ class TrialSpec:
         if self.checkpoint.test_wind_levels:
             return [int(level) for level in self.checkpoint.test_wind_levels]
         stages = self.env.wind_curriculum
-        drawn = (stages[-1][1] if stages and isinstance(stages[-1][1], list)
+        drawn = (stages[-1][1] if draws_levels(stages)
                  else self.env.settings.get("episode_wind_levels"))
         return sorted({int(level) for level in drawn}) if drawn else [self.test_level]
 
@@ -456,6 +456,12 @@ def _from_stored(cls, data: Mapping):
 def budget_of(data: Mapping) -> BudgetSpec:
     """A budget stored as plain data (the one the driver publishes for a run)."""
     return _from_stored(BudgetSpec, data)
+
+
+def draws_levels(stages) -> bool:
+    """Whether a wind curriculum's stages are level lists (each episode draws from the
+    stage's list; the checks make every stage the same kind)."""
+    return bool(stages) and isinstance(stages[0][1], (list, tuple))
 
 
 def curriculum_level(stages, env_steps: int):
