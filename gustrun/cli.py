@@ -371,11 +371,11 @@ def main(argv=None) -> int:
         if args.command == "check":
             exp = _load(args)
             if args.print_resolved:
-                import dataclasses
-
                 import yaml
 
-                resolved = {k: v for k, v in dataclasses.asdict(exp).items() if k != "path"}
+                from gustrun.schema.spec import as_file_data
+
+                resolved = as_file_data(exp)
                 print(yaml.safe_dump(resolved, sort_keys=False), end="")
             for trial in exp.trials():
                 print(trial.name)

@@ -297,12 +297,13 @@ class Tracker:
     def log_resolved_experiment(self) -> None:
         """The experiment as it runs (defaults filled in, --set / --seed / --only applied), as
         ``experiment.yaml`` on the grid run: what was trained, whatever the file says now."""
-        import dataclasses
         import tempfile
 
         import yaml
 
-        resolved = {k: v for k, v in dataclasses.asdict(self.experiment).items() if k != "path"}
+        from gustrun.schema.spec import as_file_data
+
+        resolved = as_file_data(self.experiment)
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "experiment.yaml")
             with open(path, "w") as fh:

@@ -122,7 +122,7 @@ def check_semantics(exp: Experiment, err) -> None:
             err(f"budget.{name}", f"must be >= 1, got {v}")
     for m in exp.methods():
         r = m.env_runners
-        pre = f"{m.where}.env_runners" if exp.algorithms[int(m.where[11:-1])].env_runners else "env_runners"
+        pre = f"{m.where}.env_runners" if exp.algorithms[m.index].env_runners else "env_runners"
         if r.num_env_runners < 0:
             err(f"{pre}.num_env_runners", f"must be >= 0, got {r.num_env_runners}")
         if r.num_envs_per_env_runner < 1:
@@ -131,7 +131,7 @@ def check_semantics(exp: Experiment, err) -> None:
             err(f"{pre}.num_cpus_per_env_runner", f"must be >= 0, got {r.num_cpus_per_env_runner}")
         if r.max_num_env_runner_restarts < 0:
             err(f"{pre}.max_num_env_runner_restarts", f"must be >= 0, got {r.max_num_env_runner_restarts}")
-        pre = f"{m.where}.resources" if exp.algorithms[int(m.where[11:-1])].resources else "resources"
+        pre = f"{m.where}.resources" if exp.algorithms[m.index].resources else "resources"
         if m.resources.num_learners < 0:
             err(f"{pre}.num_learners", f"must be >= 0, got {m.resources.num_learners}")
         for key in ("num_cpus_per_learner", "num_gpus_per_learner"):

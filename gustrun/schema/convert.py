@@ -11,6 +11,8 @@ import difflib
 import typing
 from typing import Literal
 
+from gustrun.schema.spec import file_fields
+
 
 def describe(tp) -> str:
     """What a value of annotation ``tp`` is, in words (for errors)."""
@@ -86,7 +88,7 @@ def build(cls, data: dict, prefix: str, err):
     """``cls(**data)`` with every field of ``data`` converted by its annotation; unknown keys
     and bad values reported to ``err(where, message)`` (where = ``prefix.field``)."""
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.name != "path"]
+    names = file_fields(cls)
     for key in data:
         if key not in names:
             where = f"{prefix}.{key}" if prefix else str(key)

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 import os
 import re
 from dataclasses import replace
@@ -14,7 +13,7 @@ import yaml
 
 from gustrun.schema.checks import check_component_settings, check_semantics
 from gustrun.schema.convert import build
-from gustrun.schema.spec import Experiment, ExperimentError
+from gustrun.schema.spec import Experiment, ExperimentError, file_fields
 
 
 def _deep_merge(base: dict, override: dict) -> dict:
@@ -148,17 +147,19 @@ def _apply_only(exp: Experiment, only: list[str], err) -> Experiment:
         if unknown:
             err("--only method", f"{unknown} not in this file's methods {labels}")
             return exp
-        kept = []
-        for algo in exp.algorithms:
+        kept, positions = [], []
+        for i, algo in enumerate(exp.algorithms):
             variants = algo.variants
             if variants:
                 base = algo.label or algo.name
                 variants = [v for v in variants if f"{base}-{v}" in wanted["method"]]
                 if variants:
                     kept.append(replace(algo, variants=variants))
+                    positions.append(i)
             elif (algo.label or algo.name) in wanted["method"]:
                 kept.append(algo)
-        exp = replace(exp, algorithms=kept)
+                positions.append(i)
+        exp = replace(exp, algorithms=kept, algorithm_positions=tuple(positions))
     return exp
 
 
@@ -238,4 +239,4 @@ def load_experiment(path: str, *, smoke: bool = False, check_settings: bool = Tr
 
 
 def _top_fields() -> str:
-    return ", ".join(f.name for f in dataclasses.fields(Experiment) if f.name != "path")
+    return ", ".join(file_fields(Experiment))

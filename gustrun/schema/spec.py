@@ -216,6 +216,21 @@ class TrackingSpec:
     """Log each episode's return, length and distance at step = episode (raw curves)."""
 
 
+#: Experiment fields that load_experiment sets, not the file: a file may not give them, and
+#: the resolved experiment.yaml leaves them out.
+LOADER_FIELDS = frozenset({"path", "algorithm_positions"})
+
+
+def file_fields(cls) -> list[str]:
+    """The fields of a spec dataclass that an experiment file may give."""
+    return [f.name for f in dataclasses.fields(cls) if f.name not in LOADER_FIELDS]
+
+
+def as_file_data(exp: "Experiment") -> dict:
+    """The experiment as file data (defaults filled in), without the loader's fields."""
+    return {k: v for k, v in dataclasses.asdict(exp).items() if k not in LOADER_FIELDS}
+
+
 @dataclass(frozen=True)
 class Experiment:
     """A whole experiment file, validated; `trials()` expands its grid."""
@@ -240,6 +255,9 @@ class Experiment:
     shape on a budget a laptop runs in minutes."""
     path: str = ""
     """The file it came from (set by load_experiment)."""
+    algorithm_positions: tuple[int, ...] = ()
+    """Where --only kept part of the algorithms: each kept entry's index in the file, so that
+    an error names the entry the user wrote (set by load_experiment; empty: all, as listed)."""
 
     @property
     def experiment_name(self) -> str:
@@ -249,6 +267,7 @@ class Experiment:
         """The method axis: each algorithm entry, once per DDPG variant it lists."""
         out = []
         for i, algo in enumerate(self.algorithms):
+            in_file = self.algorithm_positions[i] if self.algorithm_positions else i
             for variant in algo.variants or [None]:
                 settings = dict(algo.settings)
                 reward = algo.reward or self.env.reward
@@ -264,7 +283,7 @@ class Experiment:
                     key: (algo.resources or {}).get(key, getattr(self.resources, key))
                     for key in PER_TRIAL_RESOURCES})
                 out.append(Method(label, algo.name, variant, reward, settings, runners,
-                                  resources, f"algorithms[{i}]"))
+                                  resources, f"algorithms[{in_file}]", i))
         return out
 
     def trials(self) -> list["Trial"]:
@@ -286,7 +305,8 @@ class Method:
     settings: dict
     env_runners: EnvRunnersSpec
     resources: TrialResourcesSpec  # with this algorithm's overrides
-    where: str  # the YAML field it came from, for errors
+    where: str  # the YAML field it came from, for errors (its index in the file)
+    index: int  # its algorithm entry's position in Experiment.algorithms
 
 
 @dataclass(frozen=True)

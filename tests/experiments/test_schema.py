@@ -9,6 +9,7 @@ import textwrap
 import pytest
 
 from gustrun.schema import DDPG_VARIANTS, ExperimentError, load_experiment
+from gustrun.schema.spec import as_file_data
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 GOOD = """
@@ -198,12 +199,13 @@ def test_docs_list_every_field_of_the_file_format():
     import dataclasses
 
     from gustrun import schema as S
+    from gustrun.schema.spec import LOADER_FIELDS
 
     text = (ROOT / "docs" / "experiments.md").read_text()
     for cls in (S.Experiment, S.EnvSpec, S.AlgorithmSpec, S.BudgetSpec, S.EnvRunnersSpec,
                 S.ResourcesSpec, S.CheckpointSpec, S.EvaluationSpec, S.TrackingSpec):
         for f in dataclasses.fields(cls):
-            if f.name != "path" and not dataclasses.is_dataclass(f.type if not isinstance(f.type, str) else None):
+            if f.name not in LOADER_FIELDS and not dataclasses.is_dataclass(f.type if not isinstance(f.type, str) else None):
                 if f.name in ("env", "budget", "env_runners", "resources", "checkpoint", "evaluation", "tracking"):
                     continue  # the groups themselves
                 assert f"`{f.name}`" in text, f"{cls.__name__}.{f.name} missing from docs/experiments.md"
@@ -344,3 +346,18 @@ def test_the_kept_checkpoint_is_chosen_by_test_unless_the_paper_rule_is_the_poin
     for name in ("compare_walking", "compare_level3", "paper"):
         exp = load_experiment(str(ROOT / "experiments" / f"{name}.yaml"))
         assert exp.checkpoint.select == "return", name
+
+
+def test_with_only_an_error_names_the_entry_as_the_file_numbers_it():
+    """--only keeps part of the algorithms; an error still names the entry the user wrote
+    (compare_walking.yaml's A3C is its third entry, algorithms[2])."""
+    path = str(ROOT / "experiments" / "compare_walking.yaml")
+    exp = load_experiment(path, only=("method=a3c",), check_settings=False)
+    assert [m.where for m in exp.methods()] == ["algorithms[2]"]
+    assert [m.algorithm for m in exp.methods()] == ["a3c"]
+    with pytest.raises(ExperimentError, match=r"algorithms\[2\]\.settings.*no_such_setting"):
+        load_experiment(path, only=("method=a3c",),
+                        overrides=("algorithms[2].settings.no_such_setting=1",))
+    resolved = as_file_data(load_experiment(path, only=("method=sac,ddpg-C",), check_settings=False))
+    assert [a["name"] for a in resolved["algorithms"]] == ["ddpg", "sac"]
+    assert "algorithm_positions" not in resolved and "path" not in resolved
