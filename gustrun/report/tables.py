@@ -102,6 +102,9 @@ def _figure12_table(runs: list[RunData], chosen: str) -> Optional[list[str]]:
 
 #: The walking mark of a checkpoint test: issue 13's "at least 8 of 10 episodes".
 WALKING_MARK = 0.8
+#: A steady trial: at least this share of its checkpoints after the first walk walk too
+#: (issue 26 item 2).
+STEADY_SHARE = 0.9
 
 
 def later_walking_share(rates, mark: float = WALKING_MARK) -> Optional[float]:
@@ -132,7 +135,8 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
         "(`checkpoint.test_episodes`, `checkpoint_test/*`); stable walking is "
         f"`gustrun.evaluate.WALKING`. \"First walks\": the first checkpoint at which at least "
         f"{mark:.0%} of the test episodes walked. \"Later walk\": the share of the checkpoints "
-        "after it that walk at that rate too (steadiness; - when none came after it).",
+        "after it that walk at that rate too (steadiness; - when none came after it). "
+        f"\"Steady seeds\": the seeds whose later walk is at least {STEADY_SHARE:.0%}.",
         "",
         "| Method | Wind level | Seed | Checkpoints tested | First walks: env steps | Episodes | "
         "Training s | Later walk | Best walking rate | Last walking rate |",
@@ -146,7 +150,7 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
             first = ("not yet", "-", "-")
             got = summary.setdefault((method, r.wind_level), {"seeds": 0, "episodes": [],
                                                               "env_steps": [], "seconds": [],
-                                                              "later": []})
+                                                              "later": [], "steady": 0})
             got["seeds"] += 1
             if hits.size:
                 episodes = int(r.test_at_episodes[hits[0]])
@@ -161,6 +165,7 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
             later = later_walking_share(r.test_walking_rate, mark)
             if later is not None:
                 got["later"].append(later)
+                got["steady"] += later >= STEADY_SHARE - 1e-9
             lines.append(f"| {METHOD_TITLES.get(method, method)} | {r.wind_level} | {r.seed} | "
                          f"{r.test_walking_rate.size} | " + " | ".join(first) +
                          f" | {'-' if later is None else f'{later:.0%}'}"
@@ -168,14 +173,14 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
     lines += [
         "",
         "| Method | Wind level | Seeds that walk | Episodes then | Env steps then | Training s then "
-        "| Later walk |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| Later walk | Steady seeds |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for (method, level), got in summary.items():
         lines.append(f"| {METHOD_TITLES.get(method, method)} | {level} | "
                      f"{len(got['episodes'])}/{got['seeds']} | {_mean_std(got['episodes'])} | "
                      f"{_mean_std(got['env_steps'])} | {_mean_std(got['seconds'])} | "
-                     f"{_mean_std(got['later'], '{:.0%}')} |")
+                     f"{_mean_std(got['later'], '{:.0%}')} | {got['steady']}/{got['seeds']} |")
     return "\n".join(lines) + "\n"
 
 

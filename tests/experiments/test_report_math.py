@@ -96,7 +96,12 @@ def test_checkpoint_tests_give_when_each_seed_first_walks_8_of_10():
     md = checkpoint_tests_markdown([walks, never, untested])
     assert "| proposed method (D) | 3 | 0 | 3 | 20000 | 200 | 200 | 0% | 80% | 60% |" in md
     assert "| proposed method (D) | 3 | 1 | 3 | not yet | - | - | - | 70% | 10% |" in md
-    assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 | 0% |" in md
+    assert "| proposed method (D) | 3 | 1/2 | 200 | 20000 | 200 | 0% | 0/2 |" in md
+    steady = RunData("d", "ddpg-D", 3, 2, np.zeros(300), **iters,
+                     test_at_episodes=np.array([100.0, 200.0, 300.0]),
+                     test_walking_rate=np.array([0.8, 0.9, 1.0]))  # 2 of 2 later walk: steady
+    md = checkpoint_tests_markdown([walks, never, steady])
+    assert "| proposed method (D) | 3 | 2/3 | 150 +- 50 | 15000 +- 5000 | 150 +- 50 | 50% +- 50% | 1/3 |" in md
     assert "reshaping" not in md  # B tested no checkpoint: not in the table
     assert checkpoint_tests_markdown([untested]) is None
 
