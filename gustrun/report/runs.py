@@ -66,6 +66,10 @@ class RunData:
     test_chosen_env_steps: Optional[float] = None
     #: the env reward the trial trained on (its ``reward`` tag; "" where it has none)
     reward: str = ""
+    #: where the checkpoint tests ran at several levels (``checkpoint_test/level<L>/``):
+    #: level -> {"walking_rate", "survival_rate", "episodes"} arrays, one value a test, in
+    #: the order of ``test_at_episodes``
+    test_by_level: dict = field(default_factory=dict)
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -148,6 +152,22 @@ def _checkpoint_test_history(client, run_id: str) -> tuple[np.ndarray, np.ndarra
             np.array([m.value for m in hist], dtype=float))
 
 
+def _checkpoint_test_levels(client, run_id: str, metrics: dict,
+                            at_episodes: np.ndarray) -> dict:
+    """{level: {name: per-test array}} of the checkpoint tests' ``level<L>/`` metrics (the
+    walking and survival rates and the episodes run), aligned with ``at_episodes``."""
+    prefix = N.CHECKPOINT_TEST_PREFIX + "level"
+    out = {}
+    for level in sorted(eval_metrics_by_level(metrics, prefix)):
+        got = {}
+        for name in ("walking_rate", "survival_rate", "episodes"):
+            by_step = {m.step: m.value for m in
+                       client.get_metric_history(run_id, f"{prefix}{level}/{name}")}
+            got[name] = np.array([by_step.get(int(e), np.nan) for e in at_episodes], dtype=float)
+        out[level] = got
+    return out
+
+
 def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
     steps = sorted(client.get_metric_history(run_id, N.TRAIN_ENV_STEPS), key=lambda m: m.step)
@@ -188,6 +208,7 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
     data = []
     for r in runs:
         tags = r.data.tags
+        test_at, test_rate = _checkpoint_test_history(client, r.info.run_id)
         data.append(RunData(
             run_id=r.info.run_id, method=tags.get("method", "?"),
             wind_level=int(tags.get("wind_level", -1)), seed=int(tags.get("seed", -1)),
@@ -201,8 +222,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             test_chosen_env_steps=r.data.metrics.get(N.EVAL_TEST_CHOSEN_PREFIX + "train_env_steps"),
             **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
                        _iteration_history(client, r.info.run_id))),
-            **dict(zip(("test_at_episodes", "test_walking_rate"),
-                       _checkpoint_test_history(client, r.info.run_id))),
+            test_at_episodes=test_at, test_walking_rate=test_rate,
+            test_by_level=_checkpoint_test_levels(client, r.info.run_id, r.data.metrics, test_at),
         ))
     return exp.experiment_id, parent, data
 

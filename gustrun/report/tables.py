@@ -184,6 +184,47 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
     return "\n".join(lines) + "\n"
 
 
+def checkpoint_levels_markdown(runs: list[RunData]) -> Optional[str]:
+    """Where the checkpoint tests ran at several wind levels (a trial trained in every
+    wind): per trial, each test's walked and survived episodes at each level. None when no
+    trial tested at more than one level."""
+    tested = [r for r in runs if r.test_by_level]
+    if not tested:
+        return None
+    lines = [
+        "# Checkpoint tests by wind level",
+        "",
+        "Every periodic checkpoint's deterministic policy tested at each level "
+        "(`checkpoint_test/level<L>/`); each cell: episodes that walked (`gustrun.evaluate."
+        "WALKING`) / survived / run. A test stopped at `checkpoint.test_stop_below` runs fewer.",
+    ]
+    for method in methods_in_order(tested):
+        for r in sorted((r for r in tested if r.method == method),
+                        key=lambda r: (r.wind_level, r.seed)):
+            levels = sorted(r.test_by_level)
+            lines += ["", f"## {METHOD_TITLES.get(method, method)}, wind {r.wind_level}, "
+                          f"seed {r.seed}", "",
+                      "| Env steps | Episodes | " + " | ".join(f"Level {lv}" for lv in levels)
+                      + " | All levels walk |",
+                      "| ---: | ---: | " + " | ".join("---:" for _ in levels) + " | ---: |"]
+            for i, episodes in enumerate(r.test_at_episodes):
+                steps, _ = r.at_episode(int(episodes))
+                cells, walks = [], True
+                for lv in levels:
+                    got = r.test_by_level[lv]
+                    n = got["episodes"][i]
+                    if not np.isfinite(n):
+                        cells.append("-")
+                        walks = False
+                        continue
+                    walked = int(round(got["walking_rate"][i] * n))
+                    cells.append(f"{walked} / {int(round(got['survival_rate'][i] * n))} / {int(n)}")
+                    walks = walks and walked >= WALKING_MARK * n - 1e-9
+                lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | {int(episodes)} | "
+                             + " | ".join(cells) + f" | {'yes' if walks else ''} |")
+    return "\n".join(lines) + "\n"
+
+
 class ReportMarkError(ValueError):
     """A reward mark is missing for a method's reward (the message names both)."""
 

@@ -188,6 +188,15 @@ def test_a_trial_follows_a_curriculum_of_level_sets(tmp_path):
     assert set(run.data.metrics) >= {"checkpoint_test/level5/walking_rate",
                                      "checkpoint_test/level6/walking_rate"}
     assert not any(k.startswith("checkpoint_test/level0/") for k in run.data.metrics)
+    # the report shows each test at each level (one episode a level here)
+    out = gustwind("report", "curriculum", "--no-mlflow", "--out", "rep",
+                   "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    by_level = (tmp_path / "rep" / "checkpoint_levels.md").read_text()
+    tests = len(history("checkpoint_test/walking_rate"))
+    rows = re.findall(r"^\| [\d,]+ \| \d+ \| [01] / [01] / 1 \| [01] / [01] / 1 \| (?:yes)? \|$",
+                      by_level, re.M)
+    assert "| Level 5 | Level 6 |" in by_level and len(rows) == tests >= 1, by_level
 
 
 def _trial_at(stages, env_steps, all_returns, stage_returns):

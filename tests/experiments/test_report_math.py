@@ -192,3 +192,26 @@ def test_table3_at_each_rewards_mark():
     assert "| DDPG + reward reshaping (B) | reshaped | 100 | 1 | 1/1 | 196 |" in md, md
     with pytest.raises(ReportMarkError, match="no mark for reward 'reshaped' of ddpg-B"):
         table3(runs, 135.0, 100, marks={"standard": 117.0})
+
+
+def test_checkpoint_levels_give_each_tests_walks_and_survivals_at_each_level():
+    from gustrun.report import checkpoint_levels_markdown
+
+    iters = dict(iter_episodes=np.array([100.0, 200.0]),
+                 iter_env_steps=np.array([10240.0, 20480.0]),
+                 iter_seconds=np.array([100.0, 200.0]))
+    by_level = {0: {"walking_rate": np.array([2 / 3, 1.0]), "survival_rate": np.array([1.0, 1.0]),
+                    "episodes": np.array([3.0, 3.0])},
+                5: {"walking_rate": np.array([0.0, 1.0]), "survival_rate": np.array([0.5, 1.0]),
+                    "episodes": np.array([2.0, 3.0])}}
+    every = RunData("a", "crossq", 3, 1, np.zeros(200), **iters,
+                    test_at_episodes=np.array([100.0, 200.0]),
+                    test_walking_rate=np.array([0.5, 5 / 6]), test_by_level=by_level)
+    one_level = RunData("b", "crossq", 3, 0, np.zeros(200), **iters,
+                        test_at_episodes=np.array([100.0]), test_walking_rate=np.array([1.0]))
+    md = checkpoint_levels_markdown([one_level, every])
+    assert "seed 1" in md and "seed 0" not in md
+    assert "| Env steps | Episodes | Level 0 | Level 5 | All levels walk |" in md
+    assert "| 10,240 | 100 | 2 / 3 / 3 | 0 / 1 / 2 |  |" in md  # 2 of 3 is under 80 %
+    assert "| 20,480 | 200 | 3 / 3 / 3 | 3 / 3 / 3 | yes |" in md
+    assert checkpoint_levels_markdown([one_level]) is None
