@@ -15,6 +15,7 @@ foot on the ground, alternating steps, mean forward speed and the largest latera
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -211,6 +212,26 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     torch.jit.save(scripted, out, _extra_files={POLICY_META: json.dumps(meta, indent=1)})
     return out
+
+
+def has_averaged_policy(module) -> bool:
+    """Whether the module's deterministic policy is an average of its policy's weights
+    (``policy_average_tau`` > 0: CrossQ's ``average_pi``, DDPG's ``average_actor``)."""
+    return (getattr(module, "average_pi", None) is not None
+            or getattr(module, "average_actor", None) is not None)
+
+
+@contextlib.contextmanager
+def online_policy(module):
+    """Within it, the module's deterministic policy (forward_inference, and so
+    :func:`deterministic_policy` and what is traced from it) is the online policy, not its
+    average; a module without an average is unchanged."""
+    before = getattr(module, "infer_online", False)
+    module.infer_online = True
+    try:
+        yield module
+    finally:
+        module.infer_online = before
 
 
 def deterministic_policy(module):

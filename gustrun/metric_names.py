@@ -48,6 +48,9 @@ LOSS_PREFIX = "loss/"
 # --- evaluation of the best checkpoint ---
 #: checkpoint.select: test, at each periodic checkpoint: the test's EvaluationSummary.metrics().
 CHECKPOINT_TEST_PREFIX = "checkpoint_test/"
+#: checkpoint.test_online_policy: the same test of the online policy, where the tested one
+#: is an average of its weights.
+CHECKPOINT_TEST_ONLINE_PREFIX = "checkpoint_test_online/"
 EVAL_PREFIX = "eval/"
 EVAL_DISTANCE_M_MEAN = EVAL_PREFIX + "distance_m_mean"
 EVAL_SURVIVAL_RATE = EVAL_PREFIX + "survival_rate"

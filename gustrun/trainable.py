@@ -218,13 +218,34 @@ class GustTrial(tune.Trainable):
         each checkpoint test level; sets ``test_score`` (TEST_WALK_WEIGHT x the share that
         walked + their mean return) and returns the checkpoint_test/ metrics (per level under
         checkpoint_test/level<L>/ when there are several)."""
-        from gustrun.evaluate import evaluate_policy, module_policy
+        from gustrun.evaluate import has_averaged_policy, online_policy
 
         module = self.algo.get_module()
-        was_training = module.training
-        levels = self.spec.checkpoint_test_levels
-        env_kwargs = self.spec.env.test_env_kwargs()
         workers = self._test_workers()
+        summaries = self._test_summaries(module, workers)
+        walked = sum(s.walking_rate for s in summaries) / len(summaries)
+        returns = [r for s in summaries for r in s.returns]
+        self.test_score = TEST_WALK_WEIGHT * walked + sum(returns) / len(returns)
+        metrics = self._test_metrics(summaries, N.CHECKPOINT_TEST_PREFIX)
+        metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
+        if workers is not None:
+            metrics[N.CHECKPOINT_TEST_PREFIX + "episodes_on_workers"] = float(workers.played)
+        if self.spec.checkpoint.test_online_policy and has_averaged_policy(module):
+            with online_policy(module):
+                metrics.update(self._test_metrics(self._test_summaries(module, workers),
+                                                  N.CHECKPOINT_TEST_ONLINE_PREFIX))
+        if self.spec.checkpoint.select != "test" and self.test_score > (
+                self.test_chosen or {}).get("test_score", -math.inf):
+            self._keep_test_chosen(module)
+        return metrics
+
+    def _test_summaries(self, module, workers) -> list:
+        """The deterministic policy's test episodes at each checkpoint test level, one
+        EvaluationSummary a level (on the episode workers too where there are some)."""
+        from gustrun.evaluate import evaluate_policy, module_policy
+
+        was_training = module.training
+        env_kwargs = self.spec.env.test_env_kwargs()
         try:
             if workers is None:
                 policy = module_policy(module)
@@ -235,34 +256,28 @@ class GustTrial(tune.Trainable):
                 workers.load(script)
                 workers.played = 0
                 policy = policy_of(script)
-            summaries = [evaluate_policy(policy, env_kwargs, wind_level=level,
-                                         episodes=int(self.spec.checkpoint.test_episodes),
-                                         seed=CHECKPOINT_TEST_SEED,
-                                         stop_below=self.spec.checkpoint.test_stop_below,
-                                         helpers=workers.helpers(env_kwargs, level) if workers else ())
-                         for level in levels]
+            return [evaluate_policy(policy, env_kwargs, wind_level=level,
+                                    episodes=int(self.spec.checkpoint.test_episodes),
+                                    seed=CHECKPOINT_TEST_SEED,
+                                    stop_below=self.spec.checkpoint.test_stop_below,
+                                    helpers=workers.helpers(env_kwargs, level) if workers else ())
+                    for level in self.spec.checkpoint_test_levels]
         finally:
             module.train(was_training)
-        walked = sum(s.walking_rate for s in summaries) / len(summaries)
-        returns = [r for s in summaries for r in s.returns]
-        self.test_score = TEST_WALK_WEIGHT * walked + sum(returns) / len(returns)
+
+    def _test_metrics(self, summaries: list, prefix: str) -> dict:
+        """A test's metrics under ``prefix``: its level's, or each level's under
+        ``level<L>/`` and their means when it ran at several."""
         if len(summaries) == 1:
-            metrics = summaries[0].metrics(N.CHECKPOINT_TEST_PREFIX)
-        else:
-            metrics = {}
-            for level, summary in zip(levels, summaries):
-                metrics.update(summary.metrics(f"{N.CHECKPOINT_TEST_PREFIX}level{level}/"))
-            metrics[N.CHECKPOINT_TEST_PREFIX + "walking_rate"] = walked
-            metrics[N.CHECKPOINT_TEST_PREFIX + "walking_rate_min"] = min(
-                s.walking_rate for s in summaries)
-            metrics[N.CHECKPOINT_TEST_PREFIX + "return_mean"] = sum(returns) / len(returns)
-            metrics[N.CHECKPOINT_TEST_PREFIX + "episodes"] = float(len(returns))
-        metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
-        if workers is not None:
-            metrics[N.CHECKPOINT_TEST_PREFIX + "episodes_on_workers"] = float(workers.played)
-        if self.spec.checkpoint.select != "test" and self.test_score > (
-                self.test_chosen or {}).get("test_score", -math.inf):
-            self._keep_test_chosen(module)
+            return summaries[0].metrics(prefix)
+        metrics = {}
+        for level, summary in zip(self.spec.checkpoint_test_levels, summaries):
+            metrics.update(summary.metrics(f"{prefix}level{level}/"))
+        returns = [r for s in summaries for r in s.returns]
+        metrics[prefix + "walking_rate"] = sum(s.walking_rate for s in summaries) / len(summaries)
+        metrics[prefix + "walking_rate_min"] = min(s.walking_rate for s in summaries)
+        metrics[prefix + "return_mean"] = sum(returns) / len(returns)
+        metrics[prefix + "episodes"] = float(len(returns))
         return metrics
 
     def _test_workers(self):

@@ -130,6 +130,7 @@ class CrossQTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         # The averaged policy (policy_average_tau > 0): the deterministic policy of
         # forward_inference, moved toward pi by the learner; exploration samples from pi.
         self.average_pi = None
+        self.infer_online = False  # True: forward_inference uses pi (gustrun.evaluate.online_policy)
         if float(cfg["policy_average_tau"]) > 0.0:
             self.average_pi = copy.deepcopy(self.pi)
             for p in self.average_pi.parameters():
@@ -153,7 +154,7 @@ class CrossQTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
 
     @override(TorchRLModule)
     def _forward_inference(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
-        net = self.average_pi if self.average_pi is not None else self.pi
+        net = self.pi if self.average_pi is None or self.infer_online else self.average_pi
         with torch.no_grad():
             return {Columns.ACTION_DIST_INPUTS: net(batch[Columns.OBS])}
 

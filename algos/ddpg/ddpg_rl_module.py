@@ -115,6 +115,7 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         self.actor = DDPGActor(obs_dim, act_dim, list(cfg.get("actor_hiddens", [400, 300])))
         self.twin_q = bool(cfg.get("twin_q", False))
         self.average_actor = None
+        self.infer_online = False  # True: inference_actor is actor (gustrun.evaluate.online_policy)
         if cfg.get("policy_average", False):
             self.average_actor = copy.deepcopy(self.actor)
             for p in self.average_actor.parameters():
@@ -143,8 +144,11 @@ class DDPGTorchRLModule(TorchRLModule, InferenceOnlyAPI, TargetNetworkAPI):
         return {Columns.ACTIONS: self.inference_actor()(batch[Columns.OBS])}
 
     def inference_actor(self):
-        """The deterministic policy's net: the averaged actor where there is one."""
-        return self.average_actor if self.average_actor is not None else self.actor
+        """The deterministic policy's net: the averaged actor where there is one (and
+        ``infer_online`` is off)."""
+        if self.average_actor is None or self.infer_online:
+            return self.actor
+        return self.average_actor
 
     @override(TorchRLModule)
     def _forward_train(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:

@@ -70,6 +70,9 @@ class RunData:
     #: level -> {"walking_rate", "survival_rate", "episodes"} arrays, one value a test, in
     #: the order of ``test_at_episodes``
     test_by_level: dict = field(default_factory=dict)
+    #: checkpoint.test_online_policy: the online policy's walking rate at the same tests,
+    #: where the tested policy is an average of its weights (empty where not tested)
+    test_online_walking_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -144,9 +147,11 @@ def metric_history(client, run_id: str, key: str) -> np.ndarray:
     return np.array([m.value for m in hist], dtype=float)
 
 
-def _checkpoint_test_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray]:
-    """(episodes, walking rate) of each periodic checkpoint's test, in training order."""
-    hist = sorted(client.get_metric_history(run_id, N.CHECKPOINT_TEST_PREFIX + "walking_rate"),
+def _checkpoint_test_history(client, run_id: str, prefix: str = N.CHECKPOINT_TEST_PREFIX
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """(episodes, walking rate) of each periodic checkpoint's test, in training order (of the
+    online policy's with ``prefix`` checkpoint_test_online/)."""
+    hist = sorted(client.get_metric_history(run_id, prefix + "walking_rate"),
                   key=lambda m: m.step)
     return (np.array([m.step for m in hist], dtype=float),
             np.array([m.value for m in hist], dtype=float))
@@ -224,6 +229,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
                        _iteration_history(client, r.info.run_id))),
             test_at_episodes=test_at, test_walking_rate=test_rate,
             test_by_level=_checkpoint_test_levels(client, r.info.run_id, r.data.metrics, test_at),
+            test_online_walking_rate=_checkpoint_test_history(
+                client, r.info.run_id, N.CHECKPOINT_TEST_ONLINE_PREFIX)[1],
         ))
     return exp.experiment_id, parent, data
 

@@ -1,7 +1,7 @@
 """Table 3 and Figure 12's table (Markdown) from loaded runs."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 import numpy as np
@@ -128,6 +128,10 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
     tested = [r for r in runs if r.test_walking_rate.size]
     if not tested:
         return None
+    # checkpoint.test_online_policy: the online policy's tests as a method of their own
+    tested += [replace(r, method=f"{r.method} (online policy)",
+                                   test_walking_rate=r.test_online_walking_rate)
+               for r in tested if r.test_online_walking_rate.size]
     lines = [
         "# Checkpoint tests: when the deterministic policy first walks",
         "",
@@ -136,7 +140,9 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
         f"`gustrun.evaluate.WALKING`. \"First walks\": the first checkpoint at which at least "
         f"{mark:.0%} of the test episodes walked. \"Later walk\": the share of the checkpoints "
         "after it that walk at that rate too (steadiness; - when none came after it). "
-        f"\"Steady seeds\": the seeds whose later walk is at least {STEADY_SHARE:.0%}.",
+        f"\"Steady seeds\": the seeds whose later walk is at least {STEADY_SHARE:.0%}. "
+        "\"(online policy)\": where the tested policy is an average of the policy's weights "
+        "and `checkpoint.test_online_policy` tested the online one too, at the same checkpoints.",
         "",
         "| Method | Wind level | Seed | Checkpoints tested | First walks: env steps | Episodes | "
         "Training s | Later walk | Best walking rate | Last walking rate |",

@@ -162,6 +162,14 @@ def check_semantics(exp: Experiment, err) -> None:
     if exp.checkpoint.test_workers < 1:
         err("checkpoint.test_workers", f"must be >= 1 (1: the trial's own process), got "
                                        f"{exp.checkpoint.test_workers}")
+    if exp.checkpoint.test_online_policy:
+        if exp.checkpoint.test_episodes < 1:
+            err("checkpoint.test_online_policy", "needs checkpoint tests (test_episodes >= 1)")
+        for m in exp.methods():
+            if not float(m.settings.get("policy_average_tau", 0.0) or 0.0) > 0.0:
+                err("checkpoint.test_online_policy",
+                    f"{m.label}'s policy is not averaged (set {m.where}.settings."
+                    "policy_average_tau > 0, e.g. 0.001, or remove test_online_policy)")
     stop = exp.checkpoint.test_stop_below
     if stop is not None and not (isinstance(stop, (int, float)) and not isinstance(stop, bool)
                                  and 0.0 < stop <= 1.0):

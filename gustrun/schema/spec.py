@@ -185,6 +185,12 @@ class CheckpointSpec:
     the episodes it ran (checkpoint_test/episodes). A checkpoint that reaches the share runs
     every episode, so which checkpoints walk at it is decided exactly as without the stop;
     the tests of those that do not cost less. null = every episode runs."""
+    test_online_policy: bool = False
+    """Where the deterministic policy is an average of the policy's weights
+    (``policy_average_tau`` > 0): test the online policy too, at the same checkpoints on the
+    same episodes, logged as checkpoint_test_online/* (what is kept is still chosen by the
+    averaged policy's test). One trial then measures the walk with and without the average:
+    the average changes no training step. Doubles the tests' cost."""
     max_failures: int = 2
     """Times a failed trial (its process or its node lost, e.g. a spot node taken back) is
     restarted from its latest checkpoint before it counts as failed (Tune's

@@ -15,14 +15,14 @@ algorithms:
   - name: crossq
     settings: {actor_hiddens: [16, 16], critic_hiddens: [32, 32], train_batch_size: 16,
                num_steps_sampled_before_learning_starts: 100, rollout_fragment_length: 25,
-               her: true, her_bonus: 0.1, adaptive_exploration: true}
+               her: true, her_bonus: 0.1, adaptive_exploration: true, policy_average_tau: 0.05}
   - name: droq
     settings: {actor_hiddens: [16, 16], critic_hiddens: [32, 32], train_batch_size: 16,
                num_steps_sampled_before_learning_starts: 100, rollout_fragment_length: 25,
-               updates_per_step: 3}
+               updates_per_step: 3, policy_average_tau: 0.05}
 seeds: [0]
 budget: {env_steps: 300, iteration_env_steps: 100}
-checkpoint: {every_iterations: 1, select: test, test_episodes: 1}
+checkpoint: {every_iterations: 1, select: test, test_episodes: 1, test_online_policy: true}
 evaluation: {episodes: 1, video: false}
 resources: {local_num_cpus: 1, max_concurrent_trials: 1}
 """
@@ -54,6 +54,12 @@ def test_crossq_and_droq_train_test_and_evaluate_on_the_biped(fastq_run):
             assert key in m, (algo, key)
         tests = client.get_metric_history(run.info.run_id, "checkpoint_test/episodes")
         assert len(tests) == 3  # one deterministic test per 100-step iteration
+        # test_online_policy: the online policy tested at the same checkpoints, and it is
+        # another policy than the tested average (tau 0.05 over a couple of hundred updates)
+        online = client.get_metric_history(run.info.run_id, "checkpoint_test_online/return_mean")
+        averaged = client.get_metric_history(run.info.run_id, "checkpoint_test/return_mean")
+        assert [m.step for m in online] == [m.step for m in averaged] and len(online) == 3
+        assert online[-1].value != averaged[-1].value, algo
     crossq = runs["crossq"].data.metrics
     assert crossq["her/relabeled_transitions"] > 0
     # The added noise's scale, wind-adaptive from a base of 0 (at level 3 the wind is mostly

@@ -102,6 +102,15 @@ def test_checkpoint_tests_give_when_each_seed_first_walks_8_of_10():
                      test_walking_rate=np.array([0.8, 0.9, 1.0]))  # 2 of 2 later walk: steady
     md = checkpoint_tests_markdown([walks, never, steady])
     assert "| proposed method (D) | 3 | 2/3 | 150 +- 50 | 15000 +- 5000 | 150 +- 50 | 50% +- 50% | 1/3 |" in md
+    # the online policy's tests of an averaged one (checkpoint.test_online_policy): a row each
+    averaged = RunData("e", "ema", 3, 0, np.zeros(300), **iters,
+                       test_at_episodes=np.array([100.0, 200.0, 300.0]),
+                       test_walking_rate=np.array([0.8, 0.9, 1.0]),
+                       test_online_walking_rate=np.array([0.9, 0.0, 1.0]))
+    md = checkpoint_tests_markdown([averaged])
+    assert "| ema | 3 | 0 | 3 | 10000 | 100 | 100 | 100% | 100% | 100% |" in md
+    assert "| ema (online policy) | 3 | 0 | 3 | 10000 | 100 | 100 | 50% | 100% | 100% |" in md
+    assert "| ema (online policy) | 3 | 1/1 | 100 | 10000 | 100 | 50% | 0/1 |" in md
     assert "reshaping" not in md  # B tested no checkpoint: not in the table
     assert checkpoint_tests_markdown([untested]) is None
 

@@ -361,3 +361,15 @@ def test_with_only_an_error_names_the_entry_as_the_file_numbers_it():
     resolved = as_file_data(load_experiment(path, only=("method=sac,ddpg-C",), check_settings=False))
     assert [a["name"] for a in resolved["algorithms"]] == ["ddpg", "sac"]
     assert "algorithm_positions" not in resolved and "path" not in resolved
+
+
+def test_testing_the_online_policy_needs_an_averaged_one(tmp_path):
+    text = ("algorithms:\n  - {name: crossq, settings: {policy_average_tau: 0.001}}\n"
+            "  - {name: crossq, label: plain}\n"
+            "budget: {env_steps: 100}\ncheckpoint: {test_online_policy: true}\n")
+    with pytest.raises(ExperimentError, match=r"checkpoint.test_online_policy: plain's policy is not "
+                                              r"averaged \(set algorithms\[1\]\.settings\.policy_average_tau"):
+        load_experiment(write(tmp_path, text), check_settings=False)
+    every = text.replace("label: plain}", "label: plain, settings: {policy_average_tau: 0.01}}")
+    exp = load_experiment(write(tmp_path, every, name="every.yaml"), check_settings=False)
+    assert exp.checkpoint.test_online_policy

@@ -107,3 +107,47 @@ def test_the_deterministic_action_is_the_squashed_mean():
     np.testing.assert_allclose(dist.to_deterministic().sample().numpy(),
                                torch.tanh(logits[:, :2]).numpy(), atol=1e-6)  # via [-1, 1]
     assert module.log_alpha.item() == pytest.approx(0.0)  # log of initial_alpha 1
+
+
+@pytest.mark.parametrize("algorithm", ["crossq", "ddpg"])
+def test_online_policy_tests_the_online_net_where_the_tested_one_is_an_average(algorithm):
+    """gustrun.evaluate.online_policy (checkpoint.test_online_policy): inside it the
+    deterministic policy, and the TorchScript net traced from it, is the online policy; after
+    it, the average again. A module without an average is left as it is."""
+    from gustrun.evaluate import deterministic_policy, has_averaged_policy, online_policy
+    from gustrun.test_workers import policy_of, scripted_policy_bytes
+
+    if algorithm == "crossq":
+        module = _module(make_config(actor_hiddens=[8], critic_hiddens=[8], policy_average_tau=0.01))
+        online = module.pi
+    else:
+        from algos.ddpg import make_config as ddpg_config
+
+        module = _module(ddpg_config(actor_hiddens=[8], critic_hiddens=[8], policy_average_tau=0.01))
+        online = module.actor
+    module.eval()
+    with torch.no_grad():
+        for p in online.parameters():  # the online net moves away from its average
+            p.add_(0.5)
+    obs = torch.randn(4, 5, generator=torch.Generator().manual_seed(1))
+    net = deterministic_policy(module)
+
+    def policy(x):
+        with torch.no_grad():
+            return net(x)
+
+    averaged = policy(obs)
+    assert has_averaged_policy(module)
+    with online_policy(module):
+        moved = policy(obs)
+        traced = policy_of(scripted_policy_bytes(module, 5))(obs[0].numpy())
+    assert not torch.allclose(averaged, moved)
+    np.testing.assert_allclose(traced, moved[0].numpy(), atol=1e-5)
+    assert torch.allclose(policy(obs), averaged)  # the average again after it
+    plain = _module(make_config(actor_hiddens=[8], critic_hiddens=[8]))
+    plain.eval()
+    with torch.no_grad():
+        before = deterministic_policy(plain)(obs)
+        assert not has_averaged_policy(plain)
+        with online_policy(plain):
+            assert torch.allclose(deterministic_policy(plain)(obs), before)
