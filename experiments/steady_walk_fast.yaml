@@ -1,27 +1,30 @@
 # Issue 26 item 2 with the fast learner: does training keep the walk? fast_walk.yaml's CrossQ
-# as it was before its policy was averaged (128-128 batch-renorm critics, 256-256 actor,
-# batch 128, UTD 1) against the steadiness candidates, each that recipe with one change:
-#   ema        an averaged policy (policy_average_tau 0.001: a time constant of 1,000 policy
-#              steps, 3,000 updates) is the deterministic policy that is tested and exported
-#              (fast_walk.yaml's now; its per-iteration tests to 40k: docs/crossq.md);
+# (128-128 batch-renorm critics, 256-256 actor, batch 128, UTD 1, its policy averaged with
+# policy_average_tau 0.001) against the steadiness candidates, each that recipe with one change:
+#   ema        the recipe itself: the averaged policy (a time constant of 1,000 policy steps,
+#              3,000 updates) is the deterministic policy that is tested and exported;
 #   lrdecay    the policy's and critics' learning rates fall linearly to 0.1 of theirs by 150k;
 #   batch256   batch 256 instead of 128;
 #   layernorm  LayerNorm before every ReLU of the critics, beside batch renorm (DroQ, BRO);
 #   actorplain no batch renorm in the policy net (the critics keep theirs): the deterministic
 #              policy's output then does not ride on running statistics that follow the last
 #              ~100 batches (momentum 0.01).
+# The average changes no training step, so every trial tests its online policy too, at the
+# same checkpoints on the same episodes (checkpoint.test_online_policy): each trial measures
+# its change with and without the average (the report's "(online policy)" rows; ema's online
+# rows are the recipe without the average).
 # The mathworks profile, level 3, 3 seeds, 150k env steps. Every periodic checkpoint (10k env
 # steps) is tested on 10 deterministic episodes (stopping at the third that does not walk, so
 # >= 8/10 is decided exactly). The steadiness figure is the report's "later walk"
 # (checkpoint_tests.md): of the checkpoints after the first one that walks >= 8/10, the share
-# that walk >= 8/10 too; the goal is >= 90 % in 3 of 3 seeds.
+# that walk >= 8/10 too; the goal is >= 90 % in 3 of 3 seeds ("steady seeds").
 # Two trials at a time, one core each, sampling in the learner's process (a grid's cores go
-# further that way than one trial on two). About 25-30 min a trial on a quiet core:
+# further that way than one trial on two). About 36-40 min a trial on a core beside another:
 #   nice -n 19 .venv/bin/gustwind train experiments/steady_walk_fast.yaml --local \
-#       --only method=recipe,ema --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
+#       --only method=lrdecay,batch256 --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 #   .venv/bin/gustwind report steady_walk_fast --all-grids --tracking-uri sqlite:///runs/mlflow.db
 name: steady_walk_fast
-description: fast_walk.yaml's CrossQ against five steadiness candidates, one change each (mathworks, level 3, 3 seeds, 150k env steps, checkpoints tested every 10k).
+description: fast_walk.yaml's CrossQ against four steadiness candidates, one change each, each with and without its averaged policy (mathworks, level 3, 3 seeds, 150k env steps, checkpoints tested every 10k).
 
 env:
   wind_levels: [3]
@@ -31,15 +34,13 @@ env:
 
 algorithms:
   - name: crossq
-    label: recipe
+    label: ema
     settings: &recipe
       critic_hiddens: [128, 128]
       actor_hiddens: [256, 256]
       train_batch_size: 128
       updates_per_step: 1.0
-  - name: crossq
-    label: ema
-    settings: {<<: *recipe, policy_average_tau: 0.001}
+      policy_average_tau: 0.001
   - name: crossq
     label: lrdecay
     settings: {<<: *recipe, lr_decay_env_steps: 150000, lr_final_fraction: 0.1}
@@ -73,6 +74,7 @@ checkpoint:
   select: test
   test_episodes: 10
   test_stop_below: 0.8
+  test_online_policy: true        # the online policy too, at the same checkpoints
 
 evaluation:
   episodes: 10
