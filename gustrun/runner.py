@@ -303,10 +303,18 @@ def _after_training(exp: Experiment, results, tracker, echo,
     rows = []
     for result in results:
         trial_id = result.metrics.get("trial_id") if result.metrics else None
-        if result.error is not None or trial_id is None or not result.config:
+        name = ((result.config or {}).get("trial") or {}).get("trial") or "_".join(
+            os.path.basename(str(result.path)).split("_")[:-2])
+        if result.error is None and trial_id is None:
+            # Never reported: still queued (or starting) when training stopped (Ctrl-C).
+            unfinished += 1
+            rows.append((name, "queued", "", "", "after --resume"))
+            continue
+        if result.error is not None or not result.config:
             failed += 1
-            name = "_".join(os.path.basename(str(result.path)).split("_")[:-2])
-            rows.append((name, "FAILED", "", "", f"{result.path}/error.txt"))
+            error_file = os.path.join(str(result.path), "error.txt")
+            rows.append((name, "FAILED", "", "", error_file if os.path.isfile(error_file)
+                         else str(result.error or "no result")[:200]))
             continue
         spec = TrialSpec.from_dict(result.config["trial"])
         if not result.metrics.get("done", False):  # stopped early (Ctrl-C): --resume finishes it
@@ -319,6 +327,11 @@ def _after_training(exp: Experiment, results, tracker, echo,
                      _fmt(result.metrics.get(SCORE)),
                      f"{summary.distance_mean_m:.2f} m, {summary.survival_rate:.0%} survived, "
                      f"{summary.walking_rate:.0%} walked" if summary else "-"))
+    # Trials Tune had not created yet when training stopped (it adds them as slots free up).
+    for trial in exp.trials():
+        if trial.name not in {r[0] for r in rows}:
+            unfinished += 1
+            rows.append((trial.name, "queued", "", "", "after --resume"))
     width = max(len(r[0]) for r in rows) if rows else 10
     echo(f"{'trial':<{width}}  status  episodes  return(100)  evaluation")
     for name, status, eps, ret, ev in rows:
