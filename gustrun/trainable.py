@@ -222,11 +222,10 @@ class GustTrial(tune.Trainable):
 
         module = self.algo.get_module()
         workers = self._test_workers()
-        summaries = self._test_summaries(module, workers)
-        walked = sum(s.walking_rate for s in summaries) / len(summaries)
-        returns = [r for s in summaries for r in s.returns]
-        self.test_score = TEST_WALK_WEIGHT * walked + sum(returns) / len(returns)
-        metrics = self._test_metrics(summaries, N.CHECKPOINT_TEST_PREFIX)
+        metrics = self._test_metrics(self._test_summaries(module, workers),
+                                     N.CHECKPOINT_TEST_PREFIX)
+        self.test_score = (TEST_WALK_WEIGHT * metrics[N.CHECKPOINT_TEST_PREFIX + "walking_rate"]
+                           + metrics[N.CHECKPOINT_TEST_PREFIX + "return_mean"])
         metrics[N.CHECKPOINT_TEST_PREFIX + "score"] = self.test_score
         if workers is not None:
             metrics[N.CHECKPOINT_TEST_PREFIX + "episodes_on_workers"] = float(workers.played)

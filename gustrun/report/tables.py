@@ -130,7 +130,7 @@ def checkpoint_tests_markdown(runs: list[RunData], mark: float = WALKING_MARK) -
         return None
     # checkpoint.test_online_policy: the online policy's tests as a method of their own
     tested += [replace(r, method=f"{r.method} (online policy)",
-                                   test_walking_rate=r.test_online_walking_rate)
+                       test_walking_rate=r.test_online_walking_rate)
                for r in tested if r.test_online_walking_rate.size]
     lines = [
         "# Checkpoint tests: when the deterministic policy first walks",
