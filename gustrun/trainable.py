@@ -18,6 +18,7 @@ import math
 import os
 import time
 from collections import deque
+from dataclasses import fields
 from typing import Any
 
 from ray import tune
@@ -30,6 +31,7 @@ from gustrun import metric_names as N
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
                             curriculum_level)
+from gustwind.rollout import EvaluationSummary
 
 #: The trial's 100-episode mean return (what the tables call return(100)).
 SCORE = "episode_return_mean_100"
@@ -239,12 +241,16 @@ class GustTrial(tune.Trainable):
         return metrics
 
     def _test_summaries(self, module, workers) -> list:
-        """The deterministic policy's test episodes at each checkpoint test level, one
-        EvaluationSummary a level (on the episode workers too where there are some)."""
+        """The deterministic policy's test episodes at each checkpoint test level (and each
+        of checkpoint.test_wind_directions, where given), as ``(level, direction, summary)``
+        cells, direction None for the trial's own test wind (on the episode workers too
+        where there are some)."""
         from gustrun.evaluate import evaluate_policy, module_policy
+        from gustrun.robustness import DIRECTIONS
 
         was_training = module.training
         env_kwargs = self.spec.env.test_env_kwargs()
+        directions = self.spec.checkpoint.test_wind_directions or [None]
         try:
             if workers is None:
                 policy = module_policy(module)
@@ -255,26 +261,45 @@ class GustTrial(tune.Trainable):
                 workers.load(script)
                 workers.played = 0
                 policy = policy_of(script)
-            return [evaluate_policy(policy, env_kwargs, wind_level=level,
-                                    episodes=int(self.spec.checkpoint.test_episodes),
-                                    seed=CHECKPOINT_TEST_SEED,
-                                    stop_below=self.spec.checkpoint.test_stop_below,
-                                    helpers=workers.helpers(env_kwargs, level) if workers else ())
-                    for level in self.spec.checkpoint_test_levels]
+            cells = []
+            for level in self.spec.checkpoint_test_levels:
+                for direction in directions:
+                    kwargs = {**env_kwargs, **(DIRECTIONS[direction] if direction else {})}
+                    cells.append((level, direction, evaluate_policy(
+                        policy, kwargs, wind_level=level,
+                        episodes=int(self.spec.checkpoint.test_episodes),
+                        seed=CHECKPOINT_TEST_SEED, stop_below=self.spec.checkpoint.test_stop_below,
+                        helpers=workers.helpers(kwargs, level) if workers else ())))
+            return cells
         finally:
             module.train(was_training)
 
-    def _test_metrics(self, summaries: list, prefix: str) -> dict:
+    def _test_metrics(self, cells: list, prefix: str) -> dict:
         """A test's metrics under ``prefix``: its level's, or each level's under
-        ``level<L>/`` and their means when it ran at several."""
-        if len(summaries) == 1:
+        ``level<L>/`` and their means when it ran at several; with test directions, each
+        level's episodes of every direction together and each cell's walking, survival and
+        distance under ``level<L>/<direction>/``."""
+        levels: dict[int, EvaluationSummary] = {}
+        for level, _, summary in cells:
+            merged = levels.setdefault(level, EvaluationSummary(wind_level=level))
+            for name in fields(EvaluationSummary):
+                if name.name != "wind_level":
+                    getattr(merged, name.name).extend(getattr(summary, name.name))
+        summaries = list(levels.values())
+        if len(cells) == 1:
             return summaries[0].metrics(prefix)
         metrics = {}
-        for level, summary in zip(self.spec.checkpoint_test_levels, summaries):
+        for level, summary in levels.items():
             metrics.update(summary.metrics(f"{prefix}level{level}/"))
+        for level, direction, summary in cells:
+            if direction is not None:
+                cell = f"{prefix}level{level}/{direction}/"
+                metrics[cell + "walking_rate"] = summary.walking_rate
+                metrics[cell + "survival_rate"] = summary.survival_rate
+                metrics[cell + "distance_m_mean"] = summary.distance_mean_m
         returns = [r for s in summaries for r in s.returns]
         metrics[prefix + "walking_rate"] = sum(s.walking_rate for s in summaries) / len(summaries)
-        metrics[prefix + "walking_rate_min"] = min(s.walking_rate for s in summaries)
+        metrics[prefix + "walking_rate_min"] = min(s.walking_rate for _, _, s in cells)
         metrics[prefix + "return_mean"] = sum(returns) / len(returns)
         metrics[prefix + "episodes"] = float(len(returns))
         return metrics

@@ -175,6 +175,19 @@ def check_semantics(exp: Experiment, err) -> None:
                                  and 0.0 < stop <= 1.0):
         err("checkpoint.test_stop_below", f"expected a walking share in (0, 1] (e.g. 0.8) or "
                                           f"null (every test episode runs), got {stop!r}")
+    directions = exp.checkpoint.test_wind_directions
+    if directions is not None:
+        from gustrun.robustness import DIRECTIONS
+
+        if not isinstance(directions, list) or not directions:
+            err("checkpoint.test_wind_directions", f"expected a non-empty list of directions "
+                f"({', '.join(DIRECTIONS)}) or null, got {directions!r}")
+        for i, name in enumerate(directions):
+            if not isinstance(name, str) or name not in DIRECTIONS:
+                err(f"checkpoint.test_wind_directions[{i}]", f"unknown direction {name!r} "
+                    f"(one of {', '.join(DIRECTIONS)})")
+        if len(set(directions)) != len(directions):
+            err("checkpoint.test_wind_directions", f"names a direction twice: {directions!r}")
     if exp.checkpoint.select == "test":
         if exp.checkpoint.test_episodes < 1:
             err("checkpoint.test_episodes", f"must be >= 1 with select: test, got "

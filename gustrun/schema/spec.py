@@ -167,6 +167,12 @@ class CheckpointSpec:
     test_wind_levels: Optional[list[int]] = None
     """The wind levels of those tests (default: the trial's level, a curriculum's last, or
     every level of env.settings.episode_wind_levels when each episode draws its wind)."""
+    test_wind_directions: Optional[list[str]] = None
+    """Also turn the tests' wind: each level's test runs its test_episodes in each of these
+    directions (gustrun.robustness's names: to_left, to_right, head, tail, wandering), so a
+    level counts test_episodes x directions episodes, and each cell is logged too
+    (checkpoint_test/level<L>/<direction>/walking_rate, survival_rate, distance_m_mean);
+    walking_rate_min is then the least cell's. null = the trial's own test wind (the env's direction)."""
     test_every_iterations: Optional[int] = None
     """Also test the policy every this many iterations between the periodic checkpoints
     (the periodic ones are always tested); a test there that scores best so far (under

@@ -173,3 +173,30 @@ def test_tests_on_two_processes_decide_what_one_does(tmp_path):
     assert series[2].pop("checkpoint_test/episodes_on_workers") == [1.0, 1.0, 1.0]
     for key, values in series[1].items():
         assert series[2][key] == pytest.approx(values, rel=1e-5), key
+
+
+def test_tests_turn_the_wind_to_each_direction(tmp_path):
+    """checkpoint.test_wind_directions: each level's test runs its episodes in each direction;
+    the level counts them all and each cell is logged, its wind really turned (the same
+    episodes with the wind from behind and head-on end apart)."""
+    client, run = _train_one_trial(tmp_path, "turn", EXPERIMENT.replace("name: select", "name: turn")
+                                   .replace("env: {wind_levels: [3]}", "env: {wind_levels: [6]}")
+                                   .replace("test_episodes: 2",
+                                            "test_episodes: 1, test_wind_levels: [0, 6], "
+                                            "test_wind_directions: [head, tail]"))
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    assert history("checkpoint_test/episodes") == [4.0, 4.0, 4.0]
+    assert history("checkpoint_test/level6/episodes") == [2.0, 2.0, 2.0]
+    head = history("checkpoint_test/level6/head/distance_m_mean")
+    tail = history("checkpoint_test/level6/tail/distance_m_mean")
+    assert len(head) == len(tail) == 3 and all(t > h for h, t in zip(head, tail)), (head, tail)
+    # In calm air the direction changes nothing.
+    assert (history("checkpoint_test/level0/head/distance_m_mean")
+            == history("checkpoint_test/level0/tail/distance_m_mean"))
+    cells = [history(f"checkpoint_test/level{lv}/{d}/walking_rate")
+             for lv in (0, 6) for d in ("head", "tail")]
+    assert history("checkpoint_test/walking_rate_min") == [min(c) for c in zip(*cells)]
