@@ -277,8 +277,8 @@ class GustTrial(tune.Trainable):
     def _test_metrics(self, cells: list, prefix: str) -> dict:
         """A test's metrics under ``prefix``: its level's, or each level's under
         ``level<L>/`` and their means when it ran at several; with test directions, each
-        level's episodes of every direction together and each cell's walking, survival and
-        distance under ``level<L>/<direction>/``."""
+        level's episodes of every direction together and each cell's walking, survival,
+        distance and episodes under ``level<L>/<direction>/``."""
         levels: dict[int, EvaluationSummary] = {}
         for level, _, summary in cells:
             merged = levels.setdefault(level, EvaluationSummary(wind_level=level))
@@ -297,6 +297,7 @@ class GustTrial(tune.Trainable):
                 metrics[cell + "walking_rate"] = summary.walking_rate
                 metrics[cell + "survival_rate"] = summary.survival_rate
                 metrics[cell + "distance_m_mean"] = summary.distance_mean_m
+                metrics[cell + "episodes"] = float(summary.episodes)
         returns = [r for s in summaries for r in s.returns]
         metrics[prefix + "walking_rate"] = sum(s.walking_rate for s in summaries) / len(summaries)
         metrics[prefix + "walking_rate_min"] = min(s.walking_rate for _, _, s in cells)

@@ -9,6 +9,7 @@ from typing import Optional
 import numpy as np
 
 from gustrun import metric_names as N
+from gustrun.robustness import DIRECTIONS
 
 #: Reward that "indicates the robot's ability to achieve stable walking" (paper 3.4).
 DEFAULT_THRESHOLD = 135.0
@@ -70,6 +71,8 @@ class RunData:
     #: level -> {"walking_rate", "survival_rate", "episodes"} arrays, one value a test, in
     #: the order of ``test_at_episodes``
     test_by_level: dict = field(default_factory=dict)
+    #: checkpoint.test_wind_directions: level -> direction -> the same arrays, per cell
+    test_by_cell: dict = field(default_factory=dict)
     #: checkpoint.test_online_policy: the online policy's walking rate at the same tests,
     #: where the tested policy is an average of its weights (empty where not tested)
     test_online_walking_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -158,19 +161,27 @@ def _checkpoint_test_history(client, run_id: str, prefix: str = N.CHECKPOINT_TES
 
 
 def _checkpoint_test_levels(client, run_id: str, metrics: dict,
-                            at_episodes: np.ndarray) -> dict:
-    """{level: {name: per-test array}} of the checkpoint tests' ``level<L>/`` metrics (the
-    walking and survival rates and the episodes run), aligned with ``at_episodes``."""
+                            at_episodes: np.ndarray) -> tuple[dict, dict]:
+    """({level: {name: per-test array}}, {level: {direction: {name: per-test array}}}) of
+    the checkpoint tests' ``level<L>/`` and ``level<L>/<direction>/`` metrics (the walking
+    and survival rates and the episodes run), aligned with ``at_episodes``."""
     prefix = N.CHECKPOINT_TEST_PREFIX + "level"
-    out = {}
-    for level in sorted(eval_metrics_by_level(metrics, prefix)):
+
+    def arrays(key_prefix: str) -> dict:
         got = {}
         for name in ("walking_rate", "survival_rate", "episodes"):
             by_step = {m.step: m.value for m in
-                       client.get_metric_history(run_id, f"{prefix}{level}/{name}")}
+                       client.get_metric_history(run_id, f"{key_prefix}{name}")}
             got[name] = np.array([by_step.get(int(e), np.nan) for e in at_episodes], dtype=float)
-        out[level] = got
-    return out
+        return got
+
+    levels, cells = {}, {}
+    for level, names in sorted(eval_metrics_by_level(metrics, prefix).items()):
+        levels[level] = arrays(f"{prefix}{level}/")
+        directions = [d for d in DIRECTIONS if f"{d}/episodes" in names]
+        if directions:
+            cells[level] = {d: arrays(f"{prefix}{level}/{d}/") for d in directions}
+    return levels, cells
 
 
 def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -228,7 +239,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
                        _iteration_history(client, r.info.run_id))),
             test_at_episodes=test_at, test_walking_rate=test_rate,
-            test_by_level=_checkpoint_test_levels(client, r.info.run_id, r.data.metrics, test_at),
+            **dict(zip(("test_by_level", "test_by_cell"), _checkpoint_test_levels(
+                client, r.info.run_id, r.data.metrics, test_at))),
             test_online_walking_rate=_checkpoint_test_history(
                 client, r.info.run_id, N.CHECKPOINT_TEST_ONLINE_PREFIX)[1],
         ))

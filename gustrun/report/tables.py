@@ -228,7 +228,39 @@ def checkpoint_levels_markdown(runs: list[RunData]) -> Optional[str]:
                     walks = walks and walked >= WALKING_MARK * n - 1e-9
                 lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | {int(episodes)} | "
                              + " | ".join(cells) + f" | {'yes' if walks else ''} |")
+            if r.test_by_cell:
+                lines += _direction_table(r)
     return "\n".join(lines) + "\n"
+
+
+def _direction_table(r: RunData) -> list[str]:
+    """A trial's checkpoint tests by level and direction (checkpoint.test_wind_directions):
+    per test and level the episodes that walked in each direction, in one cell."""
+    levels = sorted(r.test_by_cell)
+    directions = list(next(iter(r.test_by_cell.values())))
+    lines = ["", f"Walked of the episodes in each direction ({', '.join(directions)}):", "",
+             "| Env steps | " + " | ".join(f"Level {lv}" for lv in levels)
+             + " | Every cell walks |",
+             "| ---: | " + " | ".join("---:" for _ in levels) + " | ---: |"]
+    for i, episodes in enumerate(r.test_at_episodes):
+        steps, _ = r.at_episode(int(episodes))
+        cells, walks = [], True
+        for lv in levels:
+            counts = []
+            for d in directions:
+                got = r.test_by_cell[lv].get(d)
+                n = got["episodes"][i] if got is not None else np.nan
+                if not np.isfinite(n):
+                    counts.append("-")
+                    walks = False
+                    continue
+                walked = int(round(got["walking_rate"][i] * n))
+                counts.append(f"{walked}/{int(n)}")
+                walks = walks and walked >= WALKING_MARK * n - 1e-9
+            cells.append(" ".join(counts))
+        lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | " + " | ".join(cells)
+                     + f" | {'yes' if walks else ''} |")
+    return lines
 
 
 class ReportMarkError(ValueError):

@@ -171,8 +171,8 @@ class CheckpointSpec:
     """Also turn the tests' wind: each level's test runs its test_episodes in each of these
     directions (gustrun.robustness's names: to_left, to_right, head, tail, wandering), so a
     level counts test_episodes x directions episodes, and each cell is logged too
-    (checkpoint_test/level<L>/<direction>/walking_rate, survival_rate, distance_m_mean);
-    walking_rate_min is then the least cell's. null = the trial's own test wind (the env's direction)."""
+    (checkpoint_test/level<L>/<direction>/walking_rate, survival_rate,
+    distance_m_mean, episodes); walking_rate_min is then the least cell's. null = the trial's own test wind (the env's direction)."""
     test_every_iterations: Optional[int] = None
     """Also test the policy every this many iterations between the periodic checkpoints
     (the periodic ones are always tested); a test there that scores best so far (under

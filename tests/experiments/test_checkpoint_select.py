@@ -2,6 +2,7 @@
 most, not the one with the best training return(100) (noise and falls included)."""
 import json
 import math
+import re
 
 import pytest
 from mlflow.tracking import MlflowClient
@@ -200,3 +201,10 @@ def test_tests_turn_the_wind_to_each_direction(tmp_path):
     cells = [history(f"checkpoint_test/level{lv}/{d}/walking_rate")
              for lv in (0, 6) for d in ("head", "tail")]
     assert history("checkpoint_test/walking_rate_min") == [min(c) for c in zip(*cells)]
+    # The report gives each test's walks per level and direction.
+    out = gustwind("report", "turn", "--no-mlflow", "--out", "rep", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    md = (tmp_path / "rep" / "checkpoint_levels.md").read_text()
+    assert "Walked of the episodes in each direction (head, tail):" in md, md
+    rows = re.findall(r"^\| [\d,]+ \| [01]/1 [01]/1 \| [01]/1 [01]/1 \| (?:yes)? \|$", md, re.M)
+    assert len(rows) == 3, md  # one a test, level 0 then 6, head then tail
