@@ -175,12 +175,15 @@ def load(path: str) -> tuple[GaitConfig, dict]:
     return GaitConfig(**gait), env
 
 
-def replay(path: str, *, wind_level: int, episodes: int, seed: int = 10_000):
-    """Evaluate a gait file; returns the EvaluationSummary."""
+def replay(path: str, *, wind_level: int, episodes: int, seed: int = 10_000,
+           settings: dict | None = None):
+    """Evaluate a gait file (its env settings, with ``settings`` over them, e.g. another
+    wind direction); returns the EvaluationSummary."""
     from gustwind.env import GustyBipedEnv
     from gustwind.rollout import evaluate_policy
 
     config, env_kwargs = load(path)
+    env_kwargs = {**env_kwargs, **(settings or {})}
     probe = GustyBipedEnv(wind_level=wind_level, **env_kwargs)
     gait = make_gait(probe, dataclasses.replace(config, control_period_s=probe.control_period_s))
     probe.close()
@@ -211,6 +214,8 @@ def main(argv=None) -> int:
     add_wind_level_option(r)
     r.add_argument("--episodes", type=int, default=10)
     r.add_argument("--seed", type=int, default=10_000)
+    r.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="env setting over the file's, repeatable (e.g. wind_direction_rad=3.1416)")
     args = ap.parse_args(argv)
     if args.command == "optimise":
         from gustwind.config import parse_settings
@@ -240,9 +245,11 @@ def main(argv=None) -> int:
             fh.write("\n")
         print(json.dumps(summary.verdict()))
         return 0
+    from gustwind.config import parse_settings
+
     try:
         summary = replay(args.file, wind_level=args.wind_level, episodes=args.episodes,
-                         seed=args.seed)
+                         seed=args.seed, settings=parse_settings(args.set))
     except (OSError, ValueError) as e:
         print(f"gaits replay: {e}", file=sys.stderr)
         return 2

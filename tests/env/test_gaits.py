@@ -85,3 +85,24 @@ def test_the_committed_mathworks_gait_still_walks():
     verdict = summary.verdict()
     assert verdict["walked_fraction"] == 1.0, verdict
     assert verdict["return_mean"] > 135, verdict
+
+
+def test_replay_set_turns_the_wind(tmp_path):
+    """`replay --set wind_direction_rad=...` overrides the file's env settings: the committed
+    gait walks in its level-4 crosswind and is blown back over by the same wind head-on."""
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "docs" / "results" / "gaits" / "mathworks.json"
+    runs = {}
+    for direction in ("1.5708", "3.1416"):
+        done = subprocess.run([sys.executable, "-m", "gustwind.gaits", "replay", str(path),
+                               "--wind-level", "4", "--episodes", "1",
+                               "--set", f"wind_direction_rad={direction}"],
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        runs[direction] = json.loads(done.stdout.strip().splitlines()[-1])
+    assert runs["1.5708"]["walked_fraction"] == 1.0, runs
+    assert runs["3.1416"]["survived_fraction"] == 0.0 and runs["3.1416"]["distance_m_mean"] < 0.5, runs
+    done = subprocess.run([sys.executable, "-m", "gustwind.gaits", "replay", str(path),
+                           "--set", "wind_direction=3"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "wind_direction" in done.stderr and "Traceback" not in done.stderr
