@@ -55,6 +55,8 @@ from algos.subnormals import flush_subnormals
 
 torch, nn = try_import_torch()
 
+#: The mirror_augmentation draws' random stream (apart from the learners' torch streams).
+MIRROR_STREAM = 7_001
 #: Result key of the number of updates a call ran (the loop weights the means by it).
 NUM_UPDATES = "num_updates"
 #: Keys that start with this are counts, not means (not averaged, not checked for finiteness).
@@ -145,6 +147,8 @@ class FlatReplayLearner(TorchLearner):
         self._num_updates_run = 0
         #: The last chunk's finite means (for the error message of a non-finite one).
         self._last_finite: Dict[str, float] = {}
+        #: mirror_augmentation: the reflection's (source index, sign) of obs and actions.
+        self._mirror = self._mirror_maps()
 
     def seeded_generator(self, stream: int) -> "torch.Generator":
         """A torch generator on the learner's device for a random stream of the update's own
@@ -156,6 +160,35 @@ class FlatReplayLearner(TorchLearner):
                               else int(np.random.SeedSequence().entropy % (2 ** 63)))
         return generator
 
+    def _mirror_maps(self):
+        """The config's mirror_maps as arrays where mirror_augmentation is on, else None."""
+        if not getattr(self.config, "mirror_augmentation", False):
+            return None
+        maps = getattr(self.config, "mirror_maps", None)
+        if not maps:
+            raise ValueError(
+                "mirror_augmentation: the config has no mirror_maps (the env's reflection: "
+                "obs_source, obs_sign, action_source, action_sign); set config.mirror_maps, "
+                "e.g. gustwind.symmetry.mirror_maps(), or mirror_augmentation: false")
+        seed = getattr(self.config, "seed", None)
+        self._mirror_rng = np.random.default_rng(
+            None if seed is None else [int(seed), MIRROR_STREAM])
+        return {k: np.asarray(maps[k], dtype=np.float32 if k.endswith("sign") else np.int64)
+                for k in ("obs_source", "obs_sign", "action_source", "action_sign")}
+
+    def mirrored(self, arrays: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+        """``arrays`` with each transition, independently with probability 1/2, replaced by
+        its mirror image (obs, actions and next_obs reflected; rewards and ends kept)."""
+        m = self._mirror
+        flip = self._mirror_rng.random(arrays["obs"].shape[:-1]) < 0.5
+        out = dict(arrays)
+        for key, source, sign in (("obs", "obs_source", "obs_sign"),
+                                  ("next_obs", "obs_source", "obs_sign"),
+                                  ("actions", "action_source", "action_sign")):
+            x = arrays[key]
+            out[key] = np.where(flip[..., None], x[..., m[source]] * m[sign], x).astype(x.dtype)
+        return out
+
     def arrays_to_torch(self, arrays: Dict[str, np.ndarray]) -> Dict[str, "torch.Tensor"]:
         """The buffer's numpy arrays as torch tensors on the learner's device (one copy each)."""
         return {k: torch.from_numpy(np.ascontiguousarray(v)).to(self._device)
@@ -166,6 +199,8 @@ class FlatReplayLearner(TorchLearner):
         """Run ``U`` sequential updates on arrays shaped (U, batch, ...) (keys: obs, actions,
         rewards, next_obs, terminateds); returns the update's mean losses and counts."""
         module_id = module_id or DEFAULT_MODULE_ID
+        if self._mirror is not None:
+            arrays = self.mirrored(arrays)
         batches = self.arrays_to_torch(arrays)
         num_updates = int(batches["obs"].shape[0])
         timestep = int(sampled_lifetime)

@@ -144,6 +144,12 @@ class OffPolicySettings(LearnerSettings):
     (DDPG, CrossQ; SAC keeps RLlib's schedules and refuses it)."""
     lr_final_fraction: float = setting(0.1, "in_range", 0.0, 1.0)
     """Where lr_decay_env_steps ends, as a fraction of the set learning rates."""
+    mirror_augmentation: bool = setting(False, "boolean")
+    """Train on each sampled transition or, half the time, its mirror image (symmetric data
+    augmentation): obs, action and next obs reflected by the config's ``mirror_maps``, the
+    env's left-right symmetry (gustwind experiments set it from gustwind.symmetry), the
+    reward kept. A crosswind from one side then teaches the other; the update's cost is
+    the same."""
     store_buffer_in_checkpoints: bool = setting(True, "boolean")
     """Save the filled part of the replay buffer with each checkpoint, so that a --resume
     continues with the experience it had (100k transitions of the 44-dim obs: about 40 MB)."""

@@ -41,6 +41,10 @@ def build_rllib_config(spec: TrialSpec):
 
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(spec.algorithm, spec.algorithm_settings)
+    if getattr(config, "mirror_augmentation", False):
+        from gustwind.symmetry import mirror_maps
+
+        config.mirror_maps = mirror_maps()  # the biped's left-right reflection
     config.environment(ENV_NAME, env_config={"wind_level": spec.wind_level,
                                              **spec.env.env_kwargs()})
     r = spec.env_runners

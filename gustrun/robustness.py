@@ -13,7 +13,7 @@ settings and reward, and writes:
 Directions are named by where the wind blows to, the walker facing +x: ``to_left`` (+y, the
 env's default crosswind), ``to_right`` (-y), ``head`` (against the walk), ``tail`` (with it),
 and ``wandering`` (the default crosswind with its direction drifting as an OU process of
-:data:`WANDER_SIGMA_RAD`). Cells run in ``workers`` processes; a line per finished cell shows
+:data:`gustwind.wind.WANDER_SIGMA_RAD`). Cells run in ``workers`` processes; a line per finished cell shows
 the progress and the time left.
 """
 from __future__ import annotations
@@ -21,7 +21,6 @@ from __future__ import annotations
 import csv
 import functools
 import json
-import math
 import os
 import sys
 import time
@@ -29,17 +28,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
-#: Wind direction settings of each named direction (gustwind.config WindConfig fields).
-WANDER_SIGMA_RAD = 0.5
-"""OU volatility of the ``wandering`` direction, rad/sqrt(s): with the default 0.15/s mean
-reversion its stationary spread is 0.5 / sqrt(2 x 0.15) = 0.9 rad about the crosswind."""
-DIRECTIONS: dict[str, dict] = {
-    "to_left": {"wind_direction_rad": math.pi / 2},
-    "to_right": {"wind_direction_rad": -math.pi / 2},
-    "head": {"wind_direction_rad": math.pi},
-    "tail": {"wind_direction_rad": 0.0},
-    "wandering": {"wind_direction_rad": math.pi / 2, "wind_direction_sigma_rad": WANDER_SIGMA_RAD},
-}
+from gustwind.wind import WIND_DIRECTIONS
+
+#: The named wind directions (gustwind.wind's: where each blows to, their env settings).
+DIRECTIONS = WIND_DIRECTIONS
 DEFAULT_LEVELS = tuple(range(10))
 """Beaufort 0 (calm) .. 9 (strong gale, 22.6 m/s)."""
 DEFAULT_EPISODES = 10

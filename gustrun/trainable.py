@@ -246,7 +246,7 @@ class GustTrial(tune.Trainable):
         cells, direction None for the trial's own test wind (on the episode workers too
         where there are some)."""
         from gustrun.evaluate import evaluate_policy, module_policy
-        from gustrun.robustness import DIRECTIONS
+        from gustwind.wind import WIND_DIRECTIONS as DIRECTIONS
 
         was_training = module.training
         env_kwargs = self.spec.env.test_env_kwargs()

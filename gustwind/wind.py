@@ -24,6 +24,21 @@ from gustwind.ou import OrnsteinUhlenbeck
 TABLE2 = {3: (4.31, 0.132), 4: (6.67, 0.257), 5: (9.31, 0.442), 6: (12.22, 0.706)}
 
 
+#: OU volatility of the ``wandering`` direction, rad/sqrt(s): with the default 0.15/s mean
+#: reversion its stationary spread is 0.5 / sqrt(2 x 0.15) = 0.9 rad about the crosswind.
+WANDER_SIGMA_RAD = 0.5
+#: Named wind directions, by where the wind blows to with the walker facing +x, and the env
+#: settings (WindConfig fields) of each: the robustness map's columns and the checkpoint
+#: tests' ``test_wind_directions``.
+WIND_DIRECTIONS: dict[str, dict] = {
+    "to_left": {"wind_direction_rad": math.pi / 2},       # +y, the env's default crosswind
+    "to_right": {"wind_direction_rad": -math.pi / 2},
+    "head": {"wind_direction_rad": math.pi},              # against the walk
+    "tail": {"wind_direction_rad": 0.0},                  # with it
+    "wandering": {"wind_direction_rad": math.pi / 2, "wind_direction_sigma_rad": WANDER_SIGMA_RAD},
+}
+
+
 def beaufort_mean_speed_mps(level: int) -> float:
     """Mean wind speed of a Beaufort level, m/s.
 

@@ -112,6 +112,9 @@ class SACSettings(OffPolicySettings):
         if isinstance(self.lr_decay_env_steps, int) and self.lr_decay_env_steps > 0:
             check.fail("lr_decay_env_steps", self.lr_decay_env_steps,
                        "0: SAC's learning rates are RLlib's schedules (DDPG and CrossQ decay theirs)")
+        if self.mirror_augmentation is True and self.flat_replay is False:
+            check.fail("mirror_augmentation", self.mirror_augmentation,
+                       "false with flat_replay: false (the mirror is the flat learner's)")
         if self.async_sampling is True and self.flat_replay is False:
             check.fail("async_sampling", self.async_sampling,
                        "false with flat_replay: false (the async loop is the flat buffer's)")

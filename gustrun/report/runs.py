@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 
 from gustrun import metric_names as N
-from gustrun.robustness import DIRECTIONS
+from gustwind.wind import WIND_DIRECTIONS as DIRECTIONS
 
 #: Reward that "indicates the robot's ability to achieve stable walking" (paper 3.4).
 DEFAULT_THRESHOLD = 135.0

@@ -177,7 +177,7 @@ def check_semantics(exp: Experiment, err) -> None:
                                           f"null (every test episode runs), got {stop!r}")
     directions = exp.checkpoint.test_wind_directions
     if directions is not None:
-        from gustrun.robustness import DIRECTIONS
+        from gustwind.wind import WIND_DIRECTIONS as DIRECTIONS
 
         if not isinstance(directions, list) or not directions:
             err("checkpoint.test_wind_directions", f"expected a non-empty list of directions "

@@ -100,3 +100,67 @@ def test_polyak_roundings_differ_only_in_the_last_bits_and_an_unknown_one_is_an_
     torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
     with pytest.raises(ValueError, match="rounding 'exact'"):
         PolyakUpdate([(online, targets[0])], rounding="exact")
+
+
+class RecordingLearner(RegressionLearner):
+    """The regression learner, keeping the batches it was handed."""
+
+    def train_on_batches(self, module_id, batches, sampled_lifetime):
+        self.seen = {k: v.cpu().numpy() for k, v in batches.items()}
+        return super().train_on_batches(module_id, batches, sampled_lifetime)
+
+
+# A reflection of the toy spaces: obs (a, b, c) -> (-a, c, b), action (u, v) -> (v, -u).
+MIRROR = {"obs_source": [0, 2, 1], "obs_sign": [-1.0, 1.0, 1.0],
+          "action_source": [1, 0], "action_sign": [1.0, -1.0]}
+
+
+def _mirroring_learner(seed=0, maps=MIRROR):
+    config = make_config(actor_hiddens=[8], critic_hiddens=[8], train_batch_size=4,
+                         mirror_augmentation=True).environment(
+        observation_space=OBS, action_space=ACT).debugging(seed=seed)
+    config.mirror_maps = maps
+    config.learners(learner_class=RecordingLearner)
+    return config.build_learner()
+
+
+def test_mirror_augmentation_trains_on_each_transition_or_its_mirror_image():
+    arrays = _arrays(np.random.default_rng(2), 50)
+    arrays["rewards"] = np.random.default_rng(3).normal(size=(50, 4)).astype(np.float32)
+    learner = _mirroring_learner()
+    learner.update_from_arrays(arrays)
+    seen = learner.seen
+    mirrored_obs = arrays["obs"][..., [0, 2, 1]] * np.array([-1, 1, 1], np.float32)
+    flipped = np.all(seen["obs"] == mirrored_obs, axis=-1)
+    kept = np.all(seen["obs"] == arrays["obs"], axis=-1)
+    assert np.all(flipped ^ kept)  # each transition whole: one or the other
+    assert 70 < flipped.sum() < 130  # about half of the 200
+    mirrored_next = arrays["next_obs"][..., [0, 2, 1]] * np.array([-1, 1, 1], np.float32)
+    mirrored_act = arrays["actions"][..., [1, 0]] * np.array([1, -1], np.float32)
+    assert np.array_equal(seen["next_obs"][flipped], mirrored_next[flipped])
+    assert np.array_equal(seen["actions"][flipped], mirrored_act[flipped])
+    assert np.array_equal(seen["actions"][kept], arrays["actions"][kept])
+    for key in ("rewards", "terminateds"):
+        assert np.array_equal(seen[key], arrays[key])
+    # The draws follow the seed.
+    again = _mirroring_learner()
+    again.update_from_arrays(arrays)
+    assert np.array_equal(again.seen["obs"], seen["obs"])
+    other = _mirroring_learner(seed=1)
+    other.update_from_arrays(arrays)
+    assert not np.array_equal(other.seen["obs"], seen["obs"])
+
+
+def test_mirror_augmentation_without_maps_is_one_line_naming_the_fix():
+    with pytest.raises(ValueError) as info:
+        _mirroring_learner(maps=None)
+    assert "mirror_augmentation" in str(info.value) and "gustwind.symmetry.mirror_maps()" in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_sac_mirrors_only_on_the_flat_replay_path():
+    from algos.sac import make_config as sac_config
+
+    with pytest.raises(ValueError, match="mirror_augmentation.*flat_replay: false"):
+        sac_config(mirror_augmentation=True, flat_replay=False)
+    sac_config(mirror_augmentation=True)

@@ -19,7 +19,8 @@ algorithms:
   - name: droq
     settings: {actor_hiddens: [16, 16], critic_hiddens: [32, 32], train_batch_size: 16,
                num_steps_sampled_before_learning_starts: 100, rollout_fragment_length: 25,
-               updates_per_step: 3, policy_average_tau: 0.05}
+               updates_per_step: 3, policy_average_tau: 0.05,
+               mirror_augmentation: true}   # gustrun hands the learner the biped's reflection
 seeds: [0]
 budget: {env_steps: 300, iteration_env_steps: 100}
 checkpoint: {every_iterations: 1, select: test, test_episodes: 1, test_online_policy: true}
