@@ -24,5 +24,7 @@ EPISODE_FLIGHT_FRACTION = "episode_flight_fraction"
 EPISODE_ALTERNATING_STEPS = "episode_alternating_steps"
 EPISODE_MEAN_FORWARD_SPEED_MPS = "episode_mean_forward_speed_mps"
 EPISODE_WIND_FORCE_N = "episode_wind_force_n"
+#: The episode's Beaufort level (env info WIND_LEVEL; drawn per episode where the env draws).
+EPISODE_WIND_LEVEL = "episode_wind_level"
 #: Prefix of per-term episode reward sums: EPISODE_REWARD_TERM_PREFIX + term name.
 EPISODE_REWARD_TERM_PREFIX = "episode_reward_term/"

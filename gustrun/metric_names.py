@@ -26,6 +26,10 @@ TRAIN_ITERATION = "train/iteration"
 #: With env.wind_curriculum: the Beaufort level the iteration's new episodes trained at
 #: (a stage of level lists: the strongest level they draw from).
 TRAIN_WIND_LEVEL = "train/wind_level"
+#: env.wind_adaptive: each drawn level's share of the list the training episodes draw from.
+TRAIN_WIND_SHARE_PREFIX = "train/wind_share/"
+#: env.wind_adaptive: each level's share of its recent training episodes that fell.
+TRAIN_WIND_FALLS_PREFIX = "train/wind_falls/"
 #: Off-policy learners: gradient updates per env step since learning started (the
 #: update-to-data ratio that ran) and, with async sampling, how many updates behind the
 #: learner the sampling policy was (mean and max over the iteration's fragments).

@@ -28,6 +28,7 @@ from algos.async_sampling import POLICY_LAG_MAX, POLICY_LAG_MEAN
 from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN
 from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
 from gustrun import metric_names as N
+from gustrun.adaptive_wind import AdaptiveWind
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
                             curriculum_level)
@@ -185,6 +186,8 @@ class GustTrial(tune.Trainable):
         # state and counters), saved with every checkpoint in TEST_CHOSEN_SUBDIR.
         self.test_chosen: dict | None = None
         self.started = time.time()
+        #: env.wind_adaptive: the recent falls per level (gustrun.adaptive_wind)
+        self.adaptive = AdaptiveWind() if self.spec.env.wind_adaptive else None
 
     # ------------------------------------------------------------------ training --
     def _follow_curriculum(self):
@@ -205,6 +208,28 @@ class GustTrial(tune.Trainable):
         self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
         self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
+
+    def _drawn_levels(self, level) -> list:
+        """The levels the training episodes draw from now: the curriculum's list, else
+        env.settings.episode_wind_levels."""
+        if isinstance(level, list):
+            return level
+        return list(self.spec.env.settings.get("episode_wind_levels") or [])
+
+    def _follow_adaptive(self, level) -> dict:
+        """env.wind_adaptive: set the env runners' list to the drawn levels weighted by the
+        recent falls (gustrun.adaptive_wind); each level's share of it, for the metrics."""
+        drawn = self.adaptive.draw_list(self._drawn_levels(level))
+        if drawn != getattr(self, "_adaptive_now", None):
+            def set_levels(runner, drawn=drawn):
+                env = getattr(runner, "env", None)
+                if env is not None:
+                    env.unwrapped.call("set_episode_wind_levels", drawn)
+
+            self.algo.env_runner_group.foreach_env_runner(set_levels, local_env_runner=True)
+            self._adaptive_now = drawn
+        return {N.TRAIN_WIND_SHARE_PREFIX + f"level{lv}": drawn.count(lv) / len(drawn)
+                for lv in sorted(set(drawn))}
 
     def _budget(self) -> BudgetSpec:
         """The budget: the experiment file's of this run (set by the driver, so that a
@@ -390,6 +415,7 @@ class GustTrial(tune.Trainable):
                     "tracked": {}, "per_episode": {}, "done": True,
                     "should_checkpoint": False}
         level = self._follow_curriculum()
+        shares = self._follow_adaptive(level) if self.adaptive is not None else {}
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}
         facts = _facts(runners.get(EPISODE_FACTS))
@@ -400,6 +426,10 @@ class GustTrial(tune.Trainable):
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series[N.EPISODE_RETURN])
+        if self.adaptive is not None:
+            for f in facts:
+                if M.EPISODE_WIND_LEVEL in f:
+                    self.adaptive.record(f[M.EPISODE_WIND_LEVEL], f.get(M.EPISODE_FELL, 0.0))
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;
             # the iteration that switches may end one episode of the old level in it).
@@ -449,6 +479,10 @@ class GustTrial(tune.Trainable):
         tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
         if level is not None:
             tracked[N.TRAIN_WIND_LEVEL] = max(level) if isinstance(level, list) else level
+        tracked.update(shares)
+        if self.adaptive is not None:
+            tracked.update({N.TRAIN_WIND_FALLS_PREFIX + f"level{lv}": share
+                            for lv, share in self.adaptive.fall_shares().items()})
 
         done = self._budget_met(budget)
         ck = self.spec.checkpoint
@@ -487,6 +521,7 @@ class GustTrial(tune.Trainable):
             "stage_level": self.stage_level, "stage_returns": list(self.stage_returns),
             "test_score": self.test_score if math.isfinite(self.test_score) else None,
             "iteration": self.iteration,
+            "adaptive_wind": self.adaptive.state() if self.adaptive is not None else None,
             "spec": self.spec.to_dict(), "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
         with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
@@ -546,6 +581,8 @@ class GustTrial(tune.Trainable):
         self.stage_returns = deque(state.get("stage_returns") or [], maxlen=RETURN_WINDOW)
         test_score = state.get("test_score")
         self.test_score = float(test_score) if test_score is not None else -math.inf
+        if self.adaptive is not None:
+            self.adaptive = AdaptiveWind(state.get("adaptive_wind"))
         self._load_test_chosen(candidate)
 
     def cleanup(self):

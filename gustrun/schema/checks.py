@@ -75,6 +75,18 @@ def check_semantics(exp: Experiment, err) -> None:
         err("env.wind_levels", f"duplicate levels in {exp.env.wind_levels}")
     if exp.env.wind_curriculum is not None:
         _check_curriculum(exp, err, check_wind_level)
+    if exp.env.wind_adaptive:
+        stages = exp.env.wind_curriculum or []
+        drawn = ([s for stage in stages if isinstance(stage, (list, tuple)) and len(stage) == 2
+                  and isinstance(stage[1], list) for s in stage[1]]
+                 or exp.env.settings.get("episode_wind_levels") or [])
+        if len(set(drawn)) < 2:
+            err("env.wind_adaptive", "weights the levels each training episode draws from: give "
+                "env.settings.episode_wind_levels (e.g. [0, 1, 2, 3, 4, 5, 6]) or a "
+                "wind_curriculum of level lists, or remove wind_adaptive")
+        if exp.checkpoint.select != "test":
+            err("env.wind_adaptive", "needs checkpoint.select: test (training returns at a "
+                "changing wind do not rank checkpoints)")
     if not exp.algorithms:
         err("algorithms", "empty grid: give at least one algorithm, e.g. [{name: ddpg}]")
     if not exp.seeds:

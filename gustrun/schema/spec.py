@@ -59,6 +59,15 @@ class EnvSpec:
     5, 6]]]: from then each new episode draws its level from the list, as
     env.settings.episode_wind_levels does (which the curriculum then replaces; every stage
     is a list, and env.wind_levels names the trial)."""
+    wind_adaptive: bool = False
+    """Where each training episode draws its level from a list (env.settings.
+    episode_wind_levels or a wind_curriculum of level lists): weight the list's levels after
+    every iteration by the trial's own training episodes, a level drawn more often the more
+    of its last 50 episodes fell (weight 0.1 + that share; 1.1 before it has 10), so the
+    levels the policy has mastered keep a small share and the ones it falls in get the
+    training (gustrun.adaptive_wind); logged as train/wind_share/level<L> (the draws) and
+    train/wind_falls/level<L> (the recent falls). Needs
+    checkpoint.select: test (returns at a changing wind do not rank checkpoints)."""
 
 
 @dataclass(frozen=True)
@@ -353,7 +362,8 @@ class Trial:
             # default changes (gustwind.config.stored_env_settings).
             env=TrialEnvSpec(reward=self.method.reward,
                              settings=settings,
-                             wind_curriculum=[list(s) for s in stages] if stages else None),
+                             wind_curriculum=[list(s) for s in stages] if stages else None,
+                             wind_adaptive=bool(e.env.wind_adaptive)),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -379,6 +389,8 @@ class TrialEnvSpec:
     """gustwind.config fields by name, ``profile`` among them."""
     wind_curriculum: Optional[list] = None
     """[[env_steps, level or [levels]], ...] (EnvSpec.wind_curriculum), or None."""
+    wind_adaptive: bool = False
+    """EnvSpec.wind_adaptive: the drawn levels weighted by the trial's recent falls."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":

@@ -1,0 +1,85 @@
+"""env.wind_adaptive: the training episodes' levels weighted by where the policy falls."""
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, AdaptiveWind
+from gustrun.schema import ExperimentError, load_experiment
+from gw_exp_helpers import gustwind
+
+
+def test_the_levels_it_falls_in_take_the_draws():
+    wind = AdaptiveWind()
+    assert wind.draw_list([0, 3, 6]) == [0] * 7 + [3] * 7 + [6] * 7  # none tried: even
+    for _ in range(MIN_EPISODES):
+        wind.record(0, 0.0)   # level 0 mastered
+        wind.record(3.0, 0.0)  # a float level (the episode facts are floats)
+        wind.record(6, 1.0)   # level 6 falls every time
+    weights = wind.weights([0, 3, 6, 6])
+    assert weights == {0: FLOOR, 3: FLOOR, 6: pytest.approx(1 + FLOOR)}
+    drawn = wind.draw_list([0, 3, 6])
+    assert drawn.count(0) == drawn.count(3) == 2 and drawn.count(6) == 17 and len(drawn) <= SLOTS + 1
+    # Half the recent level-3 episodes fall: its weight is FLOOR + 0.5.
+    for fell in [1.0, 0.0] * 25:
+        wind.record(3, fell)
+    assert wind.weights([3])[3] == pytest.approx(FLOOR + 0.5)
+    # A level below MIN_EPISODES counts as never mastered; every level is drawn at least once.
+    wind.record(5, 0.0)
+    assert wind.weights([5])[5] == pytest.approx(1 + FLOOR)
+    assert set(AdaptiveWind({"0": [0] * 50, "6": [0] * 50}).draw_list(range(7))) == set(range(7))
+    # The record survives a checkpoint.
+    again = AdaptiveWind(wind.state())
+    assert again.weights(range(7)) == wind.weights(range(7))
+
+
+BASE = """
+name: adaptive
+env: {wind_levels: [3], wind_adaptive: true, settings: {episode_wind_levels: [0, 6]}}
+algorithms:
+  - name: ddpg
+    variants: [D]
+    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}
+seeds: [0]
+budget: {env_steps: 600, iteration_env_steps: 100}
+checkpoint: {every_iterations: 3, select: test, test_episodes: 1}
+evaluation: {episodes: 0, video: false}
+resources: {local_num_cpus: 1}
+"""
+
+
+@pytest.mark.parametrize("text, where", [
+    (BASE.replace("settings: {episode_wind_levels: [0, 6]}", "settings: {}"), "env.wind_adaptive"),
+    (BASE.replace("select: test", "select: return"), "needs checkpoint.select: test"),
+])
+def test_a_wind_adaptive_without_levels_to_weigh_or_with_the_return_rule_is_refused(
+        tmp_path, text, where):
+    (tmp_path / "a.yaml").write_text(text)
+    with pytest.raises(ExperimentError, match=where):
+        load_experiment(str(tmp_path / "a.yaml"))
+
+
+@pytest.mark.slow
+def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
+    """A tiny net falls at both levels, so after MIN_EPISODES episodes at each the two are
+    drawn alike; the shares are logged every iteration and sum to 1."""
+    (tmp_path / "adaptive.yaml").write_text(BASE)
+    out = gustwind("train", "adaptive.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("adaptive")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    low, high = history("train/wind_share/level0"), history("train/wind_share/level6")
+    assert len(low) == len(high) == 6
+    assert all(a + b == pytest.approx(1.0) for a, b in zip(low, high))
+    assert low[0] == high[0] == 0.5  # nothing recorded yet: even
+    # Every episode's level and fall was recorded: the tiny net falls at both levels.
+    assert history("train/wind_falls/level0")[-1] == history("train/wind_falls/level6")[-1] == 1.0
+    assert low[-1] == high[-1] == 0.5  # both fall alike: still even
+    assert set(run.data.metrics) >= {"checkpoint_test/level0/walking_rate",
+                                     "checkpoint_test/level6/walking_rate"}
