@@ -218,19 +218,28 @@ def checkpoint_levels_markdown(runs: list[RunData]) -> Optional[str]:
                 cells, walks = [], True
                 for lv in levels:
                     got = r.test_by_level[lv]
-                    n = got["episodes"][i]
-                    if not np.isfinite(n):
+                    counted = _walked(got, i)
+                    if counted is None:
                         cells.append("-")
                         walks = False
                         continue
-                    walked = int(round(got["walking_rate"][i] * n))
-                    cells.append(f"{walked} / {int(round(got['survival_rate'][i] * n))} / {int(n)}")
+                    walked, n = counted
+                    cells.append(f"{walked} / {int(round(got['survival_rate'][i] * n))} / {n}")
                     walks = walks and walked >= WALKING_MARK * n - 1e-9
                 lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | {int(episodes)} | "
                              + " | ".join(cells) + f" | {'yes' if walks else ''} |")
             if r.test_by_cell:
                 lines += _direction_table(r)
     return "\n".join(lines) + "\n"
+
+
+def _walked(got: Optional[dict], i: int) -> Optional[tuple[int, int]]:
+    """Test i of one level (or level and direction): (episodes that walked, episodes run),
+    or None where that test did not run there."""
+    n = got["episodes"][i] if got is not None else np.nan
+    if not np.isfinite(n):
+        return None
+    return int(round(got["walking_rate"][i] * n)), int(n)
 
 
 def _direction_table(r: RunData) -> list[str]:
@@ -248,14 +257,13 @@ def _direction_table(r: RunData) -> list[str]:
         for lv in levels:
             counts = []
             for d in directions:
-                got = r.test_by_cell[lv].get(d)
-                n = got["episodes"][i] if got is not None else np.nan
-                if not np.isfinite(n):
+                counted = _walked(r.test_by_cell[lv].get(d), i)
+                if counted is None:
                     counts.append("-")
                     walks = False
                     continue
-                walked = int(round(got["walking_rate"][i] * n))
-                counts.append(f"{walked}/{int(n)}")
+                walked, n = counted
+                counts.append(f"{walked}/{n}")
                 walks = walks and walked >= WALKING_MARK * n - 1e-9
             cells.append(" ".join(counts))
         lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | " + " | ".join(cells)
