@@ -13,6 +13,8 @@ from __future__ import annotations
 EPISODE_RETURN = "episode/return"
 EPISODE_LENGTH = "episode/length"
 EPISODE_DISTANCE_M = "episode/distance_m"
+#: Where the training episodes draw their wind level (a list of levels): each one's level.
+EPISODE_WIND_LEVEL = "episode/wind_level"
 
 # --- per iteration ---
 TRAIN_RETURN_MEAN_100 = "train/episode_return_mean_100"

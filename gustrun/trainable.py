@@ -211,9 +211,11 @@ class GustTrial(tune.Trainable):
 
     def _drawn_levels(self, level) -> list:
         """The levels the training episodes draw from now: the curriculum's list, else
-        env.settings.episode_wind_levels."""
+        env.settings.episode_wind_levels (none where the curriculum's stage is one level)."""
         if isinstance(level, list):
             return level
+        if level is not None:  # a curriculum stage of one level
+            return []
         return list(self.spec.env.settings.get("episode_wind_levels") or [])
 
     def _follow_adaptive(self, level) -> dict:
@@ -421,6 +423,9 @@ class GustTrial(tune.Trainable):
         facts = _facts(runners.get(EPISODE_FACTS))
         series = {name: [float(f.get(key, float("nan"))) for f in facts]
                   for name, key in PER_EPISODE.items()}
+        if self._drawn_levels(level):  # each episode's own level, where they differ
+            series[N.EPISODE_WIND_LEVEL] = [float(f.get(M.EPISODE_WIND_LEVEL, float("nan")))
+                                            for f in facts]
         first = self.episodes + 1
         self.episodes += len(facts)
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))

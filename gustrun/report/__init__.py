@@ -25,6 +25,9 @@ of its latest ``gustwind train`` grid; ``all_grids`` takes every one) and writes
   steadiness), the seeds whose steadiness is at least 90 %, and the best and last rates;
 - ``checkpoint_levels.md``, where those tests ran at several wind levels (a trial trained in
   every wind): each test's walked / survived / run episodes at each level;
+- ``wind_draws.md``, where the training episodes drew their wind level: per trial and
+  window of training, each level's share of the env steps, and under env.wind_adaptive of
+  the draws and its recent falls;
 - ``table3_marks.md``, with ``reward_marks`` ({reward: return}, ``--reward-marks
   standard=117,reshaped=100``): Table 3 with each method's threshold the mark of its own
   reward (a walk returns different sums on different rewards);
@@ -60,14 +63,13 @@ from gustrun.report.runs import (
 )
 from gustrun.report.tables import (
     WALKING_MARK, ReportMarkError, Table3Row, checkpoint_levels_markdown, checkpoint_tests_markdown,
-    figure12_markdown, table3,
-    table3_markdown,
+    figure12_markdown, table3, table3_markdown, wind_draws_markdown,
 )
 
 __all__ = [
     "DEFAULT_THRESHOLD", "DEFAULT_WINDOW", "METHOD_TITLES", "PAPER_TABLE3", "TABLE3_WIND_LEVEL",
     "ReportError", "RunData", "Table3Row", "WALKING_MARK", "checkpoint_levels_markdown",
-    "checkpoint_tests_markdown",
+    "checkpoint_tests_markdown", "wind_draws_markdown",
     "episodes_to_threshold", "eval_metrics_by_level",
     "figure12_markdown", "load_runs", "make_report", "plot_distance", "plot_methods",
     "plot_reward_curves", "plot_run_curve", "return_band", "running_mean", "table3", "table3_markdown",
@@ -144,6 +146,7 @@ def make_report(
         "figure12.md": figure12_markdown(runs),
         "checkpoint_tests.md": checkpoint_tests_markdown(runs),
         "checkpoint_levels.md": checkpoint_levels_markdown(runs),
+        "wind_draws.md": wind_draws_markdown(runs),
         "table3.md": (table3_markdown(rows, threshold, window) if rows else
                       f"# Table 3\n\nNo trial ran at wind level {TABLE3_WIND_LEVEL}.\n"),
     }

@@ -76,6 +76,15 @@ class RunData:
     #: checkpoint.test_online_policy: the online policy's walking rate at the same tests,
     #: where the tested policy is an average of its weights (empty where not tested)
     test_online_walking_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: where the training episodes drew their wind level: one row per episode, (episode
+    #: number, its level, its length in env steps) (``episode/wind_level``,
+    #: ``episode/length``; no rows where not logged)
+    wind_episodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: env.wind_adaptive: level -> per-iteration share of the draws and recent fall share
+    #: (``train/wind_share/level<L>``, ``train/wind_falls/level<L>``), aligned with
+    #: ``iter_episodes`` (NaN where an iteration did not log the level)
+    wind_share: dict = field(default_factory=dict)
+    wind_falls: dict = field(default_factory=dict)
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -184,6 +193,27 @@ def _checkpoint_test_levels(client, run_id: str, metrics: dict,
     return levels, cells
 
 
+def _per_level_history(client, run_id: str, metrics: dict, prefix: str,
+                       at_episodes: np.ndarray) -> dict:
+    """{level: per-iteration array} of the ``<prefix>level<L>`` metrics, aligned with
+    ``at_episodes`` (the iterations' steps)."""
+    got = {}
+    for key in metrics:
+        if key.startswith(prefix + "level") and key[len(prefix) + 5:].isdigit():
+            by_step = {m.step: m.value for m in client.get_metric_history(run_id, key)}
+            got[int(key[len(prefix) + 5:])] = np.array(
+                [by_step.get(int(e), np.nan) for e in at_episodes], dtype=float)
+    return dict(sorted(got.items()))
+
+
+def _wind_episodes(client, run_id: str) -> np.ndarray:
+    """(episode, wind level, length) rows of the episodes that logged their level."""
+    lengths = {m.step: m.value for m in client.get_metric_history(run_id, N.EPISODE_LENGTH)}
+    rows = sorted((m.step, m.value, lengths.get(m.step, np.nan))
+                  for m in client.get_metric_history(run_id, N.EPISODE_WIND_LEVEL))
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
 def _iteration_history(client, run_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(episodes, env steps, seconds) at each iteration, from the iteration metrics."""
     steps = sorted(client.get_metric_history(run_id, N.TRAIN_ENV_STEPS), key=lambda m: m.step)
@@ -225,6 +255,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
     for r in runs:
         tags = r.data.tags
         test_at, test_rate = _checkpoint_test_history(client, r.info.run_id)
+        iterations = _iteration_history(client, r.info.run_id)
+        levels_drawn = (N.EPISODE_WIND_LEVEL in r.data.metrics)
         data.append(RunData(
             run_id=r.info.run_id, method=tags.get("method", "?"),
             wind_level=int(tags.get("wind_level", -1)), seed=int(tags.get("seed", -1)),
@@ -236,13 +268,18 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             test_chosen_by_level=test_chosen_by_level(r.data.metrics,
                                                       int(tags.get("wind_level", -1))),
             test_chosen_env_steps=r.data.metrics.get(N.EVAL_TEST_CHOSEN_PREFIX + "train_env_steps"),
-            **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"),
-                       _iteration_history(client, r.info.run_id))),
+            **dict(zip(("iter_episodes", "iter_env_steps", "iter_seconds"), iterations)),
             test_at_episodes=test_at, test_walking_rate=test_rate,
             **dict(zip(("test_by_level", "test_by_cell"), _checkpoint_test_levels(
                 client, r.info.run_id, r.data.metrics, test_at))),
             test_online_walking_rate=_checkpoint_test_history(
                 client, r.info.run_id, N.CHECKPOINT_TEST_ONLINE_PREFIX)[1],
+            wind_episodes=(_wind_episodes(client, r.info.run_id) if levels_drawn
+                           else np.zeros((0, 3))),
+            wind_share=_per_level_history(client, r.info.run_id, r.data.metrics,
+                                          N.TRAIN_WIND_SHARE_PREFIX, iterations[0]),
+            wind_falls=_per_level_history(client, r.info.run_id, r.data.metrics,
+                                          N.TRAIN_WIND_FALLS_PREFIX, iterations[0]),
         ))
     return exp.experiment_id, parent, data
 

@@ -271,6 +271,73 @@ def _direction_table(r: RunData) -> list[str]:
     return lines
 
 
+def wind_draws_markdown(runs: list[RunData]) -> Optional[str]:
+    """Where the training episodes drew their wind level: per trial and window of training
+    (between checkpoint tests), each level's share of the env steps it trained (from
+    ``episode/wind_level``), and under env.wind_adaptive its share of the draws and of its
+    recent episodes that fell. None when no trial logged either."""
+    drawn = [r for r in runs if len(r.wind_episodes) or r.wind_share]
+    if not drawn:
+        return None
+    lines = [
+        "# Training wind by level",
+        "",
+        "Where each training episode drew its wind level: per window of training (ending at "
+        "a checkpoint test) and level, in per cent, **steps** = the level's share of the "
+        "window's env steps (`episode/wind_level` x `episode/length`), and with "
+        "`env.wind_adaptive` **draws** = its share of the list the episodes drew from and "
+        "**falls** = the share of its last 50 episodes that fell, both at the window's end.",
+    ]
+    for method in methods_in_order(drawn):
+        for r in sorted((r for r in drawn if r.method == method),
+                        key=lambda r: (r.wind_level, r.seed)):
+            lines += [""] + _wind_draws_table(r, METHOD_TITLES.get(method, method))
+    return "\n".join(lines) + "\n"
+
+
+def _wind_draws_table(r: RunData, title: str) -> list[str]:
+    """One trial's table for wind_draws_markdown."""
+    ends = [int(e) for e in r.test_at_episodes]
+    if not ends and r.iter_episodes.size:  # no tests: about ten windows
+        ends = [int(e) for e in r.iter_episodes[::max(1, r.iter_episodes.size // 10)]]
+    if r.iter_episodes.size and (not ends or ends[-1] < r.iter_episodes[-1]):
+        ends.append(int(r.iter_episodes[-1]))
+    episodes, levels_of, lengths = (r.wind_episodes.T if len(r.wind_episodes)
+                                    else (np.zeros(0),) * 3)
+    levels = sorted({int(v) for v in levels_of} | set(r.wind_share))
+    parts = [name for name, have in (("steps", len(r.wind_episodes)),
+                                     ("draws", r.wind_share), ("falls", r.wind_falls)) if have]
+    lines = [f"## {title}, wind {r.wind_level}, seed {r.seed} ({' / '.join(parts)}, %)", "",
+             "| Env steps | Episodes | " + " | ".join(f"Level {lv}" for lv in levels) + " |",
+             "| ---: | ---: | " + " | ".join("---:" for _ in levels) + " |"]
+    start = 0
+    for end in ends:
+        steps, _ = r.at_episode(end)
+        i = int(np.searchsorted(r.iter_episodes, end)) if r.iter_episodes.size else 0
+        window = (episodes > start) & (episodes <= end)
+        total = float(np.nansum(lengths[window]))
+        cells = []
+        for lv in levels:
+            numbers = []
+            if "steps" in parts:
+                at = window & (levels_of == lv)
+                numbers.append(_percent(np.nansum(lengths[at]) / total if total else np.nan))
+            for name, per_level in (("draws", r.wind_share), ("falls", r.wind_falls)):
+                if name in parts:
+                    got = per_level.get(lv)
+                    numbers.append(_percent(got[i] if got is not None and i < got.size
+                                            else np.nan))
+            cells.append(" / ".join(numbers))
+        lines.append(f"| {'-' if steps is None else f'{steps:,.0f}'} | {end} | "
+                     + " | ".join(cells) + " |")
+        start = end
+    return lines
+
+
+def _percent(share: float) -> str:
+    return "-" if not np.isfinite(share) else f"{100 * share:.0f}"
+
+
 class ReportMarkError(ValueError):
     """A reward mark is missing for a method's reward (the message names both)."""
 

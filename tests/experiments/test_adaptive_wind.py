@@ -1,8 +1,10 @@
 """env.wind_adaptive: the training episodes' levels weighted by where the policy falls."""
+import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
 from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, AdaptiveWind
+from gustrun.report import RunData, make_report, wind_draws_markdown
 from gustrun.schema import ExperimentError, load_experiment
 from gw_exp_helpers import gustwind
 
@@ -29,6 +31,22 @@ def test_the_levels_it_falls_in_take_the_draws():
     # The record survives a checkpoint.
     again = AdaptiveWind(wind.state())
     assert again.weights(range(7)) == wind.weights(range(7))
+
+
+def test_the_report_gives_each_levels_share_of_the_env_steps_draws_and_falls():
+    # Four episodes: two at level 0 of 500 steps each, two at level 6 that fell after 50.
+    r = RunData("a", "crossq", 3, 0, np.zeros(4),
+                iter_episodes=np.array([2.0, 4.0]), iter_env_steps=np.array([550.0, 1100.0]),
+                test_at_episodes=np.array([2.0, 4.0]),
+                wind_episodes=np.array([[1, 0, 500], [2, 6, 50], [3, 0, 500], [4, 6, 50]]),
+                wind_share={0: np.array([0.5, 0.25]), 6: np.array([0.5, 0.75])},
+                wind_falls={0: np.array([0.0, 0.0]), 6: np.array([1.0, 1.0])})
+    text = wind_draws_markdown([r])
+    assert "(steps / draws / falls, %)" in text
+    # 500 of 550 env steps at level 0 (91 %), 50 at level 6 (9 %), whatever the draws.
+    assert "| 550 | 2 | 91 / 50 / 0 | 9 / 50 / 100 |" in text
+    assert "| 1,100 | 4 | 91 / 25 / 0 | 9 / 75 / 100 |" in text
+    assert wind_draws_markdown([RunData("b", "crossq", 3, 0, np.zeros(4))]) is None
 
 
 BASE = """
@@ -83,3 +101,10 @@ def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
     assert low[-1] == high[-1] == 0.5  # both fall alike: still even
     assert set(run.data.metrics) >= {"checkpoint_test/level0/walking_rate",
                                      "checkpoint_test/level6/walking_rate"}
+    # Each training episode's level is tracked, and the report counts its env steps.
+    levels = history("episode/wind_level")
+    assert len(levels) == len(history("episode/return")) and set(levels) == {0.0, 6.0}
+    paths = make_report("adaptive", tracking_uri=f"sqlite:///{tmp_path}/mlflow.db",
+                        out_dir=str(tmp_path / "report"), log_to_mlflow=False)
+    (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
+    assert "(steps / draws / falls, %)" in open(draws).read()
