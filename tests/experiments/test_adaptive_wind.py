@@ -1,11 +1,14 @@
 """env.wind_adaptive: the training episodes' levels weighted by where the policy falls."""
+import collections
+import json
+
 import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
-from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, AdaptiveWind
+from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, WINDOW, AdaptiveWind
 from gustrun.report import RunData, make_report, wind_draws_markdown
-from gustrun.schema import ExperimentError, load_experiment
+from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
 from gw_exp_helpers import gustwind
 
 
@@ -108,3 +111,37 @@ def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
                         out_dir=str(tmp_path / "report"), log_to_mlflow=False)
     (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
     assert "(steps / draws / falls, %)" in open(draws).read()
+    # The record goes into every checkpoint (a --resume goes on with it): the last one's
+    # holds the last 50 episodes of each level, each a fall here.
+    (last,) = sorted(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))[-1:]
+    record = json.loads(last.read_text())["adaptive_wind"]
+    assert set(record) == {"0", "6"} and all(set(falls) == {1} for falls in record.values())
+    counts = collections.Counter(levels)
+    assert all(len(record[str(lv)]) == min(WINDOW, counts[float(lv)]) for lv in (0, 6))
+
+
+@pytest.mark.slow
+def test_a_resumed_trial_goes_on_with_its_record(tmp_path):
+    """--resume restores the falls record from the checkpoint: with a record written in
+    (level 0 never fell, level 6 always did) the first iteration after it draws level 6
+    far more often, where a record lost would draw the two alike."""
+    (tmp_path / "adaptive.yaml").write_text(BASE)
+    assert gustwind("train", "adaptive.yaml", "--local", cwd=tmp_path).returncode == 0
+    planted = {"0": [0] * WINDOW, "6": [1] * WINDOW}
+    states = list(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))
+    assert states
+    for path in states:
+        state = json.loads(path.read_text())
+        state["adaptive_wind"] = planted
+        path.write_text(json.dumps(state))
+    out = gustwind("train", "adaptive.yaml", "--local", "--resume",
+                   "--set", "budget.env_steps=800", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("adaptive").experiment_id],
+                                filter_string="tags.role = 'trial'")
+    low = [m.value for m in sorted(client.get_metric_history(
+        run.info.run_id, "train/wind_share/level0"), key=lambda m: m.step)]
+    drawn = AdaptiveWind(planted).draw_list([0, 6])
+    assert len(low) == 8 and low[6] == pytest.approx(drawn.count(0) / len(drawn))
+    assert low[6] < 0.2
