@@ -102,6 +102,10 @@ class EpisodeMetricsCallback(RLlibCallback):
             metrics_logger.log_value(M.EPISODE_FELL, fell, reduce="mean", window=100)
         if last.get(_NON_FINITE_KEY):
             facts[M.EPISODE_NON_FINITE] = 1.0
+        lateral = [abs(float(i[K.LATERAL_DEVIATION_M])) for i in infos
+                   if K.LATERAL_DEVIATION_M in i]
+        if lateral:
+            facts[M.EPISODE_MAX_ABS_Y_M] = max(lateral)
         winds = [float(i[_WIND_KEY]) for i in infos if _WIND_KEY in i]
         if winds:
             facts[M.EPISODE_WIND_FORCE_N] = float(np.mean(winds))

@@ -24,6 +24,8 @@ EPISODE_FLIGHT_FRACTION = "episode_flight_fraction"
 EPISODE_ALTERNATING_STEPS = "episode_alternating_steps"
 EPISODE_MEAN_FORWARD_SPEED_MPS = "episode_mean_forward_speed_mps"
 EPISODE_WIND_FORCE_N = "episode_wind_force_n"
+#: The episode's largest lateral offset from the path, m (the walking verdict's max_abs_y_m).
+EPISODE_MAX_ABS_Y_M = "episode_max_abs_y_m"
 #: The episode's Beaufort level (env info WIND_LEVEL; drawn per episode where the env draws).
 EPISODE_WIND_LEVEL = "episode_wind_level"
 #: Prefix of per-term episode reward sums: EPISODE_REWARD_TERM_PREFIX + term name.

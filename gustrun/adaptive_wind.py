@@ -10,7 +10,10 @@ after every iteration from its own training episodes: a level's weight is
 :data:`MIN_EPISODES`), so a mastered level keeps a small share (kept in the mix, not
 forgotten) and the levels the policy still falls in take the rest: prioritized level replay
 (Jiang et al. 2021) with the fall share as the score. The env runners get the weights as a
-list of :data:`SLOTS` levels, each level at least once.
+list of :data:`SLOTS` levels, each level at least once. With ``wind_adaptive_score:
+not_walking`` an episode counts against its level when it was not stable walking (a level
+the policy survives in standing still keeps its draws); the record is the same either way,
+one 0/1 per episode.
 """
 from __future__ import annotations
 
@@ -36,7 +39,8 @@ class AdaptiveWind:
             for level, falls in (state or {}).items()}
 
     def record(self, level: float, fell: float) -> None:
-        """One finished training episode at ``level`` (fell: 1.0 or 0.0)."""
+        """One finished training episode at ``level`` (fell: 1.0 where it counts against
+        the level, a fall or, under the not_walking score, no walk; else 0.0)."""
         self.falls.setdefault(int(round(level)), deque(maxlen=WINDOW)).append(int(bool(fell)))
 
     def weights(self, levels) -> dict[int, float]:

@@ -32,6 +32,9 @@ TRAIN_WIND_LEVEL = "train/wind_level"
 TRAIN_WIND_SHARE_PREFIX = "train/wind_share/"
 #: env.wind_adaptive: each level's share of its recent training episodes that fell.
 TRAIN_WIND_FALLS_PREFIX = "train/wind_falls/"
+#: env.wind_adaptive_score: not_walking: each level's share of its recent training episodes
+#: that were not stable walking.
+TRAIN_WIND_NOT_WALKING_PREFIX = "train/wind_not_walking/"
 #: Off-policy learners: gradient updates per env step since learning started (the
 #: update-to-data ratio that ran) and, with async sampling, how many updates behind the
 #: learner the sampling policy was (mean and max over the iteration's fragments).
@@ -42,6 +45,9 @@ TIME_ITERATION_S = "time/iteration_s"
 TIME_TOTAL_S = "time/total_s"
 ENV_DISTANCE_M = "env/distance_m"
 ENV_FALL_RATE = "env/fall_rate"
+#: The share of the iteration's training episodes that are stable walking (gustrun.evaluate.
+#: WALKING applied to each, exploration and all).
+ENV_WALKING_RATE = "env/walking_rate"
 ENV_FLIGHT_FRACTION = "env/flight_fraction"
 ENV_ALTERNATING_STEPS = "env/alternating_steps"
 ENV_FORWARD_SPEED_MPS = "env/forward_speed_mps"

@@ -32,7 +32,8 @@ from gustrun.adaptive_wind import AdaptiveWind
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
                             curriculum_level)
-from gustwind.rollout import EvaluationSummary
+from gustwind.config import make_config
+from gustwind.rollout import EvaluationSummary, walks
 
 #: The trial's 100-episode mean return (what the tables call return(100)).
 SCORE = "episode_return_mean_100"
@@ -85,6 +86,20 @@ def _facts(value) -> list[dict]:
 def _mean(values: list) -> float | None:
     vals = [float(v) for v in values if _finite(v) is not None]
     return sum(vals) / len(vals) if vals else None
+
+
+def walked_in_training(fact: dict, leg_length_m: float) -> bool | None:
+    """Whether a training episode was stable walking (gustrun.evaluate.WALKING, the tests'
+    verdict), from its EPISODE_FACTS entry; None where the facts lack what it needs."""
+    needed = (M.EPISODE_FLIGHT_FRACTION, M.EPISODE_ALTERNATING_STEPS,
+              M.EPISODE_MEAN_FORWARD_SPEED_MPS, M.EPISODE_MAX_ABS_Y_M)
+    if not all(k in fact for k in needed):
+        return None
+    return walks(fell=bool(fact.get(M.EPISODE_FELL, 0.0)),
+                 ground_share=1.0 - fact[M.EPISODE_FLIGHT_FRACTION],
+                 alternating_steps=int(fact[M.EPISODE_ALTERNATING_STEPS]),
+                 speed_mps=fact[M.EPISODE_MEAN_FORWARD_SPEED_MPS],
+                 max_abs_y_m=fact[M.EPISODE_MAX_ABS_Y_M], leg_length_m=leg_length_m)
 
 
 def _finite(value) -> float | None:
@@ -186,8 +201,11 @@ class GustTrial(tune.Trainable):
         # state and counters), saved with every checkpoint in TEST_CHOSEN_SUBDIR.
         self.test_chosen: dict | None = None
         self.started = time.time()
-        #: env.wind_adaptive: the recent falls per level (gustrun.adaptive_wind)
+        #: env.wind_adaptive: the recent falls (or episodes not walking) per level
+        #: (gustrun.adaptive_wind)
         self.adaptive = AdaptiveWind() if self.spec.env.wind_adaptive else None
+        #: the walking verdict's leg length (its top speed) for the training episodes
+        self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
 
     # ------------------------------------------------------------------ training --
     def _follow_curriculum(self):
@@ -232,6 +250,9 @@ class GustTrial(tune.Trainable):
             self._adaptive_now = drawn
         return {N.TRAIN_WIND_SHARE_PREFIX + f"level{lv}": drawn.count(lv) / len(drawn)
                 for lv in sorted(set(drawn))}
+
+    def _walked(self, fact: dict) -> bool | None:
+        return walked_in_training(fact, self.leg_length_m)
 
     def _budget(self) -> BudgetSpec:
         """The budget: the experiment file's of this run (set by the driver, so that a
@@ -431,10 +452,13 @@ class GustTrial(tune.Trainable):
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series[N.EPISODE_RETURN])
+        walked = [self._walked(f) for f in facts]
         if self.adaptive is not None:
-            for f in facts:
+            counts_against = (self.spec.env.wind_adaptive_score == "not_walking")
+            for f, w in zip(facts, walked):
                 if M.EPISODE_WIND_LEVEL in f:
-                    self.adaptive.record(f[M.EPISODE_WIND_LEVEL], f.get(M.EPISODE_FELL, 0.0))
+                    missed = (not w) if counts_against else f.get(M.EPISODE_FELL, 0.0)
+                    self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed))
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;
             # the iteration that switches may end one episode of the old level in it).
@@ -484,9 +508,14 @@ class GustTrial(tune.Trainable):
         tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
         if level is not None:
             tracked[N.TRAIN_WIND_LEVEL] = max(level) if isinstance(level, list) else level
+        if any(w is not None for w in walked):
+            tracked[N.ENV_WALKING_RATE] = _mean([float(w) for w in walked if w is not None])
         tracked.update(shares)
         if self.adaptive is not None:
-            tracked.update({N.TRAIN_WIND_FALLS_PREFIX + f"level{lv}": share
+            prefix = (N.TRAIN_WIND_NOT_WALKING_PREFIX
+                      if self.spec.env.wind_adaptive_score == "not_walking"
+                      else N.TRAIN_WIND_FALLS_PREFIX)
+            tracked.update({prefix + f"level{lv}": share
                             for lv, share in self.adaptive.fall_shares().items()})
 
         done = self._budget_met(budget)

@@ -85,6 +85,9 @@ class RunData:
     #: ``iter_episodes`` (NaN where an iteration did not log the level)
     wind_share: dict = field(default_factory=dict)
     wind_falls: dict = field(default_factory=dict)
+    #: what wind_falls counts: "falls", or "not walking" (env.wind_adaptive_score:
+    #: not_walking, ``train/wind_not_walking/level<L>``)
+    wind_score: str = "falls"
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -206,6 +209,17 @@ def _per_level_history(client, run_id: str, metrics: dict, prefix: str,
     return dict(sorted(got.items()))
 
 
+def _wind_scores(client, run_id: str, metrics: dict, at_episodes: np.ndarray) -> dict:
+    """RunData's wind_falls and wind_score: the recent falls per level, or under
+    env.wind_adaptive_score not_walking the episodes not walking."""
+    for prefix, score in ((N.TRAIN_WIND_FALLS_PREFIX, "falls"),
+                          (N.TRAIN_WIND_NOT_WALKING_PREFIX, "not walking")):
+        got = _per_level_history(client, run_id, metrics, prefix, at_episodes)
+        if got:
+            return {"wind_falls": got, "wind_score": score}
+    return {}
+
+
 def _wind_episodes(client, run_id: str) -> np.ndarray:
     """(episode, wind level, length) rows of the episodes that logged their level."""
     lengths = {m.step: m.value for m in client.get_metric_history(run_id, N.EPISODE_LENGTH)}
@@ -278,8 +292,7 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
                            else np.zeros((0, 3))),
             wind_share=_per_level_history(client, r.info.run_id, r.data.metrics,
                                           N.TRAIN_WIND_SHARE_PREFIX, iterations[0]),
-            wind_falls=_per_level_history(client, r.info.run_id, r.data.metrics,
-                                          N.TRAIN_WIND_FALLS_PREFIX, iterations[0]),
+            **_wind_scores(client, r.info.run_id, r.data.metrics, iterations[0]),
         ))
     return exp.experiment_id, parent, data
 

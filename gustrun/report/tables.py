@@ -286,7 +286,9 @@ def wind_draws_markdown(runs: list[RunData]) -> Optional[str]:
         "a checkpoint test) and level, in per cent, **steps** = the level's share of the "
         "window's env steps (`episode/wind_level` x `episode/length`), and with "
         "`env.wind_adaptive` **draws** = its share of the list the episodes drew from and "
-        "**falls** = the share of its last 50 episodes that fell, both at the window's end.",
+        "**falls** = the share of its last 50 episodes that fell (**not walking**, under "
+        "`env.wind_adaptive_score: not_walking`: that were not stable walking), both at the "
+        "window's end.",
     ]
     for method in methods_in_order(drawn):
         for r in sorted((r for r in drawn if r.method == method),
@@ -305,8 +307,8 @@ def _wind_draws_table(r: RunData, title: str) -> list[str]:
     episodes, levels_of, lengths = (r.wind_episodes.T if len(r.wind_episodes)
                                     else (np.zeros(0),) * 3)
     levels = sorted({int(v) for v in levels_of} | set(r.wind_share))
-    parts = [name for name, have in (("steps", len(r.wind_episodes)),
-                                     ("draws", r.wind_share), ("falls", r.wind_falls)) if have]
+    parts = [name for name, have in (("steps", len(r.wind_episodes)), ("draws", r.wind_share),
+                                     (r.wind_score, r.wind_falls)) if have]
     lines = [f"## {title}, wind {r.wind_level}, seed {r.seed} ({' / '.join(parts)}, %)", "",
              "| Env steps | Episodes | " + " | ".join(f"Level {lv}" for lv in levels) + " |",
              "| ---: | ---: | " + " | ".join("---:" for _ in levels) + " |"]
@@ -322,7 +324,7 @@ def _wind_draws_table(r: RunData, title: str) -> list[str]:
             if "steps" in parts:
                 at = window & (levels_of == lv)
                 numbers.append(_percent(np.nansum(lengths[at]) / total if total else np.nan))
-            for name, per_level in (("draws", r.wind_share), ("falls", r.wind_falls)):
+            for name, per_level in (("draws", r.wind_share), (r.wind_score, r.wind_falls)):
                 if name in parts:
                     got = per_level.get(lv)
                     numbers.append(_percent(got[i] if got is not None and i < got.size

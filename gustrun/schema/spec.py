@@ -68,6 +68,11 @@ class EnvSpec:
     training (gustrun.adaptive_wind); logged as train/wind_share/level<L> (the draws) and
     train/wind_falls/level<L> (the recent falls). Needs
     checkpoint.select: test (returns at a changing wind do not rank checkpoints)."""
+    wind_adaptive_score: Literal["falls", "not_walking"] = "falls"
+    """What env.wind_adaptive counts against a level: its training episodes that fell
+    (``falls``), or those that are not stable walking (``not_walking``: fell, or stood, or
+    left the path; gustrun.evaluate.WALKING applied to the training episode), so a level the
+    policy only survives in keeps its draws; logged as train/wind_not_walking/level<L>."""
 
 
 @dataclass(frozen=True)
@@ -363,7 +368,8 @@ class Trial:
             env=TrialEnvSpec(reward=self.method.reward,
                              settings=settings,
                              wind_curriculum=[list(s) for s in stages] if stages else None,
-                             wind_adaptive=bool(e.env.wind_adaptive)),
+                             wind_adaptive=bool(e.env.wind_adaptive),
+                             wind_adaptive_score=e.env.wind_adaptive_score),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -391,6 +397,8 @@ class TrialEnvSpec:
     """[[env_steps, level or [levels]], ...] (EnvSpec.wind_curriculum), or None."""
     wind_adaptive: bool = False
     """EnvSpec.wind_adaptive: the drawn levels weighted by the trial's recent falls."""
+    wind_adaptive_score: str = "falls"
+    """EnvSpec.wind_adaptive_score: "falls" or "not_walking"."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":

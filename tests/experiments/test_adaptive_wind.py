@@ -7,7 +7,9 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, WINDOW, AdaptiveWind
+from algos import metrics as M
 from gustrun.report import RunData, make_report, wind_draws_markdown
+from gustrun.trainable import walked_in_training
 from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
 from gw_exp_helpers import gustwind
 
@@ -52,6 +54,20 @@ def test_the_report_gives_each_levels_share_of_the_env_steps_draws_and_falls():
     assert wind_draws_markdown([RunData("b", "crossq", 3, 0, np.zeros(4))]) is None
 
 
+def test_a_training_episode_is_judged_as_the_tests_judge_walking():
+    walk = {M.EPISODE_FELL: 0.0, M.EPISODE_FLIGHT_FRACTION: 0.02,
+            M.EPISODE_ALTERNATING_STEPS: 12.0, M.EPISODE_MEAN_FORWARD_SPEED_MPS: 0.45,
+            M.EPISODE_MAX_ABS_Y_M: 0.1}
+    assert walked_in_training(walk, leg_length_m=0.21) is True
+    assert walked_in_training({**walk, M.EPISODE_FELL: 1.0}, 0.21) is False
+    assert walked_in_training({**walk, M.EPISODE_MEAN_FORWARD_SPEED_MPS: 0.0}, 0.21) is False  # stood
+    assert walked_in_training({**walk, M.EPISODE_MAX_ABS_Y_M: 0.6}, 0.21) is False  # off the path
+    assert walked_in_training({**walk, M.EPISODE_MEAN_FORWARD_SPEED_MPS: 1.2}, 0.21) is False  # ran
+    missing = dict(walk)
+    del missing[M.EPISODE_MAX_ABS_Y_M]
+    assert walked_in_training(missing, 0.21) is None
+
+
 BASE = """
 name: adaptive
 env: {wind_levels: [3], wind_adaptive: true, settings: {episode_wind_levels: [0, 6]}}
@@ -70,6 +86,10 @@ resources: {local_num_cpus: 1}
 
 
 @pytest.mark.parametrize("text, where", [
+    ("name: x\nenv: {wind_adaptive_score: not_walking}\nalgorithms: [{name: ddpg}]\n",
+     "env.wind_adaptive_score"),
+    ("name: x\nenv: {wind_adaptive: true, wind_adaptive_score: walks, settings: "
+     "{episode_wind_levels: [0, 6]}}\nalgorithms: [{name: ddpg}]\n", "wind_adaptive_score"),
     (BASE.replace("settings: {episode_wind_levels: [0, 6]}", "settings: {}"), "env.wind_adaptive"),
     (BASE.replace("select: test", "select: return"), "needs checkpoint.select: test"),
 ])
@@ -102,6 +122,7 @@ def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
     # Every episode's level and fall was recorded: the tiny net falls at both levels.
     assert history("train/wind_falls/level0")[-1] == history("train/wind_falls/level6")[-1] == 1.0
     assert low[-1] == high[-1] == 0.5  # both fall alike: still even
+    assert set(history("env/walking_rate")) == {0.0}  # judged every iteration: no walk yet
     assert set(run.data.metrics) >= {"checkpoint_test/level0/walking_rate",
                                      "checkpoint_test/level6/walking_rate"}
     # Each training episode's level is tracked, and the report counts its env steps.
@@ -145,3 +166,23 @@ def test_a_resumed_trial_goes_on_with_its_record(tmp_path):
     drawn = AdaptiveWind(planted).draw_list([0, 6])
     assert len(low) == 8 and low[6] == pytest.approx(drawn.count(0) / len(drawn))
     assert low[6] < 0.2
+
+
+@pytest.mark.slow
+def test_the_not_walking_score_counts_every_episode_that_does_not_walk(tmp_path):
+    (tmp_path / "adaptive.yaml").write_text(BASE.replace(
+        "wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_score: not_walking,"))
+    out = gustwind("train", "adaptive.yaml", "--local", "--set", "budget.env_steps=300",
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("adaptive").experiment_id],
+                                filter_string="tags.role = 'trial'")
+    assert {k for k in run.data.metrics if k.startswith("train/wind_")} == {
+        "train/wind_share/level0", "train/wind_share/level6",
+        "train/wind_not_walking/level0", "train/wind_not_walking/level6"}
+    assert run.data.metrics["train/wind_not_walking/level0"] == 1.0  # a tiny net walks nowhere
+    paths = make_report("adaptive", tracking_uri=f"sqlite:///{tmp_path}/mlflow.db",
+                        out_dir=str(tmp_path / "report"), log_to_mlflow=False)
+    (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
+    assert "(steps / draws / not walking, %)" in open(draws).read()

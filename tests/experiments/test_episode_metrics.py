@@ -23,7 +23,8 @@ class CountingEnv(gym.Env):
     def step(self, action):
         self.t += 1
         info = {"reward/step": float(self.t), "reward/alive": 0.5, "distance_m": 0.1 * self.t,
-                "fell": self.t == EPISODE_STEPS, "wind_force_n": 0.2}
+                "fell": self.t == EPISODE_STEPS, "wind_force_n": 0.2,
+                "lateral_deviation_m": -0.01 * self.t if self.t < 4 else 0.0}
         return np.zeros(2, np.float32), float(self.t) + 0.5, self.t >= EPISODE_STEPS, False, info
 
 
@@ -54,6 +55,8 @@ def test_episodes_longer_than_a_fragment_are_counted_whole():
         assert f[M.EPISODE_REWARD_TERM_PREFIX + "alive"] == 0.5 * EPISODE_STEPS
         assert f[M.EPISODE_FELL] == 1.0 and np.isclose(f[M.EPISODE_WIND_FORCE_N], 0.2)
         assert np.isclose(f[M.EPISODE_DISTANCE_M], 0.1 * EPISODE_STEPS)
+        # the largest offset from the path, either side, over the whole episode (step 3's)
+        assert np.isclose(f[M.EPISODE_MAX_ABS_Y_M], 0.03)
 
 
 def test_facts_reads_rllib_item_series_of_dicts():
