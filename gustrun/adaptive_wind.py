@@ -14,6 +14,13 @@ list of :data:`SLOTS` levels, each level at least once. With ``wind_adaptive_sco
 not_walking`` an episode counts against its level when it was not stable walking (a level
 the policy survives in standing still keeps its draws); the record is the same either way,
 one 0/1 per episode.
+
+With ``wind_adaptive_share: env_steps`` the weights are of env steps, not of episodes: each
+level's weight is divided by the mean length of its recent episodes before the list is
+made, so a level whose episodes fall after 40 steps is drawn ten times as often as one of
+the same weight that lasts the 400, and the levels get the training experience (env steps)
+in proportion to their weights. The list then has :data:`STEP_SLOTS` entries, so that a
+mastered level's share is not held up by its one entry.
 """
 from __future__ import annotations
 
@@ -28,28 +35,51 @@ MIN_EPISODES = 10
 """A level with fewer recorded episodes counts as fallen in every time (weight 1 + FLOOR)."""
 SLOTS = 20
 """Entries of the list the env runners draw from (each level at least one)."""
+STEP_SLOTS = 100
+"""The list's entries when the weights are of env steps (wind_adaptive_share: env_steps)."""
 
 
 class AdaptiveWind:
-    """The recent falls of each level and the weighted list they give."""
+    """The recent falls (and episode lengths) of each level and the weighted list they give.
 
-    def __init__(self, state: dict | None = None):
-        self.falls: dict[int, deque] = {
-            int(level): deque((int(f) for f in falls), maxlen=WINDOW)
-            for level, falls in (state or {}).items()}
+    ``per_env_step``: the weights are of env steps (each divided by the level's mean recent
+    episode length), else of episodes."""
 
-    def record(self, level: float, fell: float) -> None:
+    def __init__(self, state: dict | None = None, per_env_step: bool = False):
+        self.per_env_step = per_env_step
+        self.falls: dict[int, deque] = {}
+        self.lengths: dict[int, deque] = {}
+        for level, record in (state or {}).items():
+            if isinstance(record, dict):
+                falls, lengths = record.get("falls", []), record.get("lengths", [])
+            else:  # the record of a checkpoint from before lengths were kept
+                falls, lengths = record, []
+            self.falls[int(level)] = deque((int(f) for f in falls), maxlen=WINDOW)
+            self.lengths[int(level)] = deque((float(n) for n in lengths), maxlen=WINDOW)
+
+    def record(self, level: float, fell: float, length: float | None = None) -> None:
         """One finished training episode at ``level`` (fell: 1.0 where it counts against
-        the level, a fall or, under the not_walking score, no walk; else 0.0)."""
-        self.falls.setdefault(int(round(level)), deque(maxlen=WINDOW)).append(int(bool(fell)))
+        the level, a fall or, under the not_walking score, no walk; else 0.0) that lasted
+        ``length`` env steps."""
+        level = int(round(level))
+        self.falls.setdefault(level, deque(maxlen=WINDOW)).append(int(bool(fell)))
+        lengths = self.lengths.setdefault(level, deque(maxlen=WINDOW))
+        if length is not None:
+            lengths.append(float(length))
 
     def weights(self, levels) -> dict[int, float]:
-        """Each distinct level's weight (FLOOR + its recent fall share, or 1 + FLOOR)."""
+        """Each distinct level's weight (FLOOR + its recent fall share, or 1 + FLOOR), of
+        episodes; per_env_step: of env steps, so divided by the level's mean episode length
+        (a level with none recorded takes the mean of the others')."""
         out = {}
         for level in sorted({int(v) for v in levels}):
             falls = self.falls.get(level, ())
             share = sum(falls) / len(falls) if len(falls) >= MIN_EPISODES else 1.0
             out[level] = FLOOR + share
+        if self.per_env_step:
+            means = {lv: sum(n) / len(n) for lv, n in self.lengths.items() if n}
+            default = sum(means.values()) / len(means) if means else 1.0
+            out = {lv: w / max(means.get(lv, default), 1.0) for lv, w in out.items()}
         return out
 
     def fall_shares(self) -> dict[int, float]:
@@ -58,12 +88,15 @@ class AdaptiveWind:
 
     def draw_list(self, levels) -> list[int]:
         """The list the env runners draw each episode's level from: each level repeated in
-        proportion to its weight, SLOTS entries about, every level at least once."""
+        proportion to its weight, SLOTS (STEP_SLOTS) entries about, every level at least
+        once."""
         weights = self.weights(levels)
         total = sum(weights.values())
+        slots = STEP_SLOTS if self.per_env_step else SLOTS
         return [level for level, w in weights.items()
-                for _ in range(max(1, round(SLOTS * w / total)))]
+                for _ in range(max(1, round(slots * w / total)))]
 
     def state(self) -> dict:
         """Plain data for the trial's checkpoint (a --resume goes on with the same record)."""
-        return {str(level): list(falls) for level, falls in self.falls.items()}
+        return {str(level): {"falls": list(falls), "lengths": list(self.lengths.get(level, ()))}
+                for level, falls in self.falls.items()}

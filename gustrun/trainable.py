@@ -203,7 +203,8 @@ class GustTrial(tune.Trainable):
         self.started = time.time()
         #: env.wind_adaptive: the recent falls (or episodes not walking) per level
         #: (gustrun.adaptive_wind)
-        self.adaptive = AdaptiveWind() if self.spec.env.wind_adaptive else None
+        self.adaptive = (AdaptiveWind(per_env_step=self._adaptive_per_env_step())
+                         if self.spec.env.wind_adaptive else None)
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
 
@@ -226,6 +227,9 @@ class GustTrial(tune.Trainable):
         self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
         self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
+
+    def _adaptive_per_env_step(self) -> bool:
+        return self.spec.env.wind_adaptive_share == "env_steps"
 
     def _drawn_levels(self, level) -> list:
         """The levels the training episodes draw from now: the curriculum's list, else
@@ -458,7 +462,8 @@ class GustTrial(tune.Trainable):
             for f, w in zip(facts, walked):
                 if M.EPISODE_WIND_LEVEL in f:
                     missed = (not w) if counts_against else f.get(M.EPISODE_FELL, 0.0)
-                    self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed))
+                    self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed),
+                                         f.get(FACT_LENGTH))
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;
             # the iteration that switches may end one episode of the old level in it).
@@ -616,7 +621,8 @@ class GustTrial(tune.Trainable):
         test_score = state.get("test_score")
         self.test_score = float(test_score) if test_score is not None else -math.inf
         if self.adaptive is not None:
-            self.adaptive = AdaptiveWind(state.get("adaptive_wind"))
+            self.adaptive = AdaptiveWind(state.get("adaptive_wind"),
+                                         per_env_step=self._adaptive_per_env_step())
         self._load_test_chosen(candidate)
 
     def cleanup(self):

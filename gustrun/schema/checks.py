@@ -87,9 +87,10 @@ def check_semantics(exp: Experiment, err) -> None:
         if exp.checkpoint.select != "test":
             err("env.wind_adaptive", "needs checkpoint.select: test (training returns at a "
                 "changing wind do not rank checkpoints)")
-    if exp.env.wind_adaptive_score != "falls" and not exp.env.wind_adaptive:
-        err("env.wind_adaptive_score", "weighs the levels only with env.wind_adaptive: true; "
-            "add it, or remove wind_adaptive_score")
+    for name, default in (("wind_adaptive_score", "falls"), ("wind_adaptive_share", "episodes")):
+        if getattr(exp.env, name) != default and not exp.env.wind_adaptive:
+            err(f"env.{name}", "weighs the levels only with env.wind_adaptive: true; "
+                f"add it, or remove {name}")
     if not exp.algorithms:
         err("algorithms", "empty grid: give at least one algorithm, e.g. [{name: ddpg}]")
     if not exp.seeds:

@@ -68,6 +68,11 @@ class EnvSpec:
     training (gustrun.adaptive_wind); logged as train/wind_share/level<L> (the draws) and
     train/wind_falls/level<L> (the recent falls). Needs
     checkpoint.select: test (returns at a changing wind do not rank checkpoints)."""
+    wind_adaptive_share: Literal["episodes", "env_steps"] = "episodes"
+    """What env.wind_adaptive's weights share out: the training episodes (``episodes``), or
+    their env steps (``env_steps``: each level's weight divided by the mean length of its
+    recent episodes, so a level that falls within a second is drawn about ten times as often
+    as one of the same weight that lasts the 10 s, and gets the experience its weight says)."""
     wind_adaptive_score: Literal["falls", "not_walking"] = "falls"
     """What env.wind_adaptive counts against a level: its training episodes that fell
     (``falls``), or those that are not stable walking (``not_walking``: fell, or stood, or
@@ -369,7 +374,8 @@ class Trial:
                              settings=settings,
                              wind_curriculum=[list(s) for s in stages] if stages else None,
                              wind_adaptive=bool(e.env.wind_adaptive),
-                             wind_adaptive_score=e.env.wind_adaptive_score),
+                             wind_adaptive_score=e.env.wind_adaptive_score,
+                             wind_adaptive_share=e.env.wind_adaptive_share),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -399,6 +405,8 @@ class TrialEnvSpec:
     """EnvSpec.wind_adaptive: the drawn levels weighted by the trial's recent falls."""
     wind_adaptive_score: str = "falls"
     """EnvSpec.wind_adaptive_score: "falls" or "not_walking"."""
+    wind_adaptive_share: str = "episodes"
+    """EnvSpec.wind_adaptive_share: "episodes" or "env_steps"."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":

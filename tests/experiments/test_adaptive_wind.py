@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
-from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, WINDOW, AdaptiveWind
+from gustrun.adaptive_wind import FLOOR, MIN_EPISODES, SLOTS, STEP_SLOTS, WINDOW, AdaptiveWind
 from algos import metrics as M
 from gustrun.report import RunData, make_report, wind_draws_markdown
 from gustrun.trainable import walked_in_training
@@ -36,6 +36,25 @@ def test_the_levels_it_falls_in_take_the_draws():
     # The record survives a checkpoint.
     again = AdaptiveWind(wind.state())
     assert again.weights(range(7)) == wind.weights(range(7))
+
+
+def test_weights_of_env_steps_draw_the_short_episodes_more_often():
+    wind = AdaptiveWind(per_env_step=True)
+    for _ in range(MIN_EPISODES):
+        wind.record(0, 0.0, 400)  # mastered, the whole 10 s
+        wind.record(6, 1.0, 40)   # falls after a second
+    weights = wind.weights([0, 6])
+    assert weights == {0: pytest.approx(FLOOR / 400), 6: pytest.approx((1 + FLOOR) / 40)}
+    drawn = wind.draw_list([0, 6])
+    assert drawn.count(0) == 1 and drawn.count(6) == round(STEP_SLOTS * weights[6] / sum(weights.values()))
+    # The env steps each level trains then follow the weights of episodes: 400 : 99 x 40.
+    by_episode = AdaptiveWind(wind.state()).weights([0, 6])  # the same record, of episodes
+    assert by_episode == {0: pytest.approx(FLOOR), 6: pytest.approx(1 + FLOOR)}
+    # A level with no lengths yet takes the others' mean length; the old record (a list of
+    # falls per level, before lengths were kept) still loads.
+    assert wind.weights([3])[3] == pytest.approx((1 + FLOOR) / 220)
+    old = AdaptiveWind({"0": [0] * 20, "6": [1] * 20}, per_env_step=True)
+    assert old.weights([0, 6]) == {0: pytest.approx(FLOOR), 6: pytest.approx(1 + FLOOR)}
 
 
 def test_the_report_gives_each_levels_share_of_the_env_steps_draws_and_falls():
@@ -88,6 +107,8 @@ resources: {local_num_cpus: 1}
 @pytest.mark.parametrize("text, where", [
     ("name: x\nenv: {wind_adaptive_score: not_walking}\nalgorithms: [{name: ddpg}]\n",
      "env.wind_adaptive_score"),
+    ("name: x\nenv: {wind_adaptive_share: env_steps}\nalgorithms: [{name: ddpg}]\n",
+     "env.wind_adaptive_share"),
     ("name: x\nenv: {wind_adaptive: true, wind_adaptive_score: walks, settings: "
      "{episode_wind_levels: [0, 6]}}\nalgorithms: [{name: ddpg}]\n", "wind_adaptive_score"),
     (BASE.replace("settings: {episode_wind_levels: [0, 6]}", "settings: {}"), "env.wind_adaptive"),
@@ -136,9 +157,10 @@ def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
     # holds the last 50 episodes of each level, each a fall here.
     (last,) = sorted(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))[-1:]
     record = json.loads(last.read_text())["adaptive_wind"]
-    assert set(record) == {"0", "6"} and all(set(falls) == {1} for falls in record.values())
+    assert set(record) == {"0", "6"} and all(set(r["falls"]) == {1} for r in record.values())
     counts = collections.Counter(levels)
-    assert all(len(record[str(lv)]) == min(WINDOW, counts[float(lv)]) for lv in (0, 6))
+    assert all(len(record[str(lv)]["falls"]) == len(record[str(lv)]["lengths"])
+               == min(WINDOW, counts[float(lv)]) for lv in (0, 6))
 
 
 @pytest.mark.slow
