@@ -10,7 +10,7 @@
 #   .venv/bin/gustwind train experiments/every_wind_adaptive_steps.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: every_wind_adaptive_steps
-description: every_wind_adaptive.yaml with the weights shared out in env steps (env.wind_adaptive_share: env_steps); CrossQ in every wind, levels growing 0-3 -> 0-6, four wandering directions (mathworks, 3 seeds, 300k env steps, both cores).
+description: every_wind_adaptive.yaml with the weights shared out in env steps (env.wind_adaptive_share env_steps); CrossQ in every wind, levels growing 0-3 -> 0-6, four wandering directions (mathworks, 3 seeds, 300k env steps, both cores).
 
 env:
   wind_levels: [3]                 # the trial's name and its evaluation's level; episodes draw theirs
