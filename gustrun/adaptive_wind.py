@@ -13,7 +13,11 @@ forgotten) and the levels the policy still falls in take the rest: prioritized l
 list of :data:`SLOTS` levels, each level at least once. With ``wind_adaptive_score:
 not_walking`` an episode counts against its level when it was not stable walking (a level
 the policy survives in standing still keeps its draws); the record is the same either way,
-one 0/1 per episode.
+one 0/1 per episode. With ``wind_adaptive_score: tests`` a level's share is the share of
+its last checkpoint test's deterministic episodes that did not walk (the tests run at every
+level every ``checkpoint.every_iterations``): exploration makes a tenth to a half of the
+training episodes fall even at levels the policy walks, so the training falls say little
+about which levels are learnt; a level not tested keeps its fall share.
 
 With ``wind_adaptive_share: env_steps`` the weights are of env steps, not of episodes: each
 level's weight is divided by the mean length of its recent episodes before the list is
@@ -49,7 +53,12 @@ class AdaptiveWind:
         self.per_env_step = per_env_step
         self.falls: dict[int, deque] = {}
         self.lengths: dict[int, deque] = {}
-        for level, record in (state or {}).items():
+        #: wind_adaptive_score: tests: each tested level's share of the last checkpoint
+        #: test's episodes that did not walk, which replaces its fall share
+        state = dict(state or {})
+        self.tested: dict[int, float] = {
+            int(lv): float(v) for lv, v in (state.pop("tested", None) or {}).items()}
+        for level, record in state.items():
             if isinstance(record, dict):
                 falls, lengths = record.get("falls", []), record.get("lengths", [])
             else:  # the record of a checkpoint from before lengths were kept
@@ -75,7 +84,7 @@ class AdaptiveWind:
         for level in sorted({int(v) for v in levels}):
             falls = self.falls.get(level, ())
             share = sum(falls) / len(falls) if len(falls) >= MIN_EPISODES else 1.0
-            out[level] = FLOOR + share
+            out[level] = FLOOR + self.tested.get(level, share)
         if self.per_env_step:
             means = {lv: sum(n) / len(n) for lv, n in self.lengths.items() if n}
             default = sum(means.values()) / len(means) if means else 1.0
@@ -98,5 +107,9 @@ class AdaptiveWind:
 
     def state(self) -> dict:
         """Plain data for the trial's checkpoint (a --resume goes on with the same record)."""
-        return {str(level): {"falls": list(falls), "lengths": list(self.lengths.get(level, ()))}
-                for level, falls in self.falls.items()}
+        out: dict = {str(level): {"falls": list(falls),
+                                  "lengths": list(self.lengths.get(level, ()))}
+                     for level, falls in self.falls.items()}
+        if self.tested:
+            out["tested"] = {str(level): share for level, share in self.tested.items()}
+        return out

@@ -228,6 +228,17 @@ class GustTrial(tune.Trainable):
         self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
 
+    def _adaptive_from_test(self, metrics: dict) -> None:
+        """wind_adaptive_score: tests: each tested level's share of test episodes that did
+        not walk, the score its weight is made of until the next test."""
+        prefix = N.CHECKPOINT_TEST_PREFIX
+        for level in self.spec.checkpoint_test_levels:
+            rate = metrics.get(f"{prefix}level{level}/walking_rate")
+            if rate is None and len(self.spec.checkpoint_test_levels) == 1:
+                rate = metrics.get(prefix + "walking_rate")
+            if rate is not None:
+                self.adaptive.tested[int(level)] = 1.0 - float(rate)
+
     def _adaptive_per_env_step(self) -> bool:
         return self.spec.env.wind_adaptive_share == "env_steps"
 
@@ -533,6 +544,8 @@ class GustTrial(tune.Trainable):
         if ck.test_episodes > 0 and periods and (
                 done or any((self.iteration + 1) % p == 0 for p in periods)):
             tracked.update(self._checkpoint_test())
+            if self.adaptive is not None and self.spec.env.wind_adaptive_score == "tests":
+                self._adaptive_from_test(tracked)
         score = self._checkpoint_score(level)
         improved = ck.best and self.returns and score > self.best
         if improved:

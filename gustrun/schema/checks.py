@@ -84,6 +84,9 @@ def check_semantics(exp: Experiment, err) -> None:
             err("env.wind_adaptive", "weights the levels each training episode draws from: give "
                 "env.settings.episode_wind_levels (e.g. [0, 1, 2, 3, 4, 5, 6]) or a "
                 "wind_curriculum of level lists, or remove wind_adaptive")
+        if exp.env.wind_adaptive_score == "tests" and not exp.checkpoint.test_episodes:
+            err("env.wind_adaptive_score", "tests weighs the levels by the checkpoint tests: "
+                "give checkpoint.test_episodes > 0, or another score")
         if exp.checkpoint.select != "test":
             err("env.wind_adaptive", "needs checkpoint.select: test (training returns at a "
                 "changing wind do not rank checkpoints)")

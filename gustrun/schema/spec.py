@@ -73,11 +73,14 @@ class EnvSpec:
     their env steps (``env_steps``: each level's weight divided by the mean length of its
     recent episodes, so a level that falls within a second is drawn about ten times as often
     as one of the same weight that lasts the 10 s, and gets the experience its weight says)."""
-    wind_adaptive_score: Literal["falls", "not_walking"] = "falls"
+    wind_adaptive_score: Literal["falls", "not_walking", "tests"] = "falls"
     """What env.wind_adaptive counts against a level: its training episodes that fell
     (``falls``), or those that are not stable walking (``not_walking``: fell, or stood, or
     left the path; gustrun.evaluate.WALKING applied to the training episode), so a level the
-    policy only survives in keeps its draws; logged as train/wind_not_walking/level<L>."""
+    policy only survives in keeps its draws; logged as train/wind_not_walking/level<L>; or,
+    ``tests``, those of the last checkpoint test at that level that did not walk (the
+    deterministic policy, where the training episodes explore; a level the tests do not
+    cover keeps its fall share)."""
 
 
 @dataclass(frozen=True)
@@ -404,7 +407,7 @@ class TrialEnvSpec:
     wind_adaptive: bool = False
     """EnvSpec.wind_adaptive: the drawn levels weighted by the trial's recent falls."""
     wind_adaptive_score: str = "falls"
-    """EnvSpec.wind_adaptive_score: "falls" or "not_walking"."""
+    """EnvSpec.wind_adaptive_score: "falls", "not_walking" or "tests"."""
     wind_adaptive_share: str = "episodes"
     """EnvSpec.wind_adaptive_share: "episodes" or "env_steps"."""
 

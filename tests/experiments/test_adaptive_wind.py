@@ -57,6 +57,19 @@ def test_weights_of_env_steps_draw_the_short_episodes_more_often():
     assert old.weights([0, 6]) == {0: pytest.approx(FLOOR), 6: pytest.approx(1 + FLOOR)}
 
 
+def test_the_tests_score_replaces_the_falls_of_the_levels_tested():
+    wind = AdaptiveWind(per_env_step=True)
+    for _ in range(MIN_EPISODES):
+        wind.record(0, 1.0, 400)  # exploring, it falls at level 0 too
+        wind.record(6, 1.0, 40)
+    assert wind.weights([0, 6])[0] == pytest.approx((1 + FLOOR) / 400)
+    wind.tested.update({0: 0.0, 6: 1.0})  # the deterministic policy walks at 0, not at 6
+    assert wind.weights([0, 6]) == {0: pytest.approx(FLOOR / 400),
+                                    6: pytest.approx((1 + FLOOR) / 40)}
+    again = AdaptiveWind(wind.state(), per_env_step=True)
+    assert again.tested == {0: 0.0, 6: 1.0} and again.weights([0, 6]) == wind.weights([0, 6])
+
+
 def test_the_report_gives_each_levels_share_of_the_env_steps_draws_and_falls():
     # Four episodes: two at level 0 of 500 steps each, two at level 6 that fell after 50.
     r = RunData("a", "crossq", 3, 0, np.zeros(4),
@@ -109,6 +122,9 @@ resources: {local_num_cpus: 1}
      "env.wind_adaptive_score"),
     ("name: x\nenv: {wind_adaptive_share: env_steps}\nalgorithms: [{name: ddpg}]\n",
      "env.wind_adaptive_share"),
+    ("name: x\nenv: {wind_adaptive: true, wind_adaptive_score: tests, settings: "
+     "{episode_wind_levels: [0, 6]}}\nalgorithms: [{name: ddpg}]\ncheckpoint: "
+     "{select: test, test_episodes: 0}\n", "env.wind_adaptive_score"),
     ("name: x\nenv: {wind_adaptive: true, wind_adaptive_score: walks, settings: "
      "{episode_wind_levels: [0, 6]}}\nalgorithms: [{name: ddpg}]\n", "wind_adaptive_score"),
     (BASE.replace("settings: {episode_wind_levels: [0, 6]}", "settings: {}"), "env.wind_adaptive"),
@@ -208,3 +224,17 @@ def test_the_not_walking_score_counts_every_episode_that_does_not_walk(tmp_path)
                         out_dir=str(tmp_path / "report"), log_to_mlflow=False)
     (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
     assert "(steps / draws / not walking, %)" in open(draws).read()
+
+
+@pytest.mark.slow
+def test_the_tests_score_weighs_the_levels_by_the_checkpoint_tests(tmp_path):
+    """The tiny net's tests walk at no level: after the first test every tested level's
+    score is 1 (its weight 1 + FLOOR), the levels drawn alike; the record keeps them."""
+    (tmp_path / "adaptive.yaml").write_text(BASE.replace(
+        "wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_score: tests, "
+        "wind_adaptive_share: env_steps,"))
+    out = gustwind("train", "adaptive.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    (last,) = sorted(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))[-1:]
+    record = json.loads(last.read_text())["adaptive_wind"]
+    assert record["tested"] == {"0": 1.0, "6": 1.0}
