@@ -90,12 +90,51 @@ def check_reachable(uri: str, timeout_s: float = 5.0) -> None:
         if not os.access(directory, os.W_OK):
             raise TrackingError(f"tracking URI {uri}: directory {directory} is not writable. Fix: {fix}")
     try:
-        from mlflow.tracking import MlflowClient
-
-        MlflowClient(uri).search_experiments(max_results=1)
+        _open_store(uri)
     except Exception as e:  # noqa: BLE001 - any failure here means "cannot track"
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise TrackingError(f"tracking URI {uri}: cannot use the store ({first}). Fix: {fix}") from None
+
+
+#: How often, and how long apart, opening a SQLite store is tried again after a failure
+#: that another process's creation of its tables caused (MLflow migrates a new store on first
+#: use, and two processes that do it at once collide).
+STORE_OPEN_TRIES = 6
+STORE_OPEN_WAIT_S = 1.0
+
+
+def _open_store(uri: str) -> None:
+    """Open the store once (MLflow creates or migrates a SQLite store's tables then). A
+    SQLite store is opened under an exclusive lock on ``<db>.lock``, so that gustwind
+    processes that start at once create its tables one after the other, and tried again
+    where a process that takes no lock (an ``mlflow ui``, a script) was creating them."""
+    from mlflow.tracking import MlflowClient
+
+    if not uri.startswith("sqlite:///"):
+        MlflowClient(uri).search_experiments(max_results=1)
+        return
+    import fcntl
+
+    with open(uri[len("sqlite:///"):] + ".lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        for attempt in range(STORE_OPEN_TRIES):
+            try:
+                MlflowClient(uri).search_experiments(max_results=1)
+                return
+            except Exception as e:  # noqa: BLE001 - told apart below
+                if attempt == STORE_OPEN_TRIES - 1 or not _creation_race(e):
+                    raise
+                time.sleep(STORE_OPEN_WAIT_S)
+
+
+def _creation_race(error: Exception) -> bool:
+    """Whether ``error`` is what opening a SQLite store gives while another process creates
+    or migrates its tables (as measured: a table or column that already exists, an alembic
+    version row that moved, a table or constraint not there yet, a database locked)."""
+    text = str(error).lower()
+    return any(sign in text for sign in ("already exists", "duplicate column", "migration",
+                                         "alembic", "database is locked", "no such table",
+                                         "no such constraint"))
 
 
 def code_version() -> str:
