@@ -186,7 +186,8 @@ class FlatReplayLearner(TorchLearner):
                                   ("next_obs", "obs_source", "obs_sign"),
                                   ("actions", "action_source", "action_sign")):
             x = arrays[key]
-            out[key] = np.where(flip[..., None], x[..., m[source]] * m[sign], x).astype(x.dtype)
+            out[key] = np.where(flip[..., None], x[..., m[source]] * m[sign], x).astype(
+                x.dtype, copy=False)
         return out
 
     def arrays_to_torch(self, arrays: Dict[str, np.ndarray]) -> Dict[str, "torch.Tensor"]:

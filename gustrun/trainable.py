@@ -203,7 +203,9 @@ class GustTrial(tune.Trainable):
         self.started = time.time()
         #: env.wind_adaptive: the recent falls (or episodes not walking) per level
         #: (gustrun.adaptive_wind)
-        self.adaptive = (AdaptiveWind(per_env_step=self._adaptive_per_env_step())
+        self.adaptive_score = self.spec.env.wind_adaptive_score
+        self.adaptive_per_env_step = self.spec.env.wind_adaptive_share == "env_steps"
+        self.adaptive = (AdaptiveWind(per_env_step=self.adaptive_per_env_step)
                          if self.spec.env.wind_adaptive else None)
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
@@ -239,9 +241,6 @@ class GustTrial(tune.Trainable):
             if rate is not None:
                 self.adaptive.tested[int(level)] = 1.0 - float(rate)
 
-    def _adaptive_per_env_step(self) -> bool:
-        return self.spec.env.wind_adaptive_share == "env_steps"
-
     def _drawn_levels(self, level) -> list:
         """The levels the training episodes draw from now: the curriculum's list, else
         env.settings.episode_wind_levels (none where the curriculum's stage is one level)."""
@@ -265,9 +264,6 @@ class GustTrial(tune.Trainable):
             self._adaptive_now = drawn
         return {N.TRAIN_WIND_SHARE_PREFIX + f"level{lv}": drawn.count(lv) / len(drawn)
                 for lv in sorted(set(drawn))}
-
-    def _walked(self, fact: dict) -> bool | None:
-        return walked_in_training(fact, self.leg_length_m)
 
     def _budget(self) -> BudgetSpec:
         """The budget: the experiment file's of this run (set by the driver, so that a
@@ -467,12 +463,12 @@ class GustTrial(tune.Trainable):
         self.falls += int(sum(f.get(M.EPISODE_FELL, 0.0) for f in facts))
         self.non_finite += int(sum(f.get(M.EPISODE_NON_FINITE, 0.0) for f in facts))
         self.returns.extend(series[N.EPISODE_RETURN])
-        walked = [self._walked(f) for f in facts]
+        walked = [walked_in_training(f, self.leg_length_m) for f in facts]
         if self.adaptive is not None:
-            counts_against = (self.spec.env.wind_adaptive_score == "not_walking")
             for f, w in zip(facts, walked):
                 if M.EPISODE_WIND_LEVEL in f:
-                    missed = (not w) if counts_against else f.get(M.EPISODE_FELL, 0.0)
+                    missed = ((not w) if self.adaptive_score == "not_walking"
+                              else f.get(M.EPISODE_FELL, 0.0))
                     self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed),
                                          f.get(FACT_LENGTH))
         if level is not None:
@@ -528,8 +524,7 @@ class GustTrial(tune.Trainable):
             tracked[N.ENV_WALKING_RATE] = _mean([float(w) for w in walked if w is not None])
         tracked.update(shares)
         if self.adaptive is not None:
-            prefix = (N.TRAIN_WIND_NOT_WALKING_PREFIX
-                      if self.spec.env.wind_adaptive_score == "not_walking"
+            prefix = (N.TRAIN_WIND_NOT_WALKING_PREFIX if self.adaptive_score == "not_walking"
                       else N.TRAIN_WIND_FALLS_PREFIX)
             tracked.update({prefix + f"level{lv}": share
                             for lv, share in self.adaptive.fall_shares().items()})
@@ -544,7 +539,7 @@ class GustTrial(tune.Trainable):
         if ck.test_episodes > 0 and periods and (
                 done or any((self.iteration + 1) % p == 0 for p in periods)):
             tracked.update(self._checkpoint_test())
-            if self.adaptive is not None and self.spec.env.wind_adaptive_score == "tests":
+            if self.adaptive is not None and self.adaptive_score == "tests":
                 self._adaptive_from_test(tracked)
         score = self._checkpoint_score(level)
         improved = ck.best and self.returns and score > self.best
@@ -635,7 +630,7 @@ class GustTrial(tune.Trainable):
         self.test_score = float(test_score) if test_score is not None else -math.inf
         if self.adaptive is not None:
             self.adaptive = AdaptiveWind(state.get("adaptive_wind"),
-                                         per_env_step=self._adaptive_per_env_step())
+                                         per_env_step=self.adaptive_per_env_step)
         self._load_test_chosen(candidate)
 
     def cleanup(self):

@@ -200,11 +200,11 @@ def _per_level_history(client, run_id: str, metrics: dict, prefix: str,
                        at_episodes: np.ndarray) -> dict:
     """{level: per-iteration array} of the ``<prefix>level<L>`` metrics, aligned with
     ``at_episodes`` (the iterations' steps)."""
-    got = {}
+    stem, got = prefix + "level", {}
     for key in metrics:
-        if key.startswith(prefix + "level") and key[len(prefix) + 5:].isdigit():
+        if key.startswith(stem) and key[len(stem):].isdigit():
             by_step = {m.step: m.value for m in client.get_metric_history(run_id, key)}
-            got[int(key[len(prefix) + 5:])] = np.array(
+            got[int(key[len(stem):])] = np.array(
                 [by_step.get(int(e), np.nan) for e in at_episodes], dtype=float)
     return dict(sorted(got.items()))
 

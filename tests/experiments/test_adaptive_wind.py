@@ -208,8 +208,13 @@ def test_a_resumed_trial_goes_on_with_its_record(tmp_path):
 
 @pytest.mark.slow
 def test_the_not_walking_score_counts_every_episode_that_does_not_walk(tmp_path):
+    """Episodes of 0.25 s in calm air end at the time limit, standing: none falls, none
+    walks. The not_walking score counts each against its level, where falls would count
+    none."""
     (tmp_path / "adaptive.yaml").write_text(BASE.replace(
-        "wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_score: not_walking,"))
+        "wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_score: not_walking,").replace(
+        "settings: {episode_wind_levels: [0, 6]}",
+        "settings: {episode_wind_levels: [0, 6], episode_duration_s: 0.25}"))
     out = gustwind("train", "adaptive.yaml", "--local", "--set", "budget.env_steps=300",
                    cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
@@ -220,6 +225,8 @@ def test_the_not_walking_score_counts_every_episode_that_does_not_walk(tmp_path)
         "train/wind_share/level0", "train/wind_share/level6",
         "train/wind_not_walking/level0", "train/wind_not_walking/level6"}
     assert run.data.metrics["train/wind_not_walking/level0"] == 1.0  # a tiny net walks nowhere
+    client_falls = [m.value for m in client.get_metric_history(run.info.run_id, "env/fall_rate")]
+    assert client_falls and max(client_falls) < 1.0  # ... though not every episode fell
     paths = make_report("adaptive", tracking_uri=f"sqlite:///{tmp_path}/mlflow.db",
                         out_dir=str(tmp_path / "report"), log_to_mlflow=False)
     (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
