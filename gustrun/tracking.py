@@ -96,11 +96,12 @@ def check_reachable(uri: str, timeout_s: float = 5.0) -> None:
         raise TrackingError(f"tracking URI {uri}: cannot use the store ({first}). Fix: {fix}") from None
 
 
-#: How often, and how long apart, opening a SQLite store is tried again after a failure
-#: that another process's creation of its tables caused (MLflow migrates a new store on first
-#: use, and two processes that do it at once collide).
-STORE_OPEN_TRIES = 6
-STORE_OPEN_WAIT_S = 1.0
+#: How long opening a SQLite store is tried again after a failure that another process's
+#: creation of its tables caused (MLflow migrates a new store on first use, and two
+#: processes that do it at once collide; on a loaded machine a migration takes seconds), and
+#: how long apart the tries are.
+STORE_OPEN_TIMEOUT_S = 30.0
+STORE_OPEN_WAIT_S = 0.5
 
 
 def _open_store(uri: str) -> None:
@@ -117,24 +118,32 @@ def _open_store(uri: str) -> None:
 
     with open(uri[len("sqlite:///"):] + ".lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        for attempt in range(STORE_OPEN_TRIES):
+        deadline = time.monotonic() + STORE_OPEN_TIMEOUT_S
+        while True:
             try:
                 MlflowClient(uri).search_experiments(max_results=1)
                 return
             except Exception as e:  # noqa: BLE001 - told apart below
-                if attempt == STORE_OPEN_TRIES - 1 or not _creation_race(e):
+                if time.monotonic() > deadline or not _creation_race(e):
                     raise
                 time.sleep(STORE_OPEN_WAIT_S)
 
 
+#: What opening a SQLite store gives where no other process is to blame: the file is not a
+#: store, or cannot be written. Anything else while a store is opened under the lock can be
+#: another process's creation or migration of its tables, and MLflow's errors then are many
+#: (a table or column that already exists or is not there yet, a bare column name from a
+#: half-migrated table, an alembic version row that moved, the default experiment created
+#: twice, a database locked), so those are tried again until STORE_OPEN_TIMEOUT_S.
+_STORE_BROKEN_SIGNS = ("file is not a database", "malformed", "readonly", "read-only",
+                       "unable to open database", "disk i/o error", "database or disk is full",
+                       "permission denied")
+
+
 def _creation_race(error: Exception) -> bool:
-    """Whether ``error`` is what opening a SQLite store gives while another process creates
-    or migrates its tables (as measured: a table or column that already exists, an alembic
-    version row that moved, a table or constraint not there yet, a database locked)."""
+    """Whether ``error`` can be another process's creation of a store's tables."""
     text = str(error).lower()
-    return any(sign in text for sign in ("already exists", "duplicate column", "migration",
-                                         "alembic", "database is locked", "no such table",
-                                         "no such constraint"))
+    return not any(sign in text for sign in _STORE_BROKEN_SIGNS)
 
 
 def code_version() -> str:

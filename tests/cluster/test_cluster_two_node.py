@@ -113,8 +113,14 @@ def _env_runner_actors(cluster: LocalRayCluster, job_id: str | None = None) -> l
 
 
 def _mlflow_runs(tracking_uri: str) -> list:
+    """Every run in the store. Opened as gustwind opens it (under the store's lock), since
+    polling a job's store that does not exist yet would otherwise race the job's creation of
+    its tables (MLflow's race; tests/experiments/test_tracking_store.py)."""
     import mlflow
 
+    from gustrun.tracking import check_reachable
+
+    check_reachable(tracking_uri)
     client = mlflow.MlflowClient(tracking_uri=tracking_uri)
     runs = []
     for exp in client.search_experiments():
