@@ -288,7 +288,9 @@ def wind_draws_markdown(runs: list[RunData]) -> Optional[str]:
         "`env.wind_adaptive` **draws** = its share of the list the episodes drew from and "
         "**falls** = the share of its last 50 episodes that fell (**not walking**, under "
         "`env.wind_adaptive_score: not_walking`: that were not stable walking), both at the "
-        "window's end.",
+        "window's end. Under `env.wind_adaptive_score: tests` the draws follow the last "
+        "checkpoint test at each level (`checkpoint_levels.md`), and **falls** are still the "
+        "training episodes'.",
     ]
     for method in methods_in_order(drawn):
         for r in sorted((r for r in drawn if r.method == method),
