@@ -5,11 +5,11 @@
 # only head wind (wind_direction_rad pi, no wander), grown 2 -> 6 by a curriculum, and is
 # tested at levels 4-6 head-on: if a specialist cannot walk there, one policy for every wind
 # cannot either, and issue 26's goal is out of this robot's reach head-on.
-# Time: 150k env steps, about 45 min on both cores.
+# Time: 120k env steps (60k at level 6), about 35 min on both cores.
 #   .venv/bin/gustwind train experiments/head_wind_level6.yaml --local --seed 0 \
 #       --storage runs/ray --tracking-uri sqlite:///runs/mlflow.db
 name: head_wind_level6
-description: CrossQ in head wind only (wind against the walk), the level grown 2 -> 6 by a curriculum, tested at levels 4-6 head-on (mathworks, 150k env steps, both cores); a probe of whether level 6 head-on can be walked.
+description: CrossQ in head wind only (wind against the walk), the level grown 2 -> 6 by a curriculum, tested at levels 4-6 head-on (mathworks, 120k env steps, both cores); a probe of whether level 6 head-on can be walked.
 
 env:
   wind_levels: [2]                 # the curriculum's first level (the trial's name); the evaluation names its own
@@ -19,10 +19,10 @@ env:
     wind_direction_rad: 3.1416     # head wind: blowing against the walk (+x is forward)
   wind_curriculum:
     - [0, 2]
-    - [20000, 3]
-    - [40000, 4]
-    - [60000, 5]
-    - [80000, 6]
+    - [15000, 3]
+    - [30000, 4]
+    - [45000, 5]
+    - [60000, 6]
 
 algorithms:
   - name: crossq
@@ -40,7 +40,7 @@ algorithms:
 seeds: [0, 1, 2]
 
 budget:
-  env_steps: 150000
+  env_steps: 120000
   iteration_env_steps: 1000
 
 resources:
