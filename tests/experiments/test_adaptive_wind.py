@@ -225,8 +225,8 @@ def test_the_not_walking_score_counts_every_episode_that_does_not_walk(tmp_path)
         "train/wind_share/level0", "train/wind_share/level6",
         "train/wind_not_walking/level0", "train/wind_not_walking/level6"}
     assert run.data.metrics["train/wind_not_walking/level0"] == 1.0  # a tiny net walks nowhere
-    client_falls = [m.value for m in client.get_metric_history(run.info.run_id, "env/fall_rate")]
-    assert client_falls and max(client_falls) < 1.0  # ... though not every episode fell
+    fall_rates = [m.value for m in client.get_metric_history(run.info.run_id, "env/fall_rate")]
+    assert fall_rates and max(fall_rates) < 1.0  # ... though not every episode fell
     paths = make_report("adaptive", tracking_uri=f"sqlite:///{tmp_path}/mlflow.db",
                         out_dir=str(tmp_path / "report"), log_to_mlflow=False)
     (draws,) = [p for p in paths if p.endswith("wind_draws.md")]

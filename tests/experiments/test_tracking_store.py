@@ -1,7 +1,11 @@
 """Opening a new SQLite tracking store from several processes at once (gustrun.tracking)."""
 import multiprocessing
+import time
 
+import pytest
 from mlflow.tracking import MlflowClient
+
+from gustrun import tracking
 
 PROCESSES = 4
 
@@ -47,12 +51,6 @@ def test_trainings_that_open_a_new_store_at_once_all_get_it(tmp_path):
 def test_a_file_that_is_not_a_store_is_refused_at_once(tmp_path):
     """The tries again are for other processes' table creation only: a file that is no
     SQLite database is refused on the first try, with the one-line error naming the URI."""
-    import time
-
-    import pytest
-
-    from gustrun import tracking
-
     bad = tmp_path / "notes.db"
     bad.write_text("these are my notes, not a database\n" * 100)
     uri = f"sqlite:///{bad}"
