@@ -187,6 +187,8 @@ class GustTrial(tune.Trainable):
         quiet_known_notices()
         self.spec = TrialSpec.from_dict(config["trial"])
         self.algo = build_rllib_config(self.spec).build_algo()
+        if self.spec.init_from:
+            self._start_from(self.spec.init_from)
         self.episodes = 0
         self.falls = 0
         self.non_finite = 0
@@ -209,6 +211,15 @@ class GustTrial(tune.Trainable):
                          if self.spec.env.wind_adaptive else None)
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
+
+    def _start_from(self, checkpoint: str) -> None:
+        """AlgorithmSpec.init: the learner's nets as ``checkpoint``'s, synced to the env
+        runners (a ``--resume`` then restores the trial's own checkpoint over them)."""
+        from gustrun.evaluate import MODULE_SUBDIR
+
+        self.algo.restore_from_path(os.path.join(checkpoint, MODULE_SUBDIR),
+                                    component=MODULE_SUBDIR.replace(os.sep, "/"))
+        print(f"[{self.spec.trial}] starts from the nets of {checkpoint}", flush=True)
 
     # ------------------------------------------------------------------ training --
     def _follow_curriculum(self):

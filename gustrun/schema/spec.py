@@ -102,6 +102,16 @@ class AlgorithmSpec:
     resources: Optional[dict[str, Any]] = None
     """Overrides of the per-trial resources fields (num_cpus_for_main_process and the
     learner fields) for this algorithm."""
+    init: Optional[str] = None
+    """Start from a trained trial instead of fresh nets (fine-tuning, or going on where a
+    run's machine and replay buffer are gone): a checkpoint folder (``checkpoint_NNNNNN``,
+    or its ``test_chosen/``) or a trial folder (its best checkpoint, as ``gustwind evaluate``
+    picks), of the same algorithm with the same nets and observations (checked before Ray
+    starts). The nets start as the checkpoint's: policy, critics, their targets, the
+    averaged policy, batch-norm statistics. Everything else starts fresh: optimisers,
+    replay buffer, counters, budget, the wind schedule. The warm-up steps act with that
+    policy and its exploration, not at random (``random_warmup`` is off unless set). On a
+    cluster, give a path every node reads (the shared storage)."""
 
 
 @dataclass(frozen=True)
@@ -317,7 +327,7 @@ class Experiment:
                     key: (algo.resources or {}).get(key, getattr(self.resources, key))
                     for key in PER_TRIAL_RESOURCES})
                 out.append(Method(label, algo.name, variant, reward, settings, runners,
-                                  resources, f"algorithms[{in_file}]", i))
+                                  resources, f"algorithms[{in_file}]", i, algo.init))
         return out
 
     def trials(self) -> list["Trial"]:
@@ -341,6 +351,7 @@ class Method:
     resources: TrialResourcesSpec  # with this algorithm's overrides
     where: str  # the YAML field it came from, for errors (its index in the file)
     index: int  # its algorithm entry's position in Experiment.algorithms
+    init: Optional[str] = None  # AlgorithmSpec.init (an absolute checkpoint path once loaded)
 
 
 @dataclass(frozen=True)
@@ -382,7 +393,7 @@ class Trial:
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
-            evaluation=e.evaluation, tracking=e.tracking)
+            evaluation=e.evaluation, tracking=e.tracking, init_from=self.method.init)
 
 
 # ------------------------------------------------------------------- trial spec --
@@ -458,6 +469,8 @@ class TrialSpec:
     checkpoint: CheckpointSpec
     evaluation: EvaluationSpec
     tracking: TrackingSpec
+    init_from: Optional[str] = None
+    """AlgorithmSpec.init: the checkpoint whose nets the trial starts from (absolute), or None."""
 
     @property
     def run_name(self) -> str:

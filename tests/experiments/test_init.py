@@ -1,0 +1,101 @@
+"""`algorithms[i].init`: a trial that starts from an earlier run's nets (a fine-tune, or a run
+going on without its replay buffer), and the one-line errors for a start that cannot work."""
+import os
+import pathlib
+
+import pytest
+import torch
+from mlflow.tracking import MlflowClient
+
+from gw_exp_helpers import gustwind
+
+pytestmark = pytest.mark.slow
+
+SOURCE = """
+name: {name}
+env: {{wind_levels: [3]}}
+algorithms:
+  - name: {algorithm}
+{init}    settings: {{actor_hiddens: [16, 16], critic_hiddens: {critic}, train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: {warmup}}}
+seeds: [0]
+budget: {{env_steps: {steps}, iteration_env_steps: 100}}
+checkpoint: {{every_iterations: 1, test_episodes: 1}}
+evaluation: {{episodes: 1, video: false}}
+resources: {{local_num_cpus: 1}}
+"""
+
+
+def experiment(tmp_path, name, *, init=None, algorithm="crossq", critic="[16, 16]",
+               warmup=32, steps=200) -> str:
+    text = SOURCE.format(name=name, algorithm=algorithm, critic=critic, warmup=warmup,
+                         steps=steps, init=f"    init: {init}\n" if init else "")
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def module_state(checkpoint) -> dict:
+    import algos.registry  # noqa: F401
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    from gustrun.evaluate import MODULE_SUBDIR
+
+    return RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR)).state_dict()
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    """A trained tiny CrossQ trial (two iterations, learning from env step 32): its folder."""
+    cwd = tmp_path_factory.mktemp("init_source")
+    out = gustwind("train", experiment(cwd, "initsrc"), "--local",
+                   "--tracking-uri", f"sqlite:///{cwd}/mlflow.db", cwd=cwd)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    (trial,) = (cwd / "runs" / "initsrc").glob("*/crossq_wind3_seed0_*")
+    return trial
+
+
+def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_path):
+    from gustrun.evaluate import find_checkpoint
+
+    start = find_checkpoint(str(source))  # the trial folder's best checkpoint
+    # Learning starts after the whole budget: the new trial's first checkpoint holds the nets
+    # it started with, untouched.
+    out = gustwind("train", experiment(tmp_path, "initft", init=source, warmup=1000, steps=100),
+                   "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert f"starts from the nets of {start}" in out.stdout
+    (first,) = (tmp_path / "runs" / "initft").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
+    have, want = module_state(first), module_state(start)
+    assert have.keys() == want.keys()
+    assert [k for k in want if not torch.equal(have[k], want[k])] == []
+    # ...where the source's own first checkpoint differs (it learned after it).
+    earlier = module_state(pathlib.Path(source) / "checkpoint_000000")
+    assert any(not torch.equal(earlier[k], want[k]) for k in want)
+
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("initft")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    assert run.data.params["spec.init_from"] == start
+    # CrossQ warms up at random by default; a trained start warms up with its own policy.
+    assert run.data.params["rllib.random_warmup"] == "false"
+
+
+def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path):
+    from gustrun.schema import ExperimentError, load_experiment
+
+    cases = {
+        "missing": (dict(init=tmp_path / "nowhere"), "no such file or directory"),
+        "algorithm": (dict(init=source, algorithm="ddpg"),
+                      "is a crossq trial's; this entry trains ddpg"),
+        "nets": (dict(init=source, critic="[32, 16]"),
+                 "critic_hiddens: [16, 16] there, [32, 16] here"),
+    }
+    for name, (kwargs, message) in cases.items():
+        with pytest.raises(ExperimentError) as e:
+            load_experiment(experiment(tmp_path, name, **kwargs))
+        text = str(e.value)
+        assert "\n" not in text and "algorithms[0].init: " in text and message in text, text
+    # The same nets with other training settings start fine.
+    exp = load_experiment(experiment(tmp_path, "ok", init=source, warmup=500))
+    assert exp.trials()[0].spec().init_from.startswith(str(source))
