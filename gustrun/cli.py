@@ -140,10 +140,13 @@ def _resume_command(argv) -> str:
 
 
 def _load(args):
+    """The experiment of `check` and `train`: the file validated, its trained starts
+    (algorithms[i].init) found and checked, all before Ray starts."""
     from gustrun.schema import load_experiment
+    from gustrun.starts import resolve_starts
 
-    return load_experiment(args.file, smoke=args.smoke, overrides=tuple(args.set),
-                           seeds=args.seed or None, only=tuple(args.only))
+    return resolve_starts(load_experiment(args.file, smoke=args.smoke, overrides=tuple(args.set),
+                                          seeds=args.seed or None, only=tuple(args.only)))
 
 
 def _version() -> str:

@@ -245,25 +245,19 @@ def check_component_settings(exp: Experiment, err=None) -> None:
     for key in ("wind_level", "reward"):
         if key in exp.env.settings:
             err(f"env.settings.{key}", f"set it with env.{'wind_levels' if key == 'wind_level' else key}")
-    env_ok = True
     try:
         make_env_config(wind_level=exp.env.wind_levels[0], reward=exp.env.reward, **exp.env.settings)
     except (ValueError, TypeError) as e:
         err("env.settings", str(e))
-        env_ok = False
     from algos.registry import build_algorithm_config
     from algos.settings import SettingsError
 
-    def key_of(m):
-        return (m.algorithm, repr(sorted(m.settings.items())), m.env_runners.num_env_runners)
-
-    seen, bad = set(), set()
+    seen = set()
     for m in exp.methods():
-        key = key_of(m)
+        key = (m.algorithm, repr(sorted(m.settings.items())), m.env_runners.num_env_runners)
         if key in seen:
             continue
         seen.add(key)
-        bad.add(key)
         try:
             # validate(): the same checks train runs, before anything starts (with the
             # method's env-runner count, which async_sampling needs).
@@ -275,89 +269,3 @@ def check_component_settings(exp: Experiment, err=None) -> None:
         except (ValueError, TypeError) as e:  # RLlib's own checks
             for msg in str(e).splitlines():
                 err(f"{m.where}.settings", msg)
-        else:
-            bad.discard(key)
-    # init's nets are compared with the method's, which needs its env and settings to build.
-    for trial in {t.method.label: t for t in exp.trials()
-                  if env_ok and t.method.init and key_of(t.method) not in bad}.values():
-        _check_init(trial, err)
-
-
-def _check_init(trial, err) -> None:
-    """``algorithms[i].init``: the checkpoint is a gustwind trial of this algorithm whose
-    observations and nets are this method's, tensor by tensor, so that a mismatch is one
-    line here instead of a trial failing on the cluster."""
-    import dataclasses
-    import json
-    import os
-
-    from ray.rllib.core import DEFAULT_MODULE_ID
-    from ray.rllib.core.rl_module.rl_module import RLModule
-
-    import algos.registry  # noqa: F401  (module classes for unpickling)
-    from gustrun.evaluate import MODULE_SUBDIR
-    from gustrun.rllib_config import build_rllib_config
-    from gustrun.schema.spec import STATE_FILE
-    from gustwind.env import GustyBipedEnv
-
-    m, path = trial.method, trial.method.init
-    where = f"{m.where}.init"
-    try:
-        with open(os.path.join(path, STATE_FILE)) as f:
-            saved_spec = json.load(f).get("spec") or {}
-    except (OSError, ValueError):
-        saved_spec = {}
-    if not saved_spec:
-        err(where, f"{path}: no readable {STATE_FILE}: not a gustwind trial's checkpoint")
-        return
-    if saved_spec.get("algorithm") != m.algorithm:
-        err(where, f"{path} is a {saved_spec.get('algorithm')} trial's; this entry trains "
-                   f"{m.algorithm}: start it from a {m.algorithm} run")
-        return
-    spec = trial.spec()
-    env = GustyBipedEnv(wind_level=spec.wind_level, **spec.env.env_kwargs())
-    try:
-        spaces = (env.observation_space, env.action_space)
-    finally:
-        env.close()
-    saved = RLModule.from_checkpoint(os.path.join(path, MODULE_SUBDIR))
-    if saved.observation_space.shape != spaces[0].shape or saved.action_space.shape != spaces[1].shape:
-        err(where, f"{path}'s policy observes {saved.observation_space.shape[0]} numbers and "
-                   f"drives {saved.action_space.shape[0]} joints, this entry's env "
-                   f"{spaces[0].shape[0]} and {spaces[1].shape[0]}: start from a run on the same "
-                   f"env settings (it ran {saved_spec.get('env', {}).get('settings')})")
-        return
-    have = {k: tuple(v.shape) for k, v in saved.state_dict().items()}
-
-    def shapes(settings: dict) -> dict:
-        config = build_rllib_config(dataclasses.replace(spec, algorithm_settings=settings))
-        module = config.get_rl_module_spec(spaces={DEFAULT_MODULE_ID: spaces}).build()
-        return {k: tuple(v.shape) for k, v in module.state_dict().items()}
-
-    def differing(want: dict) -> list[str]:
-        return sorted(k for k in want.keys() | have.keys() if want.get(k) != have.get(k))
-
-    want = shapes(spec.algorithm_settings)
-    differ = differing(want)
-    if not differ:
-        return
-    # The settings that shape the nets: those whose saved value alone closes some of the gap.
-    ours, theirs = spec.algorithm_settings, saved_spec.get("algorithm_settings") or {}
-    named = []
-    for k in sorted(ours.keys() | theirs.keys()):
-        if ours.get(k) == theirs.get(k):
-            continue
-        swapped = ({**ours, k: theirs[k]} if k in theirs
-                   else {key: v for key, v in ours.items() if key != k})
-        try:
-            closer = len(differing(shapes(swapped))) < len(differ)
-        except (ValueError, TypeError):  # the saved value is no longer a valid setting
-            closer = False
-        if closer:
-            named.append(f"{k}: {theirs.get(k, 'the default')} there, "
-                         f"{ours.get(k, 'the default')} here")
-    shown = differ[0]
-    err(where, f"its nets differ from this entry's in {len(differ)} tensors (e.g. {shown}: "
-               f"{have.get(shown, 'absent')} there, {want.get(shown, 'absent')} here): give "
-               "this entry the net settings of the run it starts from"
-               + (f" ({'; '.join(named)})" if named else ""))

@@ -163,27 +163,6 @@ def _apply_only(exp: Experiment, only: list[str], err) -> Experiment:
     return exp
 
 
-def _resolve_inits(exp: Experiment, err) -> Experiment:
-    """Each ``algorithms[i].init`` as the absolute path of the checkpoint it names (a trial
-    folder's best, as gustwind evaluate finds it), resolved here on the driver: a trial runs
-    in its own trial directory, where a relative path would mean nothing."""
-    from gustrun.evaluate import CheckpointError, find_checkpoint
-
-    if not any(algo.init for algo in exp.algorithms):
-        return exp
-    resolved = []
-    for i, algo in enumerate(exp.algorithms):
-        if algo.init:
-            in_file = exp.algorithm_positions[i] if exp.algorithm_positions else i
-            try:
-                algo = replace(algo, init=find_checkpoint(algo.init))
-            except CheckpointError as e:
-                err(f"algorithms[{in_file}].init", f"{e} (init takes an earlier run's trial "
-                    "folder or one of its checkpoint_NNNNNN folders)")
-        resolved.append(algo)
-    return replace(exp, algorithms=resolved)
-
-
 def load_experiment(path: str, *, smoke: bool = False, check_settings: bool = True,
                     overrides: tuple = (), seeds: Optional[list] = None,
                     only: tuple = ()) -> Experiment:
@@ -249,7 +228,6 @@ def load_experiment(path: str, *, smoke: bool = False, check_settings: bool = Tr
         flush()
         if only:
             exp = _apply_only(exp, list(only), err)
-        exp = _resolve_inits(exp, err)
     except (KeyError, IndexError, TypeError, ValueError, AttributeError):
         if not errors:  # a check tripped over an error it should have reported: a bug
             raise

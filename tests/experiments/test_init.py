@@ -83,6 +83,7 @@ def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_pat
 
 def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path):
     from gustrun.schema import ExperimentError, load_experiment
+    from gustrun.starts import resolve_starts
 
     cases = {
         "missing": (dict(init=tmp_path / "nowhere"), "no such file or directory"),
@@ -93,9 +94,9 @@ def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path)
     }
     for name, (kwargs, message) in cases.items():
         with pytest.raises(ExperimentError) as e:
-            load_experiment(experiment(tmp_path, name, **kwargs))
+            resolve_starts(load_experiment(experiment(tmp_path, name, **kwargs)))
         text = str(e.value)
         assert "\n" not in text and "algorithms[0].init: " in text and message in text, text
     # The same nets with other training settings start fine.
-    exp = load_experiment(experiment(tmp_path, "ok", init=source, warmup=500))
+    exp = resolve_starts(load_experiment(experiment(tmp_path, "ok", init=source, warmup=500)))
     assert exp.trials()[0].spec().init_from.startswith(str(source))
