@@ -102,7 +102,7 @@ def _best_checkpoint_in(trial_dir: str) -> Optional[str]:
     candidates = []
     for sub in _subdirs(trial_dir):
         if os.path.basename(sub).startswith("checkpoint_") and _is_checkpoint(sub):
-            score = _read_state(sub).get("score")
+            score = read_checkpoint_state(sub).get("score")
             candidates.append((score if score is not None else float("-inf"),
                                os.path.basename(sub), sub))
     return max(candidates)[2] if candidates else None
@@ -123,7 +123,7 @@ def _only_trial_checkpoint(grid_dir: str, trials: list[tuple[str, str]]) -> str:
     return trials[0][1]
 
 
-def _read_state(checkpoint: str) -> dict:
+def read_checkpoint_state(checkpoint: str) -> dict:
     try:
         with open(os.path.join(checkpoint, STATE_FILE)) as f:
             return json.load(f)
@@ -139,7 +139,7 @@ def load_policy(checkpoint: str) -> tuple[Callable[[np.ndarray], np.ndarray], di
     import algos.registry  # noqa: F401
 
     module = RLModule.from_checkpoint(os.path.join(checkpoint, MODULE_SUBDIR))
-    return module_policy(module), _read_state(checkpoint).get("spec", {})
+    return module_policy(module), read_checkpoint_state(checkpoint).get("spec", {})
 
 
 def module_policy(module) -> Callable[[np.ndarray], np.ndarray]:
@@ -189,7 +189,7 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
     if actor is None:
         actor = deterministic_policy(module)
     actor.eval()
-    state = _read_state(checkpoint)
+    state = read_checkpoint_state(checkpoint)
     spec = state.get("spec", {})
     obs_dim = int(module.observation_space.shape[0])
     scripted = torch.jit.trace(actor, torch.zeros(1, obs_dim))
@@ -320,7 +320,7 @@ def default_wind_level(path: str) -> Optional[int]:
         except CheckpointError:
             return None
     try:
-        return _read_state(find_checkpoint(path)).get("spec", {}).get("wind_level")
+        return read_checkpoint_state(find_checkpoint(path)).get("spec", {}).get("wind_level")
     except CheckpointError:
         return None
 

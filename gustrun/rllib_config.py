@@ -41,11 +41,11 @@ def build_rllib_config(spec: TrialSpec):
 
     register_env(ENV_NAME, make_env)
     config = build_algorithm_config(spec.algorithm, spec.algorithm_settings)
-    if spec.init_from and "random_warmup" not in spec.algorithm_settings:
+    if (spec.init_from and "random_warmup" not in spec.algorithm_settings
+            and getattr(config, "random_warmup", False)):
         # A trained start (AlgorithmSpec.init) warms up with its own policy: uniform random
         # actions would fill the new buffer with falls.
-        if getattr(config, "random_warmup", False):
-            config.random_warmup = False
+        config.random_warmup = False
     if getattr(config, "mirror_augmentation", False):
         from gustwind.symmetry import mirror_maps
 

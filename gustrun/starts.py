@@ -6,19 +6,18 @@ instead of a trial failing on the cluster. The trial itself loads the nets
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from dataclasses import replace
 
-from gustrun.evaluate import MODULE_SUBDIR, CheckpointError, find_checkpoint
+from gustrun.evaluate import MODULE_SUBDIR, CheckpointError, find_checkpoint, read_checkpoint_state
 from gustrun.schema import STATE_FILE, Experiment, ExperimentError
 
 
-def resolve_starts(exp: Experiment, *, check: bool = True) -> Experiment:
+def resolve_starts(exp: Experiment) -> Experiment:
     """``exp`` with each ``algorithms[i].init`` as the absolute path of the checkpoint it
     names (a trial folder's best, as gustwind evaluate finds it): a trial runs in its own
-    trial directory, where a relative path would mean nothing. ``check`` also compares each
-    checkpoint with its method (imports RLlib and builds the nets; starts nothing). Raises
+    trial directory, where a relative path would mean nothing. Each checkpoint is then
+    compared with its method (imports RLlib and builds the nets; starts nothing). Raises
     ExperimentError, every fault a line."""
     if not any(algo.init for algo in exp.algorithms):
         return exp
@@ -39,7 +38,7 @@ def resolve_starts(exp: Experiment, *, check: bool = True) -> Experiment:
                     "folder or one of its checkpoint_NNNNNN folders)")
         resolved.append(algo)
     exp = replace(exp, algorithms=resolved)
-    if check and not errors:
+    if not errors:
         for trial in {t.method.label: t for t in exp.trials() if t.method.init}.values():
             _check_init(trial, err)
     if len(errors) == 1:
@@ -62,11 +61,7 @@ def _check_init(trial, err) -> None:
 
     m, path = trial.method, trial.method.init
     where = f"{m.where}.init"
-    try:
-        with open(os.path.join(path, STATE_FILE)) as f:
-            saved_spec = json.load(f).get("spec") or {}
-    except (OSError, ValueError):
-        saved_spec = {}
+    saved_spec = read_checkpoint_state(path).get("spec") or {}
     if not saved_spec:
         err(where, f"{path}: no readable {STATE_FILE}: not a gustwind trial's checkpoint")
         return

@@ -40,7 +40,7 @@ def main(argv=None) -> None:
     ap.add_argument("--poll", type=float, default=30.0)
     args = ap.parse_args(argv)
 
-    from gustrun.evaluate import _read_state, evaluate_checkpoint
+    from gustrun.evaluate import read_checkpoint_state, evaluate_checkpoint
 
     seen = set()
     if os.path.exists(args.out):
@@ -51,7 +51,7 @@ def main(argv=None) -> None:
         fresh = []
         for name in names:
             path = os.path.join(args.trial_dir, name)
-            state = _read_state(path)
+            state = read_checkpoint_state(path)
             steps = state.get("env_steps")
             if steps is None or steps in seen:
                 continue
