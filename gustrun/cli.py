@@ -107,6 +107,9 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--tracking-uri", help="with runs:/RUN_ID: the store the run is in (as for train)")
     x.add_argument("--out", required=True, help="policy file to write (.pt)")
     x.add_argument("--note", default="", help="a line of text stored in the file")
+    x.add_argument("--with-nets", action="store_true",
+                   help="also carry the checkpoint's nets (critics, targets, averaged policy): "
+                        "a start for algorithms[i].init on any machine (about 1 MB more)")
 
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
@@ -251,7 +254,7 @@ def _export(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         try:
             source = _checkpoint_source(args.checkpoint, args.tracking_uri, tmp)
-            path = export_policy(source, args.out, note=args.note)
+            path = export_policy(source, args.out, note=args.note, with_nets=args.with_nets)
         except CheckpointError as e:
             return _fail(str(e))
     print(f"{path}: {os.path.getsize(path) / 1e6:.2f} MB")

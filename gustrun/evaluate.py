@@ -102,10 +102,20 @@ def _best_checkpoint_in(trial_dir: str) -> Optional[str]:
     candidates = []
     for sub in _subdirs(trial_dir):
         if os.path.basename(sub).startswith("checkpoint_") and _is_checkpoint(sub):
-            score = read_checkpoint_state(sub).get("score")
+            score = _ranking_score(read_checkpoint_state(sub))
             candidates.append((score if score is not None else float("-inf"),
                                os.path.basename(sub), sub))
     return max(candidates)[2] if candidates else None
+
+
+def _ranking_score(state: dict) -> Optional[float]:
+    """The score the trial ranked this checkpoint by, as Tune kept its best: the state's
+    ``checkpoint_score``; in a checkpoint saved before that was recorded, its test score
+    under ``checkpoint.select: test``, else its return(100)."""
+    if "checkpoint_score" in state:
+        return state["checkpoint_score"]
+    select = ((state.get("spec") or {}).get("checkpoint") or {}).get("select")
+    return state.get("test_score") if select == "test" else state.get("score")
 
 
 def _trials(grid_dir: str) -> list[tuple[str, str]]:
@@ -162,6 +172,11 @@ def module_policy(module) -> Callable[[np.ndarray], np.ndarray]:
 #: Name of the JSON an exported policy file carries (TorchScript extra file).
 POLICY_META = "gustwind_policy.json"
 POLICY_SUFFIX = ".pt"
+#: A policy file exported with its nets (``gustwind export --with-nets``) also carries this
+#: extra file: a tar of the checkpoint's RL module (policy, critics, targets, averaged policy,
+#: batch-norm statistics) and its gustwind state, laid out as in the checkpoint, so that
+#: ``algorithms[i].init`` can start a trial from the file on any machine.
+POLICY_NETS = "gustwind_nets.tar"
 
 
 def is_policy_file(path: str) -> bool:
@@ -169,12 +184,13 @@ def is_policy_file(path: str) -> bool:
     return os.path.isfile(os.path.expanduser(path)) and path.endswith(POLICY_SUFFIX)
 
 
-def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
+def export_policy(checkpoint_path: str, out: str, *, note: str = "", with_nets: bool = False) -> str:
     """Write the deterministic policy of a checkpoint (DDPG's actor, or its averaged actor;
     the mode of SAC's, A3C's, CrossQ's and DroQ's action distribution: what
     :func:`module_policy` runs) as one small TorchScript file that carries the env settings
     it was trained on (``gustwind evaluate FILE`` runs it with no training checkpoint, Ray or
-    RLlib). Returns the path written."""
+    RLlib). ``with_nets``: the file also carries the checkpoint's whole RL module
+    (:data:`POLICY_NETS`), a start for ``algorithms[i].init``. Returns the path written."""
     import torch
 
     checkpoint = find_checkpoint(checkpoint_path)
@@ -205,13 +221,70 @@ def export_policy(checkpoint_path: str, out: str, *, note: str = "") -> str:
         # Which checkpoint of the trial, not where it lay: no path of the exporting machine.
         "checkpoint": os.path.basename(os.path.normpath(checkpoint)),
         "note": note,
+        "nets": with_nets,
     }
+    extra = {POLICY_META: json.dumps(meta, indent=1)}
+    if with_nets:
+        extra[POLICY_NETS] = _nets_tar(checkpoint, state)
     out = os.path.expanduser(out)
     if not out.endswith(POLICY_SUFFIX):
         out += POLICY_SUFFIX
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    torch.jit.save(scripted, out, _extra_files={POLICY_META: json.dumps(meta, indent=1)})
+    torch.jit.save(scripted, out, _extra_files=extra)
     return out
+
+
+def _nets_tar(checkpoint: str, state: dict) -> bytes:
+    """The checkpoint's RL module folder and its gustwind state (what the start's checks
+    read: the spec and counters, not the returns), as tar bytes in the checkpoint's layout."""
+    import io
+    import tarfile
+
+    kept = {k: state[k] for k in ("spec", "env_steps", "episodes") if k in state}
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w") as tar:
+        tar.add(os.path.join(checkpoint, MODULE_SUBDIR), arcname=MODULE_SUBDIR)
+        data = json.dumps(kept, indent=1).encode()
+        info = tarfile.TarInfo(STATE_FILE)
+        info.size = len(data)
+        tar.addfile(info, io.BytesIO(data))
+    return buffer.getvalue()
+
+
+def policy_nets(path: str) -> Optional[bytes]:
+    """The :data:`POLICY_NETS` tar a policy file carries, or None (exported without
+    ``--with-nets``). CheckpointError if it is not an exported policy."""
+    import zipfile
+
+    path = local_path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:  # a TorchScript file is a zip: read no nets
+            names = [n for n in archive.namelist() if n.endswith(f"/extra/{POLICY_NETS}")]
+            return archive.read(names[0]) if names else None
+    except zipfile.BadZipFile:
+        raise CheckpointError(f"policy {path}: not an exported gustwind policy") from None
+
+
+@contextlib.contextmanager
+def unpacked_nets(path: str):
+    """Within it, a temporary folder laid out as a checkpoint (the RL module, the gustwind
+    state) holding the nets of policy file ``path`` (exported ``--with-nets``), for the
+    readers of checkpoints. CheckpointError if the file carries no nets."""
+    import io
+    import tarfile
+    import tempfile
+
+    from gustrun.console import runnable
+
+    data = policy_nets(path)
+    if data is None:
+        raise CheckpointError(f"policy {path} carries its policy only, not the nets a start "
+                              f"needs: export it from its checkpoint with "
+                              f"`{runnable('gustwind')} export CHECKPOINT --out FILE --with-nets`")
+    with tempfile.TemporaryDirectory(prefix="gustwind_nets_") as tmp:
+        with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+            tar.extractall(tmp, filter="data")
+        yield tmp
 
 
 def has_averaged_policy(module) -> bool:

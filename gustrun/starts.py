@@ -9,16 +9,17 @@ import dataclasses
 import os
 from dataclasses import replace
 
-from gustrun.evaluate import MODULE_SUBDIR, CheckpointError, find_checkpoint, read_checkpoint_state
+from gustrun.evaluate import (MODULE_SUBDIR, CheckpointError, find_checkpoint, is_policy_file,
+                              local_path, read_checkpoint_state, unpacked_nets)
 from gustrun.schema import STATE_FILE, Experiment, ExperimentError
 
 
 def resolve_starts(exp: Experiment) -> Experiment:
     """``exp`` with each ``algorithms[i].init`` as the absolute path of the checkpoint it
-    names (a trial folder's best, as gustwind evaluate finds it): a trial runs in its own
-    trial directory, where a relative path would mean nothing. Each checkpoint is then
-    compared with its method (imports RLlib and builds the nets; starts nothing). Raises
-    ExperimentError, every fault a line."""
+    names (a trial folder's best, as gustwind evaluate finds it), or of the policy file
+    exported with its nets: a trial runs in its own trial directory, where a relative path
+    would mean nothing. Each start is then compared with its method (imports RLlib and
+    builds the nets; starts nothing). Raises ExperimentError, every fault a line."""
     if not any(algo.init for algo in exp.algorithms):
         return exp
     shown = os.path.relpath(exp.path) if exp.path else "the experiment"
@@ -32,10 +33,13 @@ def resolve_starts(exp: Experiment) -> Experiment:
         if algo.init:
             in_file = exp.algorithm_positions[i] if exp.algorithm_positions else i
             try:
-                algo = replace(algo, init=find_checkpoint(algo.init))
+                start = (local_path(algo.init) if is_policy_file(algo.init)
+                         else find_checkpoint(algo.init))
+                algo = replace(algo, init=start)
             except CheckpointError as e:
                 err(f"algorithms[{in_file}].init", f"{e} (init takes an earlier run's trial "
-                    "folder or one of its checkpoint_NNNNNN folders)")
+                    "folder, one of its checkpoint_NNNNNN folders, or a policy file exported "
+                    "--with-nets)")
         resolved.append(algo)
     exp = replace(exp, algorithms=resolved)
     if not errors:
@@ -49,9 +53,22 @@ def resolve_starts(exp: Experiment) -> Experiment:
 
 
 def _check_init(trial, err) -> None:
-    """``algorithms[i].init``: the checkpoint is a gustwind trial of this algorithm whose
-    observations and nets are this method's, tensor by tensor, so that a mismatch is one
-    line here instead of a trial failing on the cluster."""
+    """``algorithms[i].init``: the checkpoint (or the nets a policy file carries) is a gustwind
+    trial of this algorithm whose observations and nets are this method's, tensor by tensor,
+    so that a mismatch is one line here instead of a trial failing on the cluster."""
+    init = trial.method.init
+    if not is_policy_file(init):
+        _check_nets(trial, init, init, err)
+        return
+    try:
+        with unpacked_nets(init) as nets:
+            _check_nets(trial, nets, init, err)
+    except CheckpointError as e:
+        err(f"{trial.method.where}.init", str(e))
+
+
+def _check_nets(trial, folder: str, path: str, err) -> None:
+    """_check_init of the checkpoint laid out in ``folder``, named ``path`` in the messages."""
     from ray.rllib.core import DEFAULT_MODULE_ID
     from ray.rllib.core.rl_module.rl_module import RLModule
 
@@ -59,9 +76,9 @@ def _check_init(trial, err) -> None:
     from gustrun.rllib_config import build_rllib_config
     from gustwind.env import GustyBipedEnv
 
-    m, path = trial.method, trial.method.init
+    m = trial.method
     where = f"{m.where}.init"
-    saved_spec = read_checkpoint_state(path).get("spec") or {}
+    saved_spec = read_checkpoint_state(folder).get("spec") or {}
     if not saved_spec:
         err(where, f"{path}: no readable {STATE_FILE}: not a gustwind trial's checkpoint")
         return
@@ -75,7 +92,7 @@ def _check_init(trial, err) -> None:
         spaces = (env.observation_space, env.action_space)
     finally:
         env.close()
-    saved = RLModule.from_checkpoint(os.path.join(path, MODULE_SUBDIR))
+    saved = RLModule.from_checkpoint(os.path.join(folder, MODULE_SUBDIR))
     if saved.observation_space.shape != spaces[0].shape or saved.action_space.shape != spaces[1].shape:
         err(where, f"{path}'s policy observes {saved.observation_space.shape[0]} numbers and "
                    f"drives {saved.action_space.shape[0]} joints, this entry's env "

@@ -212,14 +212,22 @@ class GustTrial(tune.Trainable):
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
 
-    def _start_from(self, checkpoint: str) -> None:
-        """AlgorithmSpec.init: the learner's nets as ``checkpoint``'s, synced to the env
-        runners (a ``--resume`` then restores the trial's own checkpoint over them)."""
-        from gustrun.evaluate import MODULE_SUBDIR
+    def _start_from(self, start: str) -> None:
+        """AlgorithmSpec.init: the learner's nets as those of checkpoint ``start`` (or of the
+        policy file exported with them), synced to the env runners (a ``--resume`` then
+        restores the trial's own checkpoint over them)."""
+        from gustrun.evaluate import MODULE_SUBDIR, is_policy_file, unpacked_nets
 
-        self.algo.restore_from_path(os.path.join(checkpoint, MODULE_SUBDIR),
-                                    component=MODULE_SUBDIR.replace(os.sep, "/"))
-        print(f"[{self.spec.trial}] starts from the nets of {checkpoint}", flush=True)
+        def restore(checkpoint: str) -> None:
+            self.algo.restore_from_path(os.path.join(checkpoint, MODULE_SUBDIR),
+                                        component=MODULE_SUBDIR.replace(os.sep, "/"))
+
+        if is_policy_file(start):
+            with unpacked_nets(start) as nets:
+                restore(nets)
+        else:
+            restore(start)
+        print(f"[{self.spec.trial}] starts from the nets of {start}", flush=True)
 
     # ------------------------------------------------------------------ training --
     def _follow_curriculum(self):
@@ -582,6 +590,10 @@ class GustTrial(tune.Trainable):
             "adaptive_wind": self.adaptive.state() if self.adaptive is not None else None,
             "spec": self.spec.to_dict(), "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
+        # What Tune ranks the checkpoints by (a test's score, a curriculum stage's returns):
+        # gustwind evaluate / export / init pick a trial folder's best by it.
+        ranked = self._checkpoint_score(getattr(self, "_wind_level_now", None))
+        state["checkpoint_score"] = ranked if math.isfinite(ranked) else None
         with open(os.path.join(checkpoint_dir, STATE_FILE), "w") as f:
             json.dump(state, f, indent=1)
         if self.test_chosen is not None:

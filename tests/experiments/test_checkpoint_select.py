@@ -65,6 +65,13 @@ def test_the_best_checkpoint_is_the_best_tested(tmp_path):
     best = max(m.value for m in test_scores)
     assert any(abs(k["test_score"] - best) < 1e-9 for k in kept), ([k["test_score"] for k in kept], best)
     assert all(k["test_score"] is not None for k in kept)
+    # A trial folder given to evaluate / export / init means that checkpoint, not the one
+    # with the best training return.
+    from gustrun.evaluate import find_checkpoint, read_checkpoint_state
+
+    (trial,) = tmp_path.glob("runs/select/*/ddpg-D_*")
+    chosen = read_checkpoint_state(find_checkpoint(str(trial)))
+    assert chosen["test_score"] == pytest.approx(best) == chosen["checkpoint_score"]
     # Before the first test Tune got a finite checkpoint score (no TensorBoard NaN/Inf noise).
     (result_file,) = tmp_path.glob("runs/select/*/ddpg-D_*/result.json")
     scores = [json.loads(line)["checkpoint_score"] for line in result_file.read_text().splitlines()]

@@ -45,6 +45,21 @@ def test_an_experiment_directory_means_its_newest_grids_only_trial(experiment):
     assert find_checkpoint(str(root / "20261217-141053-local")) == best
 
 
+def test_a_trial_tested_at_its_checkpoints_means_its_best_tested(tmp_path):
+    """Under checkpoint.select: test a trial's best is its best tested checkpoint, whatever
+    the training return of the last (checkpoints saved before the state recorded the
+    score Tune ranked them by; newer ones record it)."""
+    trial = tmp_path / "crossq_wind3_seed0_aaaa"
+    tested = {"spec": {"checkpoint": {"select": "test"}}}
+    for name, score, test in (("checkpoint_000009", 12.0, 6726.8), ("checkpoint_000010", 13.3, 3374.3)):
+        os.makedirs(trial / name / MODULE_SUBDIR)
+        (trial / name / STATE_FILE).write_text(json.dumps({**tested, "score": score, "test_score": test}))
+    assert find_checkpoint(str(trial)).endswith("checkpoint_000009")
+    (trial / "checkpoint_000010" / STATE_FILE).write_text(json.dumps(
+        {**tested, "score": 13.3, "test_score": 3374.3, "checkpoint_score": 9999.0}))
+    assert find_checkpoint(str(trial)).endswith("checkpoint_000010")
+
+
 def test_a_grid_of_several_trials_is_an_error_naming_them(experiment):
     root, _ = experiment
     with pytest.raises(CheckpointError, match=r"a grid of 3 trials \(crossq_wind3_seed0_b0, "

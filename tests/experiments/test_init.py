@@ -81,6 +81,35 @@ def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_pat
     assert run.data.params["rllib.random_warmup"] == "false"
 
 
+def test_a_policy_file_exported_with_its_nets_starts_a_trial_anywhere(source, tmp_path):
+    """`gustwind export --with-nets` carries the whole module: a trial started from the file
+    (the trial folder gone, as on another machine) begins with the checkpoint's nets."""
+    import shutil
+
+    from gustrun.evaluate import find_checkpoint
+
+    start = find_checkpoint(str(source))
+    want = module_state(start)
+    moved = tmp_path / "elsewhere"
+    shutil.copytree(source, moved)
+    policy = tmp_path / "walker.pt"
+    out = gustwind("export", str(moved), "--out", str(policy), "--with-nets", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    shutil.rmtree(moved)
+    # The file still evaluates as a policy file does.
+    out = gustwind("evaluate", str(policy), "--episodes", "1", "--wind-level", "0", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+    out = gustwind("train", experiment(tmp_path, "initpt", init=policy, warmup=1000, steps=100),
+                   "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert f"starts from the nets of {policy}" in out.stdout
+    (first,) = (tmp_path / "runs" / "initpt").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
+    have = module_state(first)
+    assert have.keys() == want.keys()
+    assert [k for k in want if not torch.equal(have[k], want[k])] == []
+
+
 def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path):
     from gustrun.schema import ExperimentError, load_experiment
     from gustrun.starts import resolve_starts
@@ -92,6 +121,9 @@ def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path)
         "nets": (dict(init=source, critic="[32, 16]"),
                  "critic_hiddens: [16, 16] there, [32, 16] here"),
     }
+    actor_only = tmp_path / "actor_only.pt"
+    assert gustwind("export", str(source), "--out", str(actor_only), cwd=tmp_path).returncode == 0
+    cases["policy_only"] = (dict(init=actor_only), "carries its policy only, not the nets")
     for name, (kwargs, message) in cases.items():
         with pytest.raises(ExperimentError) as e:
             resolve_starts(load_experiment(experiment(tmp_path, name, **kwargs)))
