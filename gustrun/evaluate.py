@@ -294,6 +294,16 @@ def has_averaged_policy(module) -> bool:
             or getattr(module, "average_actor", None) is not None)
 
 
+def online_from_average(module) -> bool:
+    """Set the module's online policy (the one that explores and learns) to its averaged
+    policy, weight for weight; False if it has no average (nothing changed)."""
+    for average, online in (("average_pi", "pi"), ("average_actor", "actor")):
+        if getattr(module, average, None) is not None:
+            getattr(module, online).load_state_dict(getattr(module, average).state_dict())
+            return True
+    return False
+
+
 @contextlib.contextmanager
 def online_policy(module):
     """Within it, the module's deterministic policy (forward_inference, and so

@@ -227,7 +227,25 @@ class GustTrial(tune.Trainable):
                 restore(nets)
         else:
             restore(start)
-        print(f"[{self.spec.trial}] starts from the nets of {start}", flush=True)
+        how = ""
+        if self.spec.init_policy == "averaged" and self._online_from_average():
+            how = " (its online policy set to its averaged one, the policy it tested and kept)"
+        print(f"[{self.spec.trial}] starts from the nets of {start}{how}", flush=True)
+
+    def _online_from_average(self) -> bool:
+        """init_policy averaged: the learner's online policy as its average, synced to the
+        env runners; False where the module has no average."""
+        from ray.rllib.core import DEFAULT_MODULE_ID
+
+        from gustrun.evaluate import online_from_average
+
+        changed = self.algo.learner_group.foreach_learner(
+            lambda learner: online_from_average(learner.module[DEFAULT_MODULE_ID]))
+        if not any(result.get() for result in changed):
+            return False
+        self.algo.env_runner_group.sync_weights(
+            from_worker_or_learner_group=self.algo.learner_group, inference_only=True)
+        return True
 
     # ------------------------------------------------------------------ training --
     def _follow_curriculum(self):

@@ -112,6 +112,11 @@ class AlgorithmSpec:
     replay buffer, counters, budget, the wind schedule. The warm-up steps act with that
     policy and its exploration, not at random (``random_warmup`` is off unless set). On a
     cluster, give a path every node reads (the shared storage)."""
+    init_policy: Literal["averaged", "online"] = "averaged"
+    """With ``init`` from a run whose deterministic policy is an average of its policy's
+    weights (``policy_average_tau``): ``averaged`` starts the policy that explores and
+    learns as that average (the policy the run tested and kept; its online policy may not
+    walk at all), ``online`` as the run's online policy (a run going on as it was)."""
 
 
 @dataclass(frozen=True)
@@ -327,7 +332,8 @@ class Experiment:
                     key: (algo.resources or {}).get(key, getattr(self.resources, key))
                     for key in PER_TRIAL_RESOURCES})
                 out.append(Method(label, algo.name, variant, reward, settings, runners,
-                                  resources, f"algorithms[{in_file}]", i, algo.init))
+                                  resources, f"algorithms[{in_file}]", i, algo.init,
+                                  algo.init_policy))
         return out
 
     def trials(self) -> list["Trial"]:
@@ -352,6 +358,7 @@ class Method:
     where: str  # the YAML field it came from, for errors (its index in the file)
     index: int  # its algorithm entry's position in Experiment.algorithms
     init: Optional[str] = None  # AlgorithmSpec.init (an absolute checkpoint path once loaded)
+    init_policy: str = "averaged"  # AlgorithmSpec.init_policy
 
 
 @dataclass(frozen=True)
@@ -393,7 +400,8 @@ class Trial:
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
-            evaluation=e.evaluation, tracking=e.tracking, init_from=self.method.init)
+            evaluation=e.evaluation, tracking=e.tracking, init_from=self.method.init,
+            init_policy=self.method.init_policy if self.method.init else None)
 
 
 # ------------------------------------------------------------------- trial spec --
@@ -471,6 +479,8 @@ class TrialSpec:
     tracking: TrackingSpec
     init_from: Optional[str] = None
     """AlgorithmSpec.init: the checkpoint whose nets the trial starts from (absolute), or None."""
+    init_policy: Optional[str] = None
+    """AlgorithmSpec.init_policy with init_from, else None."""
 
     @property
     def run_name(self) -> str:

@@ -17,7 +17,7 @@ env: {{wind_levels: [3]}}
 algorithms:
   - name: {algorithm}
 {init}    settings: {{actor_hiddens: [16, 16], critic_hiddens: {critic}, train_batch_size: 16,
-               num_steps_sampled_before_learning_starts: {warmup}}}
+               num_steps_sampled_before_learning_starts: {warmup}, policy_average_tau: 0.05}}
 seeds: [0]
 budget: {{env_steps: {steps}, iteration_env_steps: 100}}
 checkpoint: {{every_iterations: 1, test_episodes: 1}}
@@ -26,10 +26,12 @@ resources: {{local_num_cpus: 1}}
 """
 
 
-def experiment(tmp_path, name, *, init=None, algorithm="crossq", critic="[16, 16]",
-               warmup=32, steps=200) -> str:
+def experiment(tmp_path, name, *, init=None, init_policy=None, algorithm="crossq",
+               critic="[16, 16]", warmup=32, steps=200) -> str:
+    lines = (f"    init: {init}\n" if init else "") + (
+        f"    init_policy: {init_policy}\n" if init_policy else "")
     text = SOURCE.format(name=name, algorithm=algorithm, critic=critic, warmup=warmup,
-                         steps=steps, init=f"    init: {init}\n" if init else "")
+                         steps=steps, init=lines)
     path = tmp_path / f"{name}.yaml"
     path.write_text(text)
     return str(path)
@@ -61,7 +63,9 @@ def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_pat
     start = find_checkpoint(str(source))  # the trial folder's best checkpoint
     # Learning starts after the whole budget: the new trial's first checkpoint holds the nets
     # it started with, untouched.
-    out = gustwind("train", experiment(tmp_path, "initft", init=source, warmup=1000, steps=100),
+    # init_policy online: every tensor as it was (a run going on).
+    out = gustwind("train", experiment(tmp_path, "initft", init=source, init_policy="online",
+                                       warmup=1000, steps=100),
                    "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert f"starts from the nets of {start}" in out.stdout
@@ -77,6 +81,7 @@ def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_pat
     exp = client.get_experiment_by_name("initft")
     (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
     assert run.data.params["spec.init_from"] == start
+    assert run.data.params["spec.init_policy"] == "online"
     # CrossQ warms up at random by default; a trained start warms up with its own policy.
     assert run.data.params["rllib.random_warmup"] == "false"
 
@@ -90,6 +95,11 @@ def test_a_policy_file_exported_with_its_nets_starts_a_trial_anywhere(source, tm
 
     start = find_checkpoint(str(source))
     want = module_state(start)
+    # By default (init_policy averaged) the policy that explores and learns starts as the
+    # averaged policy, the one the source tested and kept; the rest as it was.
+    online = [k for k in want if k.startswith("pi.")]
+    assert online and any(not torch.equal(want[k], want["average_" + k]) for k in online)
+    want.update({k: want["average_" + k] for k in online})
     moved = tmp_path / "elsewhere"
     shutil.copytree(source, moved)
     policy = tmp_path / "walker.pt"
@@ -103,7 +113,7 @@ def test_a_policy_file_exported_with_its_nets_starts_a_trial_anywhere(source, tm
     out = gustwind("train", experiment(tmp_path, "initpt", init=policy, warmup=1000, steps=100),
                    "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert f"starts from the nets of {policy}" in out.stdout
+    assert f"starts from the nets of {policy} (its online policy set to its averaged" in out.stdout
     (first,) = (tmp_path / "runs" / "initpt").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
     have = module_state(first)
     assert have.keys() == want.keys()
