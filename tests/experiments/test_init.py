@@ -73,9 +73,9 @@ def test_a_trial_starts_from_the_checkpoints_nets_and_records_it(source, tmp_pat
     have, want = module_state(first), module_state(start)
     assert have.keys() == want.keys()
     assert [k for k in want if not torch.equal(have[k], want[k])] == []
-    # ...where the source's own first checkpoint differs (it learned after it).
-    earlier = module_state(pathlib.Path(source) / "checkpoint_000000")
-    assert any(not torch.equal(earlier[k], want[k]) for k in want)
+    # ...where the source's other checkpoint differs (it learned between them).
+    (other,) = [c for c in pathlib.Path(source).glob("checkpoint_*") if str(c) != start]
+    assert any(not torch.equal(module_state(other)[k], want[k]) for k in want)
 
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("initft")
