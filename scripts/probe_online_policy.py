@@ -43,6 +43,7 @@ def main() -> None:
         spec = read_checkpoint_state(folder)["spec"]
     module.eval()
     env = GustyBipedEnv(wind_level=args.level, **TrialEnvSpec.of_stored(spec).env_kwargs())
+    torch.manual_seed(args.seed)  # the exploration's samples
     for mode in ("averaged", "online", "exploration"):
         module.infer_online = mode != "averaged"
         lengths = []
