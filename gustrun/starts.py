@@ -52,11 +52,71 @@ def resolve_starts(exp: Experiment) -> Experiment:
     return exp
 
 
+#: Where a periodic checkpoint keeps what ``algorithms[i].init_with`` carries (RLlib's
+#: layout): the learner's state (its optimisers among it) and the algorithm's (the replay
+#: buffer among it, under the algorithm's BUFFER_STATE_KEY).
+LEARNER_STATE = os.path.join("learner_group", "learner", "state.pkl")
+ALGORITHM_STATE = "algorithm_state.pkl"
+
+
+def _load_pickle(path: str) -> dict | None:
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            return pickle.load(f)
+    except OSError:
+        return None
+
+
+def saved_optimizer_state(checkpoint: str) -> dict | None:
+    """The optimisers' state of a periodic checkpoint (RLlib's learner state), or None."""
+    from ray.rllib.core import COMPONENT_OPTIMIZER
+
+    state = _load_pickle(os.path.join(checkpoint, LEARNER_STATE))
+    return None if state is None else state.get(COMPONENT_OPTIMIZER)
+
+
+def buffer_state_key(algorithm: str) -> str | None:
+    """The algorithm state's key of ``algorithm``'s replay buffer; None if it keeps none."""
+    from algos.registry import build_algorithm_config
+
+    return getattr(build_algorithm_config(algorithm).algo_class, "BUFFER_STATE_KEY", None)
+
+
+def saved_replay_buffer(checkpoint: str, algorithm: str) -> dict | None:
+    """The replay buffer's state saved in a periodic checkpoint of ``algorithm``, or None."""
+    key = buffer_state_key(algorithm)
+    state = _load_pickle(os.path.join(checkpoint, ALGORITHM_STATE)) if key else None
+    return None if state is None else state.get(key)
+
+
+def _check_carried(trial, err) -> None:
+    """``algorithms[i].init_with``: the start's checkpoint holds each item it names."""
+    m = trial.method
+    where, init = f"{m.where}.init_with", m.init
+    if is_policy_file(init) or not os.path.isfile(os.path.join(init, ALGORITHM_STATE)):
+        err(where, f"{init} carries the nets only (a policy file, or a test_chosen/ folder): "
+                   f"start from one of the run's periodic checkpoints (its checkpoint_NNNNNN "
+                   f"folders) to carry {', '.join(m.init_with)}")
+        return
+    if "optimizer" in m.init_with and not saved_optimizer_state(init):
+        err(where, f"optimizer: {init} holds no optimiser state ({LEARNER_STATE})")
+    if "replay_buffer" in m.init_with:
+        if buffer_state_key(m.algorithm) is None:
+            err(where, f"replay_buffer: {m.algorithm} keeps no replay buffer; remove it")
+        elif saved_replay_buffer(init, m.algorithm) is None:
+            err(where, f"replay_buffer: {init} was saved without its replay buffer "
+                       "(store_buffer_in_checkpoints: false in its run)")
+
+
 def _check_init(trial, err) -> None:
     """``algorithms[i].init``: the checkpoint (or the nets a policy file carries) is a gustwind
     trial of this algorithm whose observations and nets are this method's, tensor by tensor,
     so that a mismatch is one line here instead of a trial failing on the cluster."""
     init = trial.method.init
+    if trial.method.init_with:
+        _check_carried(trial, err)
     if not is_policy_file(init):
         _check_nets(trial, init, init, err)
         return

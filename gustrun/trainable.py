@@ -227,10 +227,44 @@ class GustTrial(tune.Trainable):
                 restore(nets)
         else:
             restore(start)
+        carried = []
+        if "optimizer" in self.spec.init_with:
+            self._carry_optimizers(start)
+            carried.append("its optimisers' state")
+        if "replay_buffer" in self.spec.init_with:
+            carried.append(f"its replay buffer ({self._carry_replay_buffer(start):,} transitions)")
         how = ""
         if self.spec.init_policy == "averaged" and self._online_from_average():
             how = " (its online policy set to its averaged one, the policy it tested and kept)"
-        print(f"[{self.spec.trial}] starts from the nets of {start}{how}", flush=True)
+        with_ = f", with {' and '.join(carried)}" if carried else ""
+        print(f"[{self.spec.trial}] starts from the nets of {start}{with_}{how}", flush=True)
+
+    def _carry_optimizers(self, start: str) -> None:
+        """init_with optimizer: the learner's optimisers as checkpoint ``start``'s (their
+        moments and step counts), their learning rates this trial's."""
+        from ray.rllib.core import COMPONENT_OPTIMIZER, DEFAULT_MODULE_ID
+
+        from gustrun.starts import saved_optimizer_state
+
+        state = saved_optimizer_state(start)
+
+        def load(learner, state=state):
+            optimizers = [opt for _, opt in learner.get_optimizers_for_module(DEFAULT_MODULE_ID)]
+            rates = [[group["lr"] for group in opt.param_groups] for opt in optimizers]
+            learner.set_state({COMPONENT_OPTIMIZER: state})
+            for opt, lrs in zip(optimizers, rates):
+                for group, lr in zip(opt.param_groups, lrs):
+                    group["lr"] = lr
+
+        self.algo.learner_group.foreach_learner(load)
+
+    def _carry_replay_buffer(self, start: str) -> int:
+        """init_with replay_buffer: checkpoint ``start``'s transitions added to the trial's
+        (empty) buffer; returns how many."""
+        from gustrun.starts import saved_replay_buffer
+
+        return self.algo.flat_replay_buffer().add_saved(
+            saved_replay_buffer(start, self.spec.algorithm))
 
     def _online_from_average(self) -> bool:
         """init_policy averaged: the learner's online policy as its average, synced to the

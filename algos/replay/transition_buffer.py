@@ -201,6 +201,23 @@ class HERTransitionReplayBuffer:
             "rng": self.rng.bit_generator.state,
         }
 
+    def add_saved(self, state: dict) -> int:
+        """Add the transitions of another buffer's :meth:`get_state` (a start that carries an
+        earlier run's experience), oldest first, so that the newest survive where this
+        buffer is the smaller. Its counters, open episodes and sampling seed stay this
+        buffer's. Returns the transitions added."""
+        arrays = state["arrays"]
+        if arrays is None:
+            return 0
+        n = len(arrays["obs"])
+        # A full ring was saved in slot order: its oldest transition is the next one written.
+        oldest = state["total_added"] % n if state["total_added"] > n else 0
+        order = np.roll(np.arange(n), -oldest)
+        self.add_transitions(arrays["obs"][order], arrays["actions"][order],
+                             arrays["rewards"][order], arrays["next_obs"][order],
+                             arrays["terminateds"][order])
+        return min(n, self.capacity)
+
     def set_state(self, state: dict) -> None:
         self.total_added = state["total_added"]
         self.num_relabeled = state["num_relabeled"]

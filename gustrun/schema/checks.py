@@ -114,6 +114,11 @@ def check_semantics(exp: Experiment, err) -> None:
                         f"unknown field; allowed here: {', '.join(PER_TRIAL_RESOURCES)}")
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                     err(f"{where}.resources.{key}", f"expected a number >= 0, got {value!r}")
+        if algo.init_with and not algo.init:
+            err(f"{where}.init_with", "carries state from the start's checkpoint: give "
+                                      f"{where}.init too, or remove it")
+        if len(set(algo.init_with)) != len(algo.init_with):
+            err(f"{where}.init_with", f"names an item twice in {algo.init_with}")
         if algo.variants is not None:
             if algo.name not in VARIANT_ALGORITHMS:
                 err(f"{where}.variants", f"only {list(VARIANT_ALGORITHMS)} have variants; remove it "

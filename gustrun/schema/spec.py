@@ -117,6 +117,14 @@ class AlgorithmSpec:
     weights (``policy_average_tau``): ``averaged`` starts the policy that explores and
     learns as that average (the policy the run tested and kept; its online policy may not
     walk at all), ``online`` as the run's online policy (a run going on as it was)."""
+    init_with: list[Literal["optimizer", "replay_buffer"]] = field(default_factory=list)
+    """With ``init`` from a periodic checkpoint (``checkpoint_NNNNNN``, or a trial folder
+    whose best is one), what the start carries besides the nets: ``optimizer``, the
+    optimisers' state (Adam's moments and step counts; the learning rates stay this
+    entry's); ``replay_buffer``, the transitions the run had (the newest that fit this
+    entry's capacity), learned from before the new ones. Both: the run going on in the new
+    settings as it would have gone on in its own. A policy file or a ``test_chosen/``
+    folder carries the nets only."""
 
 
 @dataclass(frozen=True)
@@ -333,7 +341,7 @@ class Experiment:
                     for key in PER_TRIAL_RESOURCES})
                 out.append(Method(label, algo.name, variant, reward, settings, runners,
                                   resources, f"algorithms[{in_file}]", i, algo.init,
-                                  algo.init_policy))
+                                  algo.init_policy, tuple(algo.init_with)))
         return out
 
     def trials(self) -> list["Trial"]:
@@ -359,6 +367,7 @@ class Method:
     index: int  # its algorithm entry's position in Experiment.algorithms
     init: Optional[str] = None  # AlgorithmSpec.init (an absolute checkpoint path once loaded)
     init_policy: str = "averaged"  # AlgorithmSpec.init_policy
+    init_with: tuple = ()  # AlgorithmSpec.init_with
 
 
 @dataclass(frozen=True)
@@ -401,7 +410,8 @@ class Trial:
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
             evaluation=e.evaluation, tracking=e.tracking, init_from=self.method.init,
-            init_policy=self.method.init_policy if self.method.init else None)
+            init_policy=self.method.init_policy if self.method.init else None,
+            init_with=list(self.method.init_with) if self.method.init else [])
 
 
 # ------------------------------------------------------------------- trial spec --
@@ -481,6 +491,8 @@ class TrialSpec:
     """AlgorithmSpec.init: the checkpoint whose nets the trial starts from (absolute), or None."""
     init_policy: Optional[str] = None
     """AlgorithmSpec.init_policy with init_from, else None."""
+    init_with: list[str] = field(default_factory=list)
+    """AlgorithmSpec.init_with with init_from, else empty."""
 
     @property
     def run_name(self) -> str:

@@ -17,7 +17,7 @@ env: {{wind_levels: [3]}}
 algorithms:
   - name: {algorithm}
 {init}    settings: {{actor_hiddens: [16, 16], critic_hiddens: {critic}, train_batch_size: 16,
-               num_steps_sampled_before_learning_starts: {warmup}, policy_average_tau: 0.05}}
+               num_steps_sampled_before_learning_starts: {warmup}, policy_average_tau: 0.05{extra}}}
 seeds: [0]
 budget: {{env_steps: {steps}, iteration_env_steps: 100}}
 checkpoint: {{every_iterations: 1, test_episodes: 1}}
@@ -26,12 +26,13 @@ resources: {{local_num_cpus: 1}}
 """
 
 
-def experiment(tmp_path, name, *, init=None, init_policy=None, algorithm="crossq",
-               critic="[16, 16]", warmup=32, steps=200) -> str:
+def experiment(tmp_path, name, *, init=None, init_policy=None, init_with=None,
+               algorithm="crossq", critic="[16, 16]", warmup=32, steps=200, extra="") -> str:
     lines = (f"    init: {init}\n" if init else "") + (
-        f"    init_policy: {init_policy}\n" if init_policy else "")
+        f"    init_policy: {init_policy}\n" if init_policy else "") + (
+        f"    init_with: {init_with}\n" if init_with else "")
     text = SOURCE.format(name=name, algorithm=algorithm, critic=critic, warmup=warmup,
-                         steps=steps, init=lines)
+                         steps=steps, init=lines, extra=extra)
     path = tmp_path / f"{name}.yaml"
     path.write_text(text)
     return str(path)
@@ -142,3 +143,71 @@ def test_a_start_that_cannot_work_is_one_line_naming_the_field(source, tmp_path)
     # The same nets with other training settings start fine.
     exp = resolve_starts(load_experiment(experiment(tmp_path, "ok", init=source, warmup=500)))
     assert exp.trials()[0].spec().init_from.startswith(str(source))
+
+
+def test_a_start_can_carry_the_optimisers_and_the_replay_buffer(source, tmp_path):
+    """`init_with: [optimizer, replay_buffer]`: the run goes on with its optimisers' moments
+    and its transitions (the learning rates this entry's), not fresh ones."""
+    import numpy as np
+
+    from gustrun.starts import saved_optimizer_state, saved_replay_buffer
+
+    start = str(max(pathlib.Path(source).glob("checkpoint_*")))  # its last periodic one
+    carried = saved_replay_buffer(start, "crossq")
+    n = len(carried["arrays"]["obs"])
+    assert n >= 200
+    out = gustwind("train", experiment(tmp_path, "initcarry", init=start,
+                                       init_with="[optimizer, replay_buffer]", warmup=1000,
+                                       steps=100, extra=", critic_lr: 0.0005"),
+                   "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert (f"starts from the nets of {start}, with its optimisers' state and its replay "
+            f"buffer ({n:,} transitions)") in out.stdout
+    # Learning starts after the budget: the first checkpoint holds what the start carried.
+    (first,) = (tmp_path / "runs" / "initcarry").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
+    buffer = saved_replay_buffer(str(first), "crossq")
+    assert buffer["total_added"] >= n + 100
+    for key, want in carried["arrays"].items():
+        np.testing.assert_array_equal(buffer["arrays"][key][:n], want)
+    have, want = saved_optimizer_state(str(first)), saved_optimizer_state(start)
+    assert have.keys() == want.keys() and len(want) >= 2
+    for name in want:
+        saved, ours = want[name]["state"], have[name]["state"]
+        assert saved["state"].keys() == ours["state"].keys() and saved["state"]
+        for index, moments in saved["state"].items():
+            for key, value in moments.items():
+                np.testing.assert_array_equal(np.asarray(ours["state"][index][key]),
+                                              np.asarray(value))
+        lrs = {group["lr"] for group in ours["param_groups"]}
+        assert lrs == ({0.0005} if "critic" in name else
+                       {group["lr"] for group in saved["param_groups"]}), (name, lrs)
+    # Without init_with the same start's optimisers start fresh.
+    out = gustwind("train", experiment(tmp_path, "initfresh", init=start, warmup=1000,
+                                       steps=100),
+                   "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    (fresh,) = (tmp_path / "runs" / "initfresh").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
+    assert all(not state["state"]["state"] for state in saved_optimizer_state(str(fresh)).values())
+    assert saved_replay_buffer(str(fresh), "crossq")["total_added"] < n
+
+
+def test_init_with_needs_a_periodic_checkpoint(source, tmp_path):
+    from gustrun.schema import ExperimentError, load_experiment
+    from gustrun.starts import resolve_starts
+
+    policy = tmp_path / "nets.pt"
+    assert gustwind("export", str(source), "--out", str(policy), "--with-nets",
+                    cwd=tmp_path).returncode == 0
+    cases = {
+        "file": (dict(init=policy, init_with="[replay_buffer]"),
+                 "algorithms[0].init_with: ", "carries the nets only"),
+        "noinit": (dict(init_with="[optimizer]"), "algorithms[0].init_with: ",
+                   "give algorithms[0].init too"),
+        "unknown": (dict(init=source, init_with="[buffer]"), "algorithms[0].init_with[0]: ",
+                    "'optimizer', 'replay_buffer'"),
+    }
+    for name, (kwargs, where, message) in cases.items():
+        with pytest.raises(ExperimentError) as e:
+            resolve_starts(load_experiment(experiment(tmp_path, name, **kwargs)))
+        text = str(e.value)
+        assert "\n" not in text and where in text and message in text, text

@@ -213,3 +213,32 @@ def test_her_settings_defaults_are_the_papers_and_read_from_any_settings():
     assert HERSettings.of({"her": True, "her_bonus": 0.1, "ou_sigma": 0.3}) == HERSettings(
         her=True, her_bonus=0.1)
     assert HEREpisodeReplayBuffer(capacity=10).her_settings == HERSettings(her=True)
+
+
+def test_add_saved_carries_another_buffers_transitions_newest_last():
+    """A start that carries a run's buffer (init_with: replay_buffer): the saved ring, wrapped
+    or not, goes in oldest first, so a smaller buffer keeps the newest; the receiving
+    buffer's sampling seed and counters stay its own."""
+    def block(first, n):
+        ids = np.arange(first, first + n, dtype=np.float32)
+        return (np.stack([ids, ids], 1), ids[:, None] / 1000, ids, np.stack([ids, ids], 1) + 1,
+                np.zeros(n, np.float32))
+
+    source = HERTransitionReplayBuffer(10, rng=np.random.default_rng(0))
+    source.add_transitions(*block(0, 7))
+    source.add_transitions(*block(7, 6))  # 13 written: the ring holds 3..12, wrapped
+    saved = source.get_state()
+
+    for capacity, want in ((20, np.arange(3, 13)), (4, np.arange(9, 13))):
+        rng = np.random.default_rng(5)
+        target = HERTransitionReplayBuffer(capacity, rng=rng)
+        assert target.add_saved(saved) == len(want)
+        assert len(target) == len(want) and target.rng is rng
+        rewards = target.get_state()["arrays"]["rewards"]
+        order = np.roll(rewards, -(target.total_added % capacity)) if target.total_added > capacity else rewards
+        np.testing.assert_array_equal(order, want)
+        # The next transitions follow the carried ones.
+        target.add_transitions(*block(100, 1))
+        assert target.get_state()["arrays"]["rewards"][(target.total_added - 1) % capacity] == 100
+    assert HERTransitionReplayBuffer(5, rng=np.random.default_rng(0)).add_saved(
+        HERTransitionReplayBuffer(5, rng=np.random.default_rng(0)).get_state()) == 0
