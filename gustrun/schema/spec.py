@@ -108,8 +108,8 @@ class AlgorithmSpec:
     or its ``test_chosen/``) or a trial folder (its best checkpoint, as ``gustwind evaluate``
     picks), of the same algorithm with the same nets and observations (checked before Ray
     starts). The nets start as the checkpoint's: policy, critics, their targets, the
-    averaged policy, batch-norm statistics. Everything else starts fresh: optimisers,
-    replay buffer, counters, budget, the wind schedule. The warm-up steps act with that
+    averaged policy, batch-norm statistics. Everything else starts fresh (optimisers and
+    replay buffer too, unless ``init_with`` carries them): counters, budget, the wind schedule. The warm-up steps act with that
     policy and its exploration, not at random (``random_warmup`` is off unless set). On a
     cluster, give a path every node reads (the shared storage)."""
     init_policy: Literal["averaged", "online"] = "averaged"
