@@ -181,6 +181,10 @@ def test_a_start_can_carry_the_optimisers_and_the_replay_buffer(source, tmp_path
         lrs = {group["lr"] for group in ours["param_groups"]}
         assert lrs == ({0.0005} if "critic" in name else
                        {group["lr"] for group in saved["param_groups"]}), (name, lrs)
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("initcarry").experiment_id],
+                                filter_string="tags.role = 'trial'")
+    assert run.data.params["spec.init_with"] == '["optimizer", "replay_buffer"]'
     # Without init_with the same start's optimisers start fresh.
     out = gustwind("train", experiment(tmp_path, "initfresh", init=start, warmup=1000,
                                        steps=100),
