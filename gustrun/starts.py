@@ -105,7 +105,9 @@ def _check_carried(trial, err) -> None:
     if "replay_buffer" in m.init_with:
         if buffer_state_key(m.algorithm) is None:
             err(where, f"replay_buffer: {m.algorithm} keeps no replay buffer; remove it")
-        elif saved_replay_buffer(init, m.algorithm) is None:
+        elif not (read_checkpoint_state(init).get("spec", {}).get("algorithm_settings")
+                  or {}).get("store_buffer_in_checkpoints", True):
+            # Its own settings say so: the buffer itself (tens of MB) is read once, by the trial.
             err(where, f"replay_buffer: {init} was saved without its replay buffer "
                        "(store_buffer_in_checkpoints: false in its run)")
 

@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 import algos.registry  # noqa: F401  (module classes for unpickling)
-from gustrun.evaluate import (MODULE_SUBDIR, find_checkpoint, is_policy_file,
-                              read_checkpoint_state, unpacked_nets)
+from gustrun.evaluate import (MODULE_SUBDIR, find_checkpoint, is_policy_file, module_policy,
+                              online_policy, read_checkpoint_state, unpacked_nets)
 from gustrun.schema import TrialEnvSpec
 from gustwind.env import GustyBipedEnv
 
@@ -44,27 +44,24 @@ def main() -> None:
     module.eval()
     env = GustyBipedEnv(wind_level=args.level, **TrialEnvSpec.of_stored(spec).env_kwargs())
     torch.manual_seed(args.seed)  # the exploration's samples
+    def explore(obs):
+        with torch.no_grad():
+            out = module.forward_exploration({Columns.OBS: torch.as_tensor(obs[None], dtype=torch.float32)})
+            dist = module.get_exploration_action_dist_cls()
+            return np.clip(dist.from_logits(out[Columns.ACTION_DIST_INPUTS]).sample()[0].numpy(), -1, 1)
+
     for mode in ("averaged", "online", "exploration"):
-        module.infer_online = mode != "averaged"
-        lengths = []
-        for episode in range(args.episodes):
-            obs, _ = env.reset(seed=args.seed + episode)
-            done, steps = False, 0
-            while not done:
-                with torch.no_grad():
-                    batch = {Columns.OBS: torch.as_tensor(obs[None], dtype=torch.float32)}
-                    if mode == "exploration":
-                        out = module.forward_exploration(batch)
-                        dist = module.get_exploration_action_dist_cls()
-                        action = dist.from_logits(out[Columns.ACTION_DIST_INPUTS]).sample()
-                    else:
-                        out = module.forward_inference(batch)
-                        dist = module.get_inference_action_dist_cls()
-                        action = dist.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic().sample()
-                obs, _, terminated, truncated, _ = env.step(np.clip(action[0].numpy(), -1, 1))
-                steps += 1
-                done = terminated or truncated
-            lengths.append(steps)
+        with (contextlib.nullcontext() if mode == "averaged" else online_policy(module)):
+            act = explore if mode == "exploration" else module_policy(module)
+            lengths = []
+            for episode in range(args.episodes):
+                obs, _ = env.reset(seed=args.seed + episode)
+                done, steps = False, 0
+                while not done:
+                    obs, _, terminated, truncated, _ = env.step(act(obs))
+                    steps += 1
+                    done = terminated or truncated
+                lengths.append(steps)
         print(f"{mode:12s} episode lengths (steps): {lengths}", flush=True)
     env.close()
 

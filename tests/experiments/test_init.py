@@ -210,6 +210,14 @@ def test_init_with_needs_a_periodic_checkpoint(source, tmp_path):
         "unknown": (dict(init=source, init_with="[buffer]"), "algorithms[0].init_with[0]: ",
                     "'optimizer', 'replay_buffer'"),
     }
+    # A run saved without its buffer (a real one: its settings say so).
+    out = gustwind("train", experiment(tmp_path, "nobuf", warmup=1000, steps=100,
+                                       extra=", store_buffer_in_checkpoints: false"),
+                   "--local", "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    (nobuf,) = (tmp_path / "runs" / "nobuf").glob("*/crossq_wind3_seed0_*/checkpoint_000000")
+    cases["nobuffer"] = (dict(init=nobuf, init_with="[replay_buffer]"),
+                         "algorithms[0].init_with: ", "was saved without its replay buffer")
     for name, (kwargs, where, message) in cases.items():
         with pytest.raises(ExperimentError) as e:
             resolve_starts(load_experiment(experiment(tmp_path, name, **kwargs)))
