@@ -6,7 +6,7 @@ a level the policy has mastered takes as many episodes as one it falls in at onc
 fall lasts a second, so a level that blows the policy over gets a few per cent of the env
 steps however often it is drawn. With ``wind_adaptive: true`` the trial reweights the list
 after every iteration from its own training episodes: a level's weight is
-:data:`FLOOR` plus the share of its last :data:`WINDOW` episodes that fell (1 until it has
+:data:`FLOOR` (``env.wind_adaptive_floor``) plus the share of its last :data:`WINDOW` episodes that fell (1 until it has
 :data:`MIN_EPISODES`), so a mastered level keeps a small share (kept in the mix, not
 forgotten) and the levels the policy still falls in take the rest: prioritized level replay
 (Jiang et al. 2021) with the fall share as the score. The env runners get the weights as a
@@ -31,8 +31,9 @@ from __future__ import annotations
 from collections import deque
 
 FLOOR = 0.1
-"""A level's weight beyond its fall share: a level never fallen in is drawn a tenth as often
-as one always fallen in, and 1/11 as often as a level not yet tried enough."""
+"""A level's weight beyond its fall share by default (``env.wind_adaptive_floor``): a level
+never fallen in is drawn a tenth as often as one always fallen in, and 1/11 as often as a
+level not yet tried enough."""
 WINDOW = 50
 """Training episodes per level the fall share is taken over."""
 MIN_EPISODES = 10
@@ -47,10 +48,12 @@ class AdaptiveWind:
     """The recent falls (and episode lengths) of each level and the weighted list they give.
 
     ``per_env_step``: the weights are of env steps (each divided by the level's mean recent
-    episode length), else of episodes."""
+    episode length), else of episodes. ``floor``: a level's weight beyond its score."""
 
-    def __init__(self, state: dict | None = None, per_env_step: bool = False):
+    def __init__(self, state: dict | None = None, per_env_step: bool = False,
+                 floor: float = FLOOR):
         self.per_env_step = per_env_step
+        self.floor = float(floor)
         self.falls: dict[int, deque] = {}
         self.lengths: dict[int, deque] = {}
         #: wind_adaptive_score: tests: each tested level's share of the last checkpoint
@@ -77,14 +80,14 @@ class AdaptiveWind:
             lengths.append(float(length))
 
     def weights(self, levels) -> dict[int, float]:
-        """Each distinct level's weight (FLOOR + its recent fall share, or 1 + FLOOR), of
+        """Each distinct level's weight (floor + its recent fall share, or 1 + floor), of
         episodes; per_env_step: of env steps, so divided by the level's mean episode length
         (a level with none recorded takes the mean of the others')."""
         out = {}
         for level in sorted({int(v) for v in levels}):
             falls = self.falls.get(level, ())
             share = sum(falls) / len(falls) if len(falls) >= MIN_EPISODES else 1.0
-            out[level] = FLOOR + self.tested.get(level, share)
+            out[level] = self.floor + self.tested.get(level, share)
         if self.per_env_step:
             means = {lv: sum(n) / len(n) for lv, n in self.lengths.items() if n}
             default = sum(means.values()) / len(means) if means else 1.0
@@ -101,6 +104,8 @@ class AdaptiveWind:
         once."""
         weights = self.weights(levels)
         total = sum(weights.values())
+        if total <= 0:  # floor 0 and every level mastered: draw them evenly
+            weights, total = {level: 1.0 for level in weights}, float(len(weights))
         slots = STEP_SLOTS if self.per_env_step else SLOTS
         return [level for level, w in weights.items()
                 for _ in range(max(1, round(slots * w / total)))]

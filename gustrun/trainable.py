@@ -207,7 +207,9 @@ class GustTrial(tune.Trainable):
         #: (gustrun.adaptive_wind)
         self.adaptive_score = self.spec.env.wind_adaptive_score
         self.adaptive_per_env_step = self.spec.env.wind_adaptive_share == "env_steps"
-        self.adaptive = (AdaptiveWind(per_env_step=self.adaptive_per_env_step)
+        self.adaptive_floor = self.spec.env.wind_adaptive_floor
+        self.adaptive = (AdaptiveWind(per_env_step=self.adaptive_per_env_step,
+                                      floor=self.adaptive_floor)
                          if self.spec.env.wind_adaptive else None)
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
@@ -705,7 +707,8 @@ class GustTrial(tune.Trainable):
         self.test_score = float(test_score) if test_score is not None else -math.inf
         if self.adaptive is not None:
             self.adaptive = AdaptiveWind(state.get("adaptive_wind"),
-                                         per_env_step=self.adaptive_per_env_step)
+                                         per_env_step=self.adaptive_per_env_step,
+                                         floor=self.adaptive_floor)
         self._load_test_chosen(candidate)
 
     def cleanup(self):

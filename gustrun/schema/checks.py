@@ -3,6 +3,8 @@ converter, gustrun.schema.convert, checks each field's type), and the env's and 
 algorithms' own validation run on the file's settings before anything starts."""
 from __future__ import annotations
 
+import math
+
 from gustrun.schema.convert import build
 from gustrun.schema.spec import (DDPG_VARIANTS, PER_TRIAL_RESOURCES, VARIANT_ALGORITHMS,
                                  EnvRunnersSpec, Experiment, ExperimentError)
@@ -90,7 +92,13 @@ def check_semantics(exp: Experiment, err) -> None:
         if exp.checkpoint.select != "test":
             err("env.wind_adaptive", "needs checkpoint.select: test (training returns at a "
                 "changing wind do not rank checkpoints)")
-    for name, default in (("wind_adaptive_score", "falls"), ("wind_adaptive_share", "episodes")):
+    floor = exp.env.wind_adaptive_floor
+    if not (isinstance(floor, (int, float)) and not isinstance(floor, bool)
+            and math.isfinite(floor) and floor >= 0):
+        err("env.wind_adaptive_floor", f"must be a finite number >= 0 (a level's weight "
+            f"beyond its score, e.g. 0.1 or 1), got {floor!r}")
+    for name, default in (("wind_adaptive_score", "falls"), ("wind_adaptive_share", "episodes"),
+                          ("wind_adaptive_floor", 0.1)):
         if getattr(exp.env, name) != default and not exp.env.wind_adaptive:
             err(f"env.{name}", "weighs the levels only with env.wind_adaptive: true; "
                 f"add it, or remove {name}")

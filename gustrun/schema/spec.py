@@ -81,6 +81,11 @@ class EnvSpec:
     ``tests``, those of the last checkpoint test at that level that did not walk (the
     deterministic policy, where the training episodes explore; a level the tests do not
     cover keeps its fall share)."""
+    wind_adaptive_floor: float = 0.1
+    """env.wind_adaptive's weight of a level beyond its score: a level's weight is this plus
+    the share of its recent episodes (or test episodes) that count against it, so a mastered
+    level is drawn ``floor / (1 + floor)`` as often as one that is never walked (0.1: a
+    tenth; 1: half). Raise it to keep the levels already walked in the mix."""
 
 
 @dataclass(frozen=True)
@@ -405,7 +410,8 @@ class Trial:
                              wind_curriculum=[list(s) for s in stages] if stages else None,
                              wind_adaptive=bool(e.env.wind_adaptive),
                              wind_adaptive_score=e.env.wind_adaptive_score,
-                             wind_adaptive_share=e.env.wind_adaptive_share),
+                             wind_adaptive_share=e.env.wind_adaptive_share,
+                             wind_adaptive_floor=float(e.env.wind_adaptive_floor)),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -439,6 +445,8 @@ class TrialEnvSpec:
     """EnvSpec.wind_adaptive_score: "falls", "not_walking" or "tests"."""
     wind_adaptive_share: str = "episodes"
     """EnvSpec.wind_adaptive_share: "episodes" or "env_steps"."""
+    wind_adaptive_floor: float = 0.1
+    """EnvSpec.wind_adaptive_floor: a level's weight beyond its score."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":

@@ -38,6 +38,21 @@ def test_the_levels_it_falls_in_take_the_draws():
     assert again.weights(range(7)) == wind.weights(range(7))
 
 
+def test_the_floor_sets_how_often_a_mastered_level_is_still_drawn():
+    record = {"0": [0] * WINDOW, "6": [1] * WINDOW}  # level 0 mastered, level 6 never
+    half = AdaptiveWind(record, floor=1.0)
+    assert half.weights([0, 6]) == {0: pytest.approx(1.0), 6: pytest.approx(2.0)}
+    drawn = half.draw_list([0, 6])
+    # drawn half as often (7 and 13 of the 20 slots), where 0.1 gives it 1/12
+    assert (drawn.count(0), drawn.count(6)) == (round(SLOTS / 3), round(2 * SLOTS / 3))
+    assert AdaptiveWind(record).draw_list([0, 6]).count(0) < drawn.count(0)
+    # Floor 0: a mastered level keeps its one entry, and every level mastered draws evenly.
+    none = AdaptiveWind(record, floor=0.0)
+    assert none.draw_list([0, 6]).count(0) == 1
+    assert AdaptiveWind({"0": [0] * WINDOW, "6": [0] * WINDOW}, floor=0.0).draw_list(
+        [0, 6]) == [0] * (SLOTS // 2) + [6] * (SLOTS // 2)
+
+
 def test_weights_of_env_steps_draw_the_short_episodes_more_often():
     wind = AdaptiveWind(per_env_step=True)
     for _ in range(MIN_EPISODES):
@@ -127,6 +142,12 @@ resources: {local_num_cpus: 1}
      "{select: test, test_episodes: 0}\n", "env.wind_adaptive_score"),
     ("name: x\nenv: {wind_adaptive: true, wind_adaptive_score: walks, settings: "
      "{episode_wind_levels: [0, 6]}}\nalgorithms: [{name: ddpg}]\n", "wind_adaptive_score"),
+    ("name: x\nenv: {wind_adaptive_floor: 1}\nalgorithms: [{name: ddpg}]\n",
+     "env.wind_adaptive_floor"),
+    (BASE.replace("wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_floor: -0.5,"),
+     "env.wind_adaptive_floor: must be a finite number >= 0"),
+    (BASE.replace("wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_floor: .nan,"),
+     "env.wind_adaptive_floor: must be a finite number >= 0"),
     (BASE.replace("settings: {episode_wind_levels: [0, 6]}", "settings: {}"), "env.wind_adaptive"),
     (BASE.replace("select: test", "select: return"), "needs checkpoint.select: test"),
 ])
@@ -183,8 +204,10 @@ def test_a_trial_weights_its_levels_by_its_falls(tmp_path):
 def test_a_resumed_trial_goes_on_with_its_record(tmp_path):
     """--resume restores the falls record from the checkpoint: with a record written in
     (level 0 never fell, level 6 always did) the first iteration after it draws level 6
-    far more often, where a record lost would draw the two alike."""
-    (tmp_path / "adaptive.yaml").write_text(BASE)
+    more often, where a record lost would draw the two alike, and by the trial's floor (1:
+    level 0 a third of the draws, where the default 0.1 gives it a tenth)."""
+    (tmp_path / "adaptive.yaml").write_text(BASE.replace(
+        "wind_adaptive: true,", "wind_adaptive: true, wind_adaptive_floor: 1.0,"))
     assert gustwind("train", "adaptive.yaml", "--local", cwd=tmp_path).returncode == 0
     planted = {"0": [0] * WINDOW, "6": [1] * WINDOW}
     states = list(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))
@@ -201,9 +224,10 @@ def test_a_resumed_trial_goes_on_with_its_record(tmp_path):
                                 filter_string="tags.role = 'trial'")
     low = [m.value for m in sorted(client.get_metric_history(
         run.info.run_id, "train/wind_share/level0"), key=lambda m: m.step)]
-    drawn = AdaptiveWind(planted).draw_list([0, 6])
+    drawn = AdaptiveWind(planted, floor=1.0).draw_list([0, 6])
     assert len(low) == 8 and low[6] == pytest.approx(drawn.count(0) / len(drawn))
-    assert low[6] < 0.2
+    assert 0.3 < low[6] < 0.4
+    assert run.data.params["spec.env.wind_adaptive_floor"] == "1.0"
 
 
 @pytest.mark.slow
