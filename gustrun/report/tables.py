@@ -77,7 +77,60 @@ def figure12_markdown(runs: list[RunData]) -> Optional[str]:
             f"{_mean_std(steps)} env steps).",
             "",
         ] + chosen
+    per_seed = _figure12_per_seed(runs)
+    if per_seed is not None:
+        lines += [
+            "",
+            "## Per seed: the share of test episodes that walked",
+            "",
+            "Each trial's stable-walking share at each tested level: the kept checkpoint, and "
+            "after the slash the best by test where the trial has one. Seeds that walk "
+            f">= {WALKING_MARK:.0%} at a level: the count below each method.",
+            "",
+        ] + per_seed
     return "\n".join(lines) + "\n"
+
+
+def _figure12_per_seed(runs: list[RunData]) -> Optional[list[str]]:
+    """Per method and seed, each tested level's walking share of the kept checkpoint (and
+    of the best by test), then per method how many seeds walk >= WALKING_MARK per level."""
+    levels = sorted({lv for r in runs for chosen in ("kept", "test")
+                     for lv, v in r.tested(chosen).items() if v.get("walking_rate") is not None})
+    if not levels:
+        return None
+
+    def rate(r: RunData, chosen: str, level: int) -> Optional[float]:
+        v = r.tested(chosen).get(level, {}).get("walking_rate")
+        return float(v) if v is not None and np.isfinite(v) else None
+
+    def cell(r: RunData, level: int) -> str:
+        kept, test = rate(r, "kept", level), rate(r, "test", level)
+        text = "-" if kept is None else f"{kept:.0%}"
+        return text if test is None else f"{text} / {test:.0%}"
+
+    lines = ["| Method | Seed | " + " | ".join(f"level {lv}" for lv in levels) + " |",
+             "| --- | ---: | " + " | ".join("---:" for _ in levels) + " |"]
+    for method in methods_in_order(runs):
+        mine = sorted((r for r in runs if r.method == method), key=lambda r: r.seed)
+        if not any(rate(r, c, lv) is not None for r in mine for c in ("kept", "test")
+                   for lv in levels):
+            continue
+        title = METHOD_TITLES.get(method, method)
+        lines += [f"| {title} | {r.seed} | " + " | ".join(cell(r, lv) for lv in levels) + " |"
+                  for r in mine]
+
+        def count(level: int) -> str:
+            out = []
+            for chosen in ("kept", "test"):
+                got = [rate(r, chosen, level) for r in mine]
+                got = [g for g in got if g is not None]
+                if got:
+                    out.append(f"{sum(g >= WALKING_MARK - 1e-9 for g in got)}/{len(got)}")
+            return " / ".join(out) or "-"
+
+        lines.append(f"| {title}: seeds that walk | | "
+                     + " | ".join(count(lv) for lv in levels) + " |")
+    return lines
 
 
 def _figure12_table(runs: list[RunData], chosen: str) -> Optional[list[str]]:

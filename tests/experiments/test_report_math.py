@@ -147,6 +147,31 @@ def test_figure12_puts_the_test_chosen_checkpoint_beside_the_kept_one():
     assert "| standard DDPG (A) | 3 | 2 | 1.500 +- 0.500 |" in kept
     assert "| standard DDPG (A) | 3 | 1 | 4.000 | - | 100% | - |" in chosen
     assert "taken at 90000 env steps" in chosen
+    # Per seed: the kept one has no walking share here, the best by test walked every episode.
+    assert "| standard DDPG (A) | 1 | - / 100% |" in md
+    assert "| standard DDPG (A): seeds that walk | | 1/1 |" in md
+
+
+def test_figure12_counts_the_seeds_that_walk_at_each_level():
+    from gustrun.report import figure12_markdown
+
+    empty = np.zeros(3)
+
+    def run(seed, kept3, kept5, test3=None):
+        return RunData(f"s{seed}", "ddpg-C", 3, seed, empty, 4.0, 1.0,
+                       {3: {"distance_m_mean": 4.0, "walking_rate": kept3},
+                        5: {"distance_m_mean": 1.0, "walking_rate": kept5}},
+                       test_chosen_by_level=({3: {"distance_m_mean": 4.0, "walking_rate": test3}}
+                                             if test3 is not None else {}))
+
+    md = figure12_markdown([run(2, 0.2, 0.8, 0.9), run(0, 1.0, 0.1, 1.0), run(1, 0.8, 0.0)])
+    per_seed = md.split("## Per seed")[1]
+    rows = [line for line in per_seed.splitlines() if line.startswith("| DDPG")]
+    assert rows == [  # seeds in order; 80 % walks, 79 % would not
+        "| DDPG + adaptive exploration + HER (C) | 0 | 100% / 100% | 10% |",
+        "| DDPG + adaptive exploration + HER (C) | 1 | 80% | 0% |",
+        "| DDPG + adaptive exploration + HER (C) | 2 | 20% / 90% | 80% |",
+        "| DDPG + adaptive exploration + HER (C): seeds that walk | | 2/3 / 2/2 | 1/3 |"]
 
 
 def test_return_band_is_each_seeds_running_mean_at_the_env_step():
