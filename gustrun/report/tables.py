@@ -108,16 +108,21 @@ def _figure12_per_seed(runs: list[RunData]) -> Optional[list[str]]:
         text = "-" if kept is None else f"{kept:.0%}"
         return text if test is None else f"{text} / {test:.0%}"
 
-    lines = ["| Method | Seed | " + " | ".join(f"level {lv}" for lv in levels) + " |",
-             "| --- | ---: | " + " | ".join("---:" for _ in levels) + " |"]
+    # A grid trained per level (each trial at its own) names the level each trial trained at.
+    trained = len({r.wind_level for r in runs}) > 1
+    first = "| Method | Trained at | Seed | " if trained else "| Method | Seed | "
+    lines = [first + " | ".join(f"level {lv}" for lv in levels) + " |",
+             "| --- | " + ("---: | " if trained else "") + "---: | "
+             + " | ".join("---:" for _ in levels) + " |"]
     for method in methods_in_order(runs):
-        mine = sorted((r for r in runs if r.method == method), key=lambda r: r.seed)
+        mine = sorted((r for r in runs if r.method == method),
+                      key=lambda r: (r.wind_level, r.seed))
         if not any(rate(r, c, lv) is not None for r in mine for c in ("kept", "test")
                    for lv in levels):
             continue
         title = METHOD_TITLES.get(method, method)
-        lines += [f"| {title} | {r.seed} | " + " | ".join(cell(r, lv) for lv in levels) + " |"
-                  for r in mine]
+        lines += [f"| {title} | " + (f"{r.wind_level} | " if trained else "") + f"{r.seed} | "
+                  + " | ".join(cell(r, lv) for lv in levels) + " |" for r in mine]
 
         def count(level: int) -> str:
             out = []
@@ -128,7 +133,7 @@ def _figure12_per_seed(runs: list[RunData]) -> Optional[list[str]]:
                     out.append(f"{sum(g >= WALKING_MARK - 1e-9 for g in got)}/{len(got)}")
             return " / ".join(out) or "-"
 
-        lines.append(f"| {title}: seeds that walk | | "
+        lines.append(f"| {title}: seeds that walk | " + ("| " if trained else "") + "| "
                      + " | ".join(count(lv) for lv in levels) + " |")
     return lines
 

@@ -172,6 +172,12 @@ def test_figure12_counts_the_seeds_that_walk_at_each_level():
         "| DDPG + adaptive exploration + HER (C) | 1 | 80% | 0% |",
         "| DDPG + adaptive exploration + HER (C) | 2 | 20% / 90% | 80% |",
         "| DDPG + adaptive exploration + HER (C): seeds that walk | | 2/3 / 2/2 | 1/3 |"]
+    # A grid trained per level names the level each trial trained at.
+    other = RunData("t", "ddpg-C", 5, 0, empty, 1.0, 1.0, {5: {"walking_rate": 0.5}})
+    md = figure12_markdown([run(0, 1.0, 0.1), other])
+    assert "| DDPG + adaptive exploration + HER (C) | 3 | 0 | 100% | 10% |" in md
+    assert "| DDPG + adaptive exploration + HER (C) | 5 | 0 | - | 50% |" in md
+    assert "| DDPG + adaptive exploration + HER (C): seeds that walk | | | 1/1 | 0/2 |" in md
 
 
 def test_return_band_is_each_seeds_running_mean_at_the_env_step():
