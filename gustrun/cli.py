@@ -71,6 +71,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="env reward (default: the trial's own)")
     e.add_argument("--json", action="store_true",
                    help="print only one JSON summary line per wind level (machine-readable)")
+    e.add_argument("--set", action="append", dest="env_set", metavar="SETTING=VALUE",
+                   help="an env setting for the test, a gustwind.config field (give it again for "
+                        "more), e.g. --set gust_sigma=0 (no gusts) or --set "
+                        "wind_direction_rad=3.1416 (head wind); default: the policy's own")
     e.add_argument("--robustness", action="store_true",
                    help="the robustness map: every wind level (--wind-level, default 0..9) x "
                         "wind direction (--directions), a table, CSV, JSON and heat maps in --out")
@@ -202,6 +206,55 @@ def _wind_levels(args) -> "list[int] | None":
     return levels
 
 
+#: Env settings a test cannot take from --set: the robot is the policy's own, and the wind of
+#: each test episode is --wind-level's (and under --robustness each cell's direction).
+_FIXED_IN_A_TEST = {"profile": "the robot is the policy's own",
+                    "episode_wind_levels": "a test blows at --wind-level",
+                    "episode_wind_directions_rad": "a test blows from one direction "
+                                                   "(wind_direction_rad)"}
+_FIXED_IN_A_MAP = {"wind_direction_rad": "each cell of the map sets its direction (--directions)",
+                   "wind_direction_sigma_rad": "each cell of the map sets its direction "
+                                               "(--directions wandering)"}
+
+
+def _env_settings(args) -> dict:
+    """evaluate's --set SETTING=VALUE pairs as env settings (values read as YAML), each a
+    gustwind.config field, checked before anything is loaded."""
+    import math
+
+    import yaml
+
+    from gustwind.config import FIELD_GROUP, make_config
+
+    out = {}
+    for item in args.env_set or ():
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if name.startswith("env.settings."):  # train's --set path, accepted here too
+            name = name[len("env.settings."):]
+        if not sep or not name:
+            raise _UsageError(f"--set {item}: give SETTING=VALUE, e.g. --set gust_sigma=0")
+        if name not in FIELD_GROUP:
+            raise _UsageError(f"--set {name}: not an env setting; give a gustwind.config field, "
+                              "e.g. gust_sigma, wind_direction_rad, max_torque_nm")
+        why = _FIXED_IN_A_TEST.get(name) or (_FIXED_IN_A_MAP.get(name) if args.robustness else None)
+        if why:
+            raise _UsageError(f"--set {name}: {why}; remove it")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise _UsageError(f"--set {name}: {text!r} is not a value") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise _UsageError(f"--set {name}: {text} is not a finite number")
+        out[name] = value
+    if out:
+        try:
+            make_config(**out)
+        except (TypeError, ValueError) as e:
+            raise _UsageError(f"--set: {e}") from None
+    return out
+
+
 def _is_int(text: str) -> bool:
     try:
         int(text)
@@ -297,7 +350,8 @@ def _evaluate(args) -> int:
                 directions=args.directions or list(robustness.DIRECTIONS),
                 episodes=args.episodes,
                 seed=robustness.DEFAULT_SEED if args.seed is None else args.seed,
-                workers=args.workers, out_dir=args.out, reward=args.reward)
+                workers=args.workers, out_dir=args.out, reward=args.reward,
+                env_settings=args.env_settings)
     seed = 10_000 if args.seed is None else args.seed
     with tempfile.TemporaryDirectory() as tmp:
         try:
@@ -311,8 +365,10 @@ def _evaluate(args) -> int:
                 levels = [int(level)]
         except CheckpointError as e:
             return _fail(str(e))
+        settings = args.env_settings
         if not args.json:
-            print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}")
+            print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}"
+                  + (f", with {_settings_text(settings)}" if settings else ""))
         for level in levels:
             out = video
             if out and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
@@ -320,15 +376,22 @@ def _evaluate(args) -> int:
                 out = f"{stem}_level{level}{ext or '.mp4'}"
             try:
                 summary = evaluate_checkpoint(used, wind_level=level, episodes=args.episodes,
-                                              seed=seed, video=out, reward=args.reward)
+                                              seed=seed, video=out, reward=args.reward,
+                                              env_settings=settings)
             except CheckpointError as e:
                 return _fail(str(e))
             if not args.json:
                 print("\n".join(summary.lines()))
                 if out:
                     print(f"video: {out}")
-            print(json.dumps(summary.verdict()))
+            print(json.dumps({**summary.verdict(), **({"env_settings": settings}
+                                                       if settings else {})}))
     return 0
+
+
+def _settings_text(settings: dict) -> str:
+    """--set's env settings as the user wrote them: 'gust_sigma=0, ...'."""
+    return ", ".join(f"{k}={v}" for k, v in settings.items())
 
 
 def _expand_user(args) -> None:
@@ -349,6 +412,7 @@ def main(argv=None) -> int:
         try:
             if args.command == "evaluate":
                 args.wind_level = _wind_levels(args)
+                args.env_settings = _env_settings(args)
             if args.checkpoint and not args.checkpoint.startswith(RUN_URI_PREFIX):
                 local_path(args.checkpoint)
         except (_UsageError, CheckpointError) as e:

@@ -424,8 +424,10 @@ def evaluate_checkpoint(
     seed: int = EvaluationSpec.seed,
     video: Optional[str] = None,
     reward: Optional[str] = None,
+    env_settings: Optional[dict] = None,
 ) -> EvaluationSummary:
-    """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls)."""
+    """Run ``episodes`` seeded deterministic episodes (10 s each unless the robot falls), in
+    the policy's own env settings with ``env_settings`` (gustwind.config fields) over them."""
     from gustwind.config import check_wind_level
 
     # Input checks first: a bad path is one line, before PyBullet prints its banner.
@@ -437,7 +439,7 @@ def evaluate_checkpoint(
         raise CheckpointError(f"--episodes must be >= 1, got {episodes}")
     policy, spec = load_any_policy(path)
     from gustwind.env import GustyBipedEnv
-    env_kwargs = TrialEnvSpec.of_stored(spec).test_env_kwargs(reward)
+    env_kwargs = {**TrialEnvSpec.of_stored(spec).test_env_kwargs(reward), **(env_settings or {})}
     summary = evaluate_policy(policy, env_kwargs, wind_level=int(wind_level), episodes=episodes,
                               seed=seed)
     if video:

@@ -191,9 +191,10 @@ def write_map(cells: list[Cell], out_dir: str, *, title: str) -> list[str]:
 
 def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[str],
                     episodes: int, seed: int, workers: int, out_dir: Optional[str],
-                    reward: Optional[str] = None) -> int:
+                    reward: Optional[str] = None, env_settings: Optional[dict] = None) -> int:
     """`gustwind evaluate PATH --robustness`: checks its input, runs the map, writes it;
-    returns the exit status (2 with a one-line error before any episode)."""
+    returns the exit status (2 with a one-line error before any episode). ``env_settings``
+    (gustwind.config fields, evaluate's --set) go over the policy's own settings."""
     from gustrun.evaluate import CheckpointError, load_any_policy
     from gustrun.schema import TrialEnvSpec
     from gustwind.config import check_wind_level
@@ -211,12 +212,15 @@ def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[st
         return 2
     name = os.path.splitext(os.path.basename(os.path.normpath(path)))[0]
     out_dir = out_dir or os.path.join("reports", "robustness", name)
+    settings = dict(env_settings or {})
+    with_settings = ", with " + ", ".join(f"{k}={v}" for k, v in settings.items()) if settings else ""
     print(f"robustness map of {path}: wind levels {', '.join(map(str, level_list))} x "
           f"{', '.join(directions)}, {episodes} episodes a cell (seeds {seed} on), "
-          f"{workers} worker(s)", flush=True)
-    cells = robustness_map(path, TrialEnvSpec.of_stored(spec).test_env_kwargs(reward),
+          f"{workers} worker(s){with_settings}", flush=True)
+    cells = robustness_map(path, {**TrialEnvSpec.of_stored(spec).test_env_kwargs(reward),
+                                  **settings},
                            levels=level_list,
                            directions=directions, episodes=episodes, seed=seed, workers=workers)
-    for written in write_map(cells, out_dir, title=name):
+    for written in write_map(cells, out_dir, title=name + with_settings):
         print(f"wrote {written}")
     return 0

@@ -425,6 +425,31 @@ def parse_settings(items) -> dict:
     return out
 
 
+def _field_defaults() -> dict:
+    """Every EnvConfig field's default by name (the groups' fields included)."""
+    out = {}
+    for f in dataclasses.fields(EnvConfig):
+        if f.default_factory is not dataclasses.MISSING:
+            out.update({g.name: getattr(f.default_factory(), g.name)
+                        for g in dataclasses.fields(f.default_factory())})
+        else:
+            out[f.name] = f.default
+    return out
+
+
+_DEFAULTS = _field_defaults()
+
+
+def _check_number(name: str, value) -> None:
+    """A numeric setting given something else (a string, a list, a bool) is an error that
+    names it, not a TypeError deep in the simulator."""
+    default = _DEFAULTS.get(name)
+    if isinstance(default, bool) or not isinstance(default, (int, float)):
+        return
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+
+
 def make_config(**overrides) -> EnvConfig:
     """Build an EnvConfig from the defaults of ``profile`` (PROFILES) plus ``overrides`` given
     by field name.
@@ -440,6 +465,8 @@ def make_config(**overrides) -> EnvConfig:
         raise ValueError(
             f"unknown env setting(s) {unknown}; valid settings are the fields of "
             f"gustwind.config (e.g. max_torque_nm, wind_direction_rad, physics_timestep_s)")
+    for name, value in overrides.items():
+        _check_number(name, value)
     top = {k: v for k, v in overrides.items() if FIELD_GROUP[k] == ""}
     groups = {}
     for group in _GROUPS:
@@ -513,6 +540,8 @@ def validate_config(config: EnvConfig) -> None:
     if not all(math.isfinite(d) for d in directions):
         raise ValueError(f"episode_wind_directions_rad must be finite angles in rad, got "
                          f"{list(w.episode_wind_directions_rad)!r}")
+    if not config.wind.gust_sigma >= 0:
+        raise ValueError(f"gust_sigma must be >= 0 (m/s)/sqrt(s), got {config.wind.gust_sigma!r}")
     if config.wind.gust_theta_per_s <= 0:
         raise ValueError(f"gust_theta_per_s must be > 0 1/s, got {config.wind.gust_theta_per_s!r}")
     r = config.robot

@@ -94,3 +94,46 @@ def test_tests_fix_the_wind_of_a_randomised_trial():
     env = TrialEnvSpec.of_stored(spec)
     assert env.test_env_kwargs() == {"profile": "mathworks", "reward": "reshaped"}
     assert env.env_kwargs()["episode_wind_levels"] == [0, 6]  # training still draws
+
+
+def test_evaluate_set_changes_the_test_env_and_says_so(tmp_path):
+    """`gustwind evaluate --set gust_sigma=0`: the same seeded episodes without gusts walk
+    another distance, the JSON line names the setting, and the map's title carries it."""
+    from gw_exp_helpers import gustwind
+
+    def run(*extra):
+        out = gustwind("evaluate", POLICY, "--wind-level", "5", "--episodes", "1", "--json",
+                       *extra, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    gusty, calm = run(), run("--set", "gust_sigma=0")
+    assert "env_settings" not in gusty and calm["env_settings"] == {"gust_sigma": 0}
+    assert calm["distance_m_mean"] != gusty["distance_m_mean"]
+    # train's --set path is taken too
+    assert run("--set", "env.settings.gust_sigma=0")["distance_m_mean"] == calm["distance_m_mean"]
+    out = gustwind("evaluate", POLICY, "--robustness", "--wind-level", "0", "--directions", "head",
+                   "--episodes", "1", "--set", "gust_sigma=0", "--out", "map", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.load(open(tmp_path / "map" / "robustness.json"))["title"].endswith(
+        "with gust_sigma=0")
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--set", "gust_sigma"], "--set gust_sigma: give SETTING=VALUE"),
+    (["--set", "bogus=1"], "--set bogus: not an env setting"),
+    (["--set", "profile=default"], "--set profile: the robot is the policy's own"),
+    (["--set", "episode_wind_levels=[0, 6]"], "--set episode_wind_levels: a test blows at --wind-level"),
+    (["--set", "gust_sigma=abc"], "gust_sigma must be a number, got 'abc'"),
+    (["--set", "gust_sigma=-1"], "gust_sigma must be >= 0"),
+    (["--set", "gust_sigma=.nan"], "--set gust_sigma: .nan is not a finite number"),
+    (["--robustness", "--set", "wind_direction_rad=0"],
+     "--set wind_direction_rad: each cell of the map sets its direction"),
+])
+def test_evaluate_set_refuses_what_a_test_cannot_take(tmp_path, args, says):
+    from gw_exp_helpers import gustwind
+
+    out = gustwind("evaluate", "/no/such/policy.pt", "--wind-level", "5", *args, cwd=tmp_path)
+    assert out.returncode != 0
+    (line,) = out.stderr.strip().splitlines()  # one line, before any policy is read
+    assert says in line
