@@ -5,9 +5,10 @@ episode_wind_levels``, or a ``wind_curriculum`` stage of level lists), the draw 
 a level the policy has mastered takes as many episodes as one it falls in at once, and a
 fall lasts a second, so a level that blows the policy over gets a few per cent of the env
 steps however often it is drawn. With ``wind_adaptive: true`` the trial reweights the list
-after every iteration from its own training episodes: a level's weight is
-:data:`FLOOR` (``env.wind_adaptive_floor``) plus the share of its last :data:`WINDOW` episodes that fell (1 until it has
-:data:`MIN_EPISODES`), so a mastered level keeps a small share (kept in the mix, not
+after every iteration from its own training episodes: a level's weight is the floor
+(``env.wind_adaptive_floor``, :data:`FLOOR` by default) plus the share of its last
+:data:`WINDOW` episodes that fell (1 until it has :data:`MIN_EPISODES`), so a mastered level
+keeps a small share (kept in the mix, not
 forgotten) and the levels the policy still falls in take the rest: prioritized level replay
 (Jiang et al. 2021) with the fall share as the score. The env runners get the weights as a
 list of :data:`SLOTS` levels, each level at least once. With ``wind_adaptive_score:
