@@ -8,8 +8,8 @@ steps however often it is drawn. With ``wind_adaptive: true`` the trial reweight
 after every iteration from its own training episodes: a level's weight is the floor
 (``env.wind_adaptive_floor``, :data:`FLOOR` by default) plus the share of its last
 :data:`WINDOW` episodes that fell (1 until it has :data:`MIN_EPISODES`), so a mastered level
-keeps a small share (kept in the mix, not
-forgotten) and the levels the policy still falls in take the rest: prioritized level replay
+keeps a small share (kept in the mix, not forgotten) and the levels the policy still falls
+in take the rest: prioritized level replay
 (Jiang et al. 2021) with the fall share as the score. The env runners get the weights as a
 list of :data:`SLOTS` levels, each level at least once. With ``wind_adaptive_score:
 not_walking`` an episode counts against its level when it was not stable walking (a level
