@@ -218,34 +218,28 @@ _FIXED_IN_A_MAP = {"wind_direction_rad": "each cell of the map sets its directio
 
 
 def _env_settings(args) -> dict:
-    """evaluate's --set SETTING=VALUE pairs as env settings (values read as YAML), each a
-    gustwind.config field, checked before anything is loaded."""
+    """evaluate's --set SETTING=VALUE pairs as env settings (gustwind.config.parse_settings,
+    as the other tools' --set), each a gustwind.config field, checked before anything is
+    loaded."""
     import math
 
-    import yaml
+    from gustwind.config import FIELD_GROUP, make_config, parse_settings
 
-    from gustwind.config import FIELD_GROUP, make_config
-
+    try:
+        given = parse_settings(args.env_set)
+    except ValueError as e:
+        raise _UsageError(str(e)) from None
     out = {}
-    for item in args.env_set or ():
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if name.startswith("env.settings."):  # train's --set path, accepted here too
-            name = name[len("env.settings."):]
-        if not sep or not name:
-            raise _UsageError(f"--set {item}: give SETTING=VALUE, e.g. --set gust_sigma=0")
+    for name, value in given.items():
+        name = name.strip().removeprefix("env.settings.")  # train's --set path, taken too
         if name not in FIELD_GROUP:
             raise _UsageError(f"--set {name}: not an env setting; give a gustwind.config field, "
                               "e.g. gust_sigma, wind_direction_rad, max_torque_nm")
         why = _FIXED_IN_A_TEST.get(name) or (_FIXED_IN_A_MAP.get(name) if args.robustness else None)
         if why:
             raise _UsageError(f"--set {name}: {why}; remove it")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise _UsageError(f"--set {name}: {text!r} is not a value") from None
         if isinstance(value, float) and not math.isfinite(value):
-            raise _UsageError(f"--set {name}: {text} is not a finite number")
+            raise _UsageError(f"--set {name}: {value} is not a finite number")
         out[name] = value
     if out:
         try:
@@ -326,6 +320,7 @@ def _evaluate(args) -> int:
         evaluate_checkpoint,
         find_checkpoint,
         is_policy_file,
+        settings_text,
     )
 
     levels = args.wind_level  # checked by _wind_levels in main
@@ -368,7 +363,7 @@ def _evaluate(args) -> int:
         settings = args.env_settings
         if not args.json:
             print(f"evaluating {used} at wind level(s) {', '.join(map(str, levels))}"
-                  + (f", with {_settings_text(settings)}" if settings else ""))
+                  + settings_text(settings))
         for level in levels:
             out = video
             if out and len(levels) > 1:  # one file per level: walk.mp4 -> walk_level5.mp4
@@ -387,11 +382,6 @@ def _evaluate(args) -> int:
             print(json.dumps({**summary.verdict(), **({"env_settings": settings}
                                                        if settings else {})}))
     return 0
-
-
-def _settings_text(settings: dict) -> str:
-    """--set's env settings as the user wrote them: 'gust_sigma=0, ...'."""
-    return ", ".join(f"{k}={v}" for k, v in settings.items())
 
 
 def _expand_user(args) -> None:

@@ -416,6 +416,12 @@ def load_any_policy(path: str) -> tuple[Callable[[np.ndarray], np.ndarray], dict
     return load_policy(find_checkpoint(path))
 
 
+def settings_text(settings: Optional[dict]) -> str:
+    """``", with gust_sigma=0, ..."`` for env settings a test changed (evaluate's --set), ""
+    for none: the tail of the lines and titles that name them."""
+    return ", with " + ", ".join(f"{k}={v}" for k, v in settings.items()) if settings else ""
+
+
 def evaluate_checkpoint(
     path: str,
     *,

@@ -195,7 +195,7 @@ def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[st
     """`gustwind evaluate PATH --robustness`: checks its input, runs the map, writes it;
     returns the exit status (2 with a one-line error before any episode). ``env_settings``
     (gustwind.config fields, evaluate's --set) go over the policy's own settings."""
-    from gustrun.evaluate import CheckpointError, load_any_policy
+    from gustrun.evaluate import CheckpointError, load_any_policy, settings_text
     from gustrun.schema import TrialEnvSpec
     from gustwind.config import check_wind_level
 
@@ -213,7 +213,7 @@ def main_robustness(path: str, *, levels: Sequence[int], directions: Sequence[st
     name = os.path.splitext(os.path.basename(os.path.normpath(path)))[0]
     out_dir = out_dir or os.path.join("reports", "robustness", name)
     settings = dict(env_settings or {})
-    with_settings = ", with " + ", ".join(f"{k}={v}" for k, v in settings.items()) if settings else ""
+    with_settings = settings_text(settings)
     print(f"robustness map of {path}: wind levels {', '.join(map(str, level_list))} x "
           f"{', '.join(directions)}, {episodes} episodes a cell (seeds {seed} on), "
           f"{workers} worker(s){with_settings}", flush=True)

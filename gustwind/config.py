@@ -425,19 +425,9 @@ def parse_settings(items) -> dict:
     return out
 
 
-def _field_defaults() -> dict:
-    """Every EnvConfig field's default by name (the groups' fields included)."""
-    out = {}
-    for f in dataclasses.fields(EnvConfig):
-        if f.default_factory is not dataclasses.MISSING:
-            out.update({g.name: getattr(f.default_factory(), g.name)
-                        for g in dataclasses.fields(f.default_factory())})
-        else:
-            out[f.name] = f.default
-    return out
-
-
-_DEFAULTS = _field_defaults()
+#: Every settable field's default by name (FIELD_GROUP's fields of a default EnvConfig).
+_DEFAULTS = (lambda c: {name: getattr(getattr(c, group) if group else c, name)
+                        for name, group in FIELD_GROUP.items()})(EnvConfig())
 
 
 def _check_number(name: str, value) -> None:

@@ -120,13 +120,13 @@ def test_evaluate_set_changes_the_test_env_and_says_so(tmp_path):
 
 
 @pytest.mark.parametrize("args, says", [
-    (["--set", "gust_sigma"], "--set gust_sigma: give SETTING=VALUE"),
+    (["--set", "gust_sigma"], "--set 'gust_sigma': expected NAME=VALUE"),
     (["--set", "bogus=1"], "--set bogus: not an env setting"),
     (["--set", "profile=default"], "--set profile: the robot is the policy's own"),
     (["--set", "episode_wind_levels=[0, 6]"], "--set episode_wind_levels: a test blows at --wind-level"),
     (["--set", "gust_sigma=abc"], "gust_sigma must be a number, got 'abc'"),
     (["--set", "gust_sigma=-1"], "gust_sigma must be >= 0"),
-    (["--set", "gust_sigma=.nan"], "--set gust_sigma: .nan is not a finite number"),
+    (["--set", "gust_sigma=NaN"], "--set gust_sigma: nan is not a finite number"),
     (["--robustness", "--set", "wind_direction_rad=0"],
      "--set wind_direction_rad: each cell of the map sets its direction"),
 ])
