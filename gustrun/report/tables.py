@@ -262,6 +262,7 @@ def checkpoint_levels_markdown(runs: list[RunData]) -> Optional[str]:
         "(`checkpoint_test/level<L>/`); each cell: episodes that walked (`gustrun.evaluate."
         "WALKING`) / survived / run. A test stopped at `checkpoint.test_stop_below` runs fewer.",
     ]
+    lines += _level_steadiness(tested)
     for method in methods_in_order(tested):
         for r in sorted((r for r in tested if r.method == method),
                         key=lambda r: (r.wind_level, r.seed)):
@@ -289,6 +290,53 @@ def checkpoint_levels_markdown(runs: list[RunData]) -> Optional[str]:
             if r.test_by_cell:
                 lines += _direction_table(r)
     return "\n".join(lines) + "\n"
+
+
+def _level_steadiness(tested: list[RunData]) -> list[str]:
+    """Issue 26 item 2's steadiness, level by level: per trial and level, the first test at
+    which the level walked at the walking mark and the share of its later tests that did too
+    (:func:`later_walking_share`); per method, the seeds that walk each level and the seeds
+    that keep it (later walk >= STEADY_SHARE)."""
+    lines = ["", "## Steadiness by level", "",
+             f"Per trial and level: the env steps of the first test at which at least "
+             f"{WALKING_MARK:.0%} of the level's episodes walked, and the share of its later "
+             "tests that walked that well too (- when none came after it; not yet: no test "
+             f"did). Per method: the seeds that walk the level, and those whose later walk is "
+             f"at least {STEADY_SHARE:.0%} (steady).", ""]
+    for method in methods_in_order(tested):
+        trials = sorted((r for r in tested if r.method == method),
+                        key=lambda r: (r.wind_level, r.seed))
+        levels = sorted({lv for r in trials for lv in r.test_by_level})
+        lines += [f"| {METHOD_TITLES.get(method, method)}: wind, seed | "
+                  + " | ".join(f"Level {lv}" for lv in levels) + " |",
+                  "| --- | " + " | ".join("---:" for _ in levels) + " |"]
+        walked = {lv: 0 for lv in levels}
+        steady = {lv: 0 for lv in levels}
+        for r in trials:
+            cells = []
+            for lv in levels:
+                got = r.test_by_level.get(lv)
+                if got is None:
+                    cells.append("-")
+                    continue
+                ran = np.isfinite(got["episodes"]) & np.isfinite(got["walking_rate"])
+                rates = np.asarray(got["walking_rate"], dtype=float)[ran]
+                hits = np.nonzero(rates >= WALKING_MARK - 1e-9)[0]
+                if not hits.size:
+                    cells.append("not yet")
+                    continue
+                walked[lv] += 1
+                steps, _ = r.at_episode(int(r.test_at_episodes[np.nonzero(ran)[0][hits[0]]]))
+                later = later_walking_share(rates)
+                steady[lv] += later is not None and later >= STEADY_SHARE - 1e-9
+                cells.append(f"{'-' if steps is None else f'{steps:,.0f}'}, "
+                             f"{'-' if later is None else f'{later:.0%}'}")
+            lines.append(f"| {r.wind_level}, {r.seed} | " + " | ".join(cells) + " |")
+        lines.append(f"| seeds: walk / steady | "
+                     + " | ".join(f"{walked[lv]} / {steady[lv]} of {len(trials)}" for lv in levels)
+                     + " |")
+        lines.append("")
+    return lines[:-1]
 
 
 def _walked(got: Optional[dict], i: int) -> Optional[tuple[int, int]]:

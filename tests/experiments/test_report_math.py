@@ -255,3 +255,38 @@ def test_checkpoint_levels_give_each_tests_walks_and_survivals_at_each_level():
     assert "| 10,240 | 100 | 2 / 3 / 3 | 0 / 1 / 2 |  |" in md  # 2 of 3 is under 80 %
     assert "| 20,480 | 200 | 3 / 3 / 3 | 3 / 3 / 3 | yes |" in md
     assert checkpoint_levels_markdown([one_level]) is None
+
+
+def test_checkpoint_levels_give_each_levels_steadiness_per_seed_and_method():
+    """Issue 26 item 2's steadiness figure, level by level: the first test that walks a level
+    (>= 80 % of its episodes) and the share of the later tests that do too; a test that did
+    not run at a level (NaN) counts neither way; per method, seeds that walk and keep it."""
+    from gustrun.report import checkpoint_levels_markdown
+
+    n = 5
+    iters = dict(iter_episodes=np.arange(1.0, n + 1) * 100,
+                 iter_env_steps=np.arange(1.0, n + 1) * 10240,
+                 iter_seconds=np.arange(1.0, n + 1) * 100)
+
+    def level(rates):
+        rates = np.asarray(rates, dtype=float)
+        return {"walking_rate": rates, "survival_rate": np.ones(n),
+                "episodes": np.where(np.isfinite(rates), 4.0, np.nan)}
+
+    def trial(seed, by_level):
+        return RunData(f"t{seed}", "crossq", 3, seed, np.zeros(500), **iters,
+                       test_at_episodes=np.arange(1.0, n + 1) * 100,
+                       test_walking_rate=np.zeros(n), test_by_level=by_level)
+
+    # seed 0: level 0 walks from the 2nd test and keeps it; level 5 walks at the 3rd test,
+    # not at the 5th, and the 4th did not run there
+    steady = trial(0, {0: level([0.5, 1.0, 1.0, 1.0, 1.0]),
+                       5: level([0.0, 0.0, 1.0, np.nan, 0.75])})
+    # seed 1: level 0 walks first at the 1st test, then 1 of 4 later tests; level 5 never
+    lost = trial(1, {0: level([1.0, 0.75, 0.0, 0.5, 1.0]), 5: level([0.0] * n)})
+    md = checkpoint_levels_markdown([lost, steady])
+    assert "## Steadiness by level" in md
+    assert "| crossq: wind, seed | Level 0 | Level 5 |" in md, md
+    assert "| 3, 0 | 20,480, 100% | 30,720, 0% |" in md, md
+    assert "| 3, 1 | 10,240, 25% | not yet |" in md, md
+    assert "| seeds: walk / steady | 2 / 1 of 2 | 1 / 0 of 2 |" in md, md
