@@ -238,6 +238,18 @@ class RewardConfig:
     and the reference TD3 learned to walk with it (reference facts, Peers)."""
     rs_alive: float = 40.0
     """Weight of Ts/Tf (per-step bonus 40 x 0.025/10 = 0.1) in the reshaped reward (2.5.2)."""
+    # --- beyond the paper: an optional term of the reshaped reward (0: absent) ---------------
+    rs_feet_air_time: float = 0.0
+    """Weight of the swing of an alternating step, s: at each touch-down of the other foot
+    than the last one (gustwind.gait), min(its time in the air, feet_air_time_cap_s) -
+    feet_air_time_threshold_s, else 0 (legged_gym's feet-air-time reward, Rudin et al. 2022,
+    counted on alternating steps only). Pays for stepping where moving forward is hard (a
+    strong head or side wind); 0, the default, leaves the paper's reward as it is, and the
+    term out of the info."""
+    feet_air_time_threshold_s: float = 0.05
+    """Swings shorter than this cost (the term is negative): shuffles do not pay, s."""
+    feet_air_time_cap_s: float = 0.2
+    """Swings count up to this long, s: holding a foot up does not pay more."""
 
 
 @dataclass(frozen=True)
@@ -530,6 +542,13 @@ def validate_config(config: EnvConfig) -> None:
     if not all(math.isfinite(d) for d in directions):
         raise ValueError(f"episode_wind_directions_rad must be finite angles in rad, got "
                          f"{list(w.episode_wind_directions_rad)!r}")
+    rw = config.rewards
+    if not math.isfinite(rw.rs_feet_air_time):
+        raise ValueError(f"rs_feet_air_time must be finite, got {rw.rs_feet_air_time!r}")
+    if not 0 <= rw.feet_air_time_threshold_s <= rw.feet_air_time_cap_s < math.inf:
+        raise ValueError("feet_air_time_threshold_s and feet_air_time_cap_s must satisfy 0 <= "
+                         f"threshold <= cap (s), got {rw.feet_air_time_threshold_s!r} and "
+                         f"{rw.feet_air_time_cap_s!r}")
     if not config.wind.gust_sigma >= 0:
         raise ValueError(f"gust_sigma must be >= 0 (m/s)/sqrt(s), got {config.wind.gust_sigma!r}")
     if config.wind.gust_theta_per_s <= 0:

@@ -107,8 +107,11 @@ REWARD_TERMS = {
         ("lateral_deviation", "rs_lateral_deviation"),
         ("joint_acceleration", "rs_joint_acceleration"),
         ("alive", "rs_alive"),
+        ("feet_air_time", "rs_feet_air_time"),
     ),
 }
+#: Terms beyond the paper's rewards: in the reward (and its info) only at a non-zero weight.
+OPTIONAL_TERMS = frozenset({"feet_air_time"})
 
 
 class GustyBipedEnv(gym.Env):
@@ -142,7 +145,8 @@ class GustyBipedEnv(gym.Env):
         self._update_every = min(cfg.actuator.actuator_update_substeps, self.substeps)
         self._max_torque = cfg.actuator.max_torque_nm
         self._terms = tuple((name, getattr(cfg.rewards, weight))
-                            for name, weight in REWARD_TERMS[cfg.reward])
+                            for name, weight in REWARD_TERMS[cfg.reward]
+                            if name not in OPTIONAL_TERMS or getattr(cfg.rewards, weight))
         self._term_keys = {name: K.REWARD_TERM_PREFIX + name for name, _ in self._terms}
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (OBS_DIM,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS,), np.float32)
@@ -556,6 +560,15 @@ class GustyBipedEnv(gym.Env):
     def _term_alive(self) -> float:
         """Ts / Tf: the per-step share of the survival bonus (paper 2.5.2)."""
         return self.control_period_s / self.config.episode.episode_duration_s
+
+    def _term_feet_air_time(self) -> float:
+        """At an alternating touch-down in this step, min(the landing foot's swing,
+        feet_air_time_cap_s) - feet_air_time_threshold_s in s; else 0 (beyond the paper)."""
+        swing = self._gait.swing_steps
+        if not swing:
+            return 0.0
+        r = self.config.rewards
+        return min(swing * self.control_period_s, r.feet_air_time_cap_s) - r.feet_air_time_threshold_s
 
     # ------------------------------------------------------------------ rendering --
     def render(self):

@@ -24,6 +24,8 @@ class GaitTracker:
         self.flight_steps = 0
         self.alternating_steps = 0
         self.last_touchdown = None  # 0 left, 1 right, None: no lone touch-down yet
+        self.air_steps = [0, 0]     # control steps each foot has been off the ground
+        self.swing_steps = 0
 
     def update(self, left_contact: bool, right_contact: bool) -> None:
         """Record the contacts after one control step."""
@@ -33,13 +35,17 @@ class GaitTracker:
         if not (now[0] or now[1]):
             self.flight_steps += 1
         down = (now[0] and not before[0], now[1] and not before[1])
+        self.swing_steps = 0
         if down[0] and down[1]:
             self.last_touchdown = None
         elif down[0] or down[1]:
             foot = 0 if down[0] else 1
             if self.last_touchdown is not None and foot != self.last_touchdown:
                 self.alternating_steps += 1
+                self.swing_steps = self.air_steps[foot]
             self.last_touchdown = foot
+        for foot in (0, 1):
+            self.air_steps[foot] = 0 if now[foot] else self.air_steps[foot] + 1
 
     @property
     def flight_fraction(self) -> float:

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import gustwind
 from gustwind import info_keys as K
-from gustwind.env import OBS_FIELDS, REWARD_TERMS, GustyBipedEnv
+from gustwind.env import OBS_FIELDS, OPTIONAL_TERMS, REWARD_TERMS, GustyBipedEnv
 
 TS = 0.025
 
@@ -91,7 +91,9 @@ def test_info_has_every_documented_key_at_reset_and_step(env):
     obs, reward, terminated, truncated, info = env.step(standing_action(env, obs))
     assert set(K.ALL_STEP_KEYS) <= set(info)
     terms = {k: v for k, v in info.items() if k.startswith(K.REWARD_TERM_PREFIX)}
-    assert set(terms) == {K.REWARD_TERM_PREFIX + name for name, _ in REWARD_TERMS["reshaped"]}
+    # the optional terms beyond the paper (weight 0 by default) are left out
+    assert set(terms) == {K.REWARD_TERM_PREFIX + name for name, _ in REWARD_TERMS["reshaped"]
+                          if name not in OPTIONAL_TERMS}
     assert sum(terms.values()) == pytest.approx(reward)
     assert info[K.WIND_FORCE_VEC_N].shape == (3,)
     assert info[K.WIND_FORCE_N] == pytest.approx(np.linalg.norm(info[K.WIND_FORCE_VEC_N]))
@@ -329,6 +331,56 @@ def test_reward_weights_are_settings_and_zero_removes_a_term():
         assert info["reward/alive"] == 0.0
     finally:
         e.close()
+
+
+def test_feet_air_time_pays_each_alternating_swing_from_the_contacts():
+    """The optional swing term (rs_feet_air_time, beyond the paper): recomputed here from the
+    info's foot contacts, an alternating touch-down (the other foot than the last lone one)
+    pays min(air, cap) - threshold, every other step 0; and it enters the reward."""
+    w, threshold, cap = 10.0, 0.05, 0.2
+    e = GustyBipedEnv(wind_level=0, reward="reshaped", rs_feet_air_time=w,
+                      feet_air_time_threshold_s=threshold, feet_air_time_cap_s=cap)
+    rng = np.random.default_rng(5)
+    paid = 0
+    try:
+        for seed in range(6):
+            obs, info = e.reset(seed=seed)
+            before = (info[K.LEFT_FOOT_CONTACT], info[K.RIGHT_FOOT_CONTACT])
+            air, last = [0, 0], None
+            for _ in range(120):
+                action = np.clip(standing_action(e, obs) + rng.normal(0, 0.8, 10), -1, 1)
+                obs, reward, terminated, truncated, info = e.step(action.astype(np.float32))
+                now = (info[K.LEFT_FOOT_CONTACT], info[K.RIGHT_FOOT_CONTACT])
+                down = [now[f] and not before[f] for f in (0, 1)]
+                expected = 0.0
+                if down[0] != down[1]:
+                    foot = 0 if down[0] else 1
+                    if last is not None and foot != last:
+                        expected = w * (min(air[foot] * TS, cap) - threshold)
+                    last = foot
+                elif down[0] and down[1]:
+                    last = None
+                air = [0 if now[f] else air[f] + 1 for f in (0, 1)]
+                before = now
+                assert info["reward/feet_air_time"] == pytest.approx(expected, abs=1e-12)
+                paid += expected != 0.0
+                terms = [v for k, v in info.items() if k.startswith(K.REWARD_TERM_PREFIX)]
+                assert sum(terms) == pytest.approx(reward)
+                if terminated or truncated:
+                    break
+    finally:
+        e.close()
+    assert paid >= 3  # the random kicks did make alternating steps
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(rs_feet_air_time=float("nan")), "rs_feet_air_time must be finite"),
+    (dict(feet_air_time_threshold_s=0.3), "threshold <= cap"),
+    (dict(feet_air_time_threshold_s=-0.1), "threshold <= cap"),
+])
+def test_feet_air_time_settings_are_checked(bad, match):
+    with pytest.raises(ValueError, match=match):
+        GustyBipedEnv(wind_level=0, **bad)
 
 
 # ---------------------------------------------------------------- determinism, seeding --

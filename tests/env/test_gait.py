@@ -46,3 +46,18 @@ def test_reset_clears_the_counts():
     tracker.reset()
     assert (tracker.steps, tracker.flight_steps, tracker.alternating_steps) == (0, 0, 0)
     assert tracker.flight_fraction == 0.0
+
+
+def test_swing_steps_give_the_landing_foots_air_time_at_alternating_touchdowns_only():
+    tracker = GaitTracker(True, True)
+    swings = []
+    # R swings 2 steps and lands (the first lone touch-down: a reference, not an alternation),
+    # L swings 3 steps and lands (alternating: 3), R swings 1 and lands (1), R again (0: the
+    # same foot twice is a shuffle)
+    for contacts in [(True, False), (True, False), (True, True),
+                     (False, True), (False, True), (False, True), (True, True),
+                     (True, False), (True, True), (True, False), (True, True)]:
+        tracker.update(*contacts)
+        swings.append(tracker.swing_steps)
+    assert swings == [0, 0, 0, 0, 0, 0, 3, 0, 1, 0, 0]
+    assert tracker.alternating_steps == 2
