@@ -58,7 +58,8 @@ from typing import Optional, Sequence, Union
 from gustrun.report.plots import plot_distance, plot_methods, plot_reward_curves, plot_run_curve
 from gustrun.report.runs import (
     DEFAULT_THRESHOLD, DEFAULT_WINDOW, METHOD_TITLES, PAPER_TABLE3, TABLE3_WIND_LEVEL,
-    ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, load_runs, return_band,
+    ReportError, RunData, episodes_to_threshold, eval_metrics_by_level, label_variants, load_runs,
+    return_band,
     running_mean,
 )
 from gustrun.report.tables import (
@@ -116,19 +117,25 @@ def make_report(
     client = MlflowClient(uris[0])
     experiment_id, parent, runs = load_runs(client, name, all_grids=all_grids,
                                             finished_only=finished_only)
-    found = {(r.method, r.wind_level, r.seed): uris[0] for r in runs}
+    store_of = {id(r): uris[0] for r in runs}
     for uri in uris[1:]:
         _, _, more = load_runs(MlflowClient(uri), name, all_grids=all_grids,
                                finished_only=finished_only)
-        for r in more:
-            key = (r.method, r.wind_level, r.seed)
-            if key in found:
-                raise ReportError(
-                    f"trial {r.method} / wind {r.wind_level} / seed {r.seed} is in two stores, "
-                    f"{found[key]} and {uri}; report from one of them (leave the other's "
-                    "--tracking-uri out, or give --finished-only if one copy was cut)")
-            found[key] = uri
+        store_of.update({id(r): uri for r in more})
         runs += more
+    # trials of one method with other settings are shown as variants, not as more seeds
+    labelled = label_variants(runs)
+    store_of = {id(new): store_of[id(old)] for old, new in zip(runs, labelled)}
+    runs = labelled
+    found = {}
+    for r in runs:
+        key = (r.method, r.wind_level, r.seed)
+        if found.setdefault(key, store_of[id(r)]) != store_of[id(r)]:
+            raise ReportError(
+                f"trial {r.method} / wind {r.wind_level} / seed {r.seed} is in two stores, "
+                f"{found[key]} and {store_of[id(r)]}, with the same settings; report from one "
+                "of them (leave the other's --tracking-uri out, or give --finished-only if one "
+                "copy was cut)")
     try:  # before anything is written: a reward without a mark is the user's to fix
         marked = table3(runs, threshold, window, marks=reward_marks) if reward_marks else None
     except ReportMarkError as e:

@@ -88,6 +88,9 @@ class RunData:
     #: what wind_falls counts: "falls", or "not walking" (env.wind_adaptive_score:
     #: not_walking, ``train/wind_not_walking/level<L>``)
     wind_score: str = "falls"
+    #: the trial's recorded settings (its ``spec.*`` MLflow params), for telling apart
+    #: trials of one method that ran with other settings (:func:`label_variants`)
+    spec: dict = field(default_factory=dict)
 
     def at_episode(self, episode: int) -> tuple[Optional[float], Optional[float]]:
         """(env steps, training seconds) at the end of the iteration that ran ``episode``."""
@@ -293,8 +296,54 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             wind_share=_per_level_history(client, r.info.run_id, r.data.metrics,
                                           N.TRAIN_WIND_SHARE_PREFIX, iterations[0]),
             **_wind_scores(client, r.info.run_id, r.data.metrics, iterations[0]),
+            spec={k: v for k, v in r.data.params.items() if k.startswith(SPEC_PREFIX)},
         ))
     return exp.experiment_id, parent, data
+
+
+#: The MLflow params that record a trial's settings.
+SPEC_PREFIX = "spec."
+#: Settings that differ between the trials of one grid by design (or say nothing of how it
+#: learns): never a variant.
+_NOT_VARIANTS = ("spec.seed", "spec.trial", "spec.wind_level", "spec.experiment")
+_NOT_VARIANT_PREFIXES = ("spec.budget.", "spec.tracking.")
+#: The user's overrides, recorded only where set: a trial without one ran at the default.
+_OVERRIDE_PREFIXES = ("spec.env.settings.", "spec.algorithm_settings.")
+#: A trial's value of an override it did not set.
+UNSET = "unset"
+
+
+def label_variants(runs: list[RunData]) -> list[RunData]:
+    """Trials of one method that ran with other settings (a probe's ``--set``, another
+    store's run) as methods of their own: each such trial's method gets the settings in
+    which its method's trials differ, e.g. ``crossq [env.wind_adaptive_floor=0.5]``, so
+    that every table and figure shows them side by side rather than as more seeds. Budgets
+    and tracking never count, and a setting only some trials record (an older code
+    version's) counts only where it is a user's override (``env.settings``,
+    ``algorithm_settings``), which a trial without it ran at its default (``unset``)."""
+    from dataclasses import replace
+
+    groups = defaultdict(list)
+    for r in runs:
+        groups[r.method].append(r)
+    out = {id(r): r for r in runs}
+    for method, trials in groups.items():
+        keys = set().union(*(r.spec for r in trials))
+        varying = []
+        for key in sorted(keys):
+            if key in _NOT_VARIANTS or key.startswith(_NOT_VARIANT_PREFIXES):
+                continue
+            recorded = [r.spec[key] for r in trials if key in r.spec]
+            if len(recorded) < len(trials) and not key.startswith(_OVERRIDE_PREFIXES):
+                continue
+            if len(set(recorded)) > 1 or len(recorded) < len(trials):
+                varying.append(key)
+        if not varying:
+            continue
+        for r in trials:
+            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={r.spec.get(k, UNSET)}" for k in varying)
+            out[id(r)] = replace(r, method=f"{method} [{label}]")
+    return [out[id(r)] for r in runs]
 
 
 def methods_in_order(runs: list[RunData]) -> list[str]:

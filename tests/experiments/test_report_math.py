@@ -290,3 +290,29 @@ def test_checkpoint_levels_give_each_levels_steadiness_per_seed_and_method():
     assert "| 3, 0 | 20,480, 100% | 30,720, 0% |" in md, md
     assert "| 3, 1 | 10,240, 25% | not yet |" in md, md
     assert "| seeds: walk / steady | 2 / 1 of 2 | 1 / 0 of 2 |" in md, md
+
+
+def test_trials_of_one_method_with_other_settings_are_labelled_as_variants():
+    """A probe's --set (or another store's run) makes a method of its own, named by the
+    settings that differ; seeds, budgets and an older code version's missing records do not;
+    an override only some trials set is 'unset' in the others."""
+    from gustrun.report.runs import label_variants
+
+    def trial(method, seed, **spec):
+        base = {"spec.seed": str(seed), "spec.trial": f"t{seed}", "spec.budget.env_steps": "300000",
+                "spec.env.wind_adaptive_floor": "0.1"}
+        base.update({f"spec.{k.replace('__', '.')}": v for k, v in spec.items()})
+        return RunData(f"{method}{seed}{sorted(spec)}", method, 3, seed, np.zeros(1), spec=base)
+
+    same = [trial("ddpg-D", 0), trial("ddpg-D", 1, budget__env_steps="500000"),
+            trial("ddpg-D", 2, checkpoint__test_workers="2")]  # recorded by newer code only
+    assert [r.method for r in label_variants(same)] == ["ddpg-D"] * 3
+
+    runs = [trial("crossq", 1), trial("crossq", 1, env__wind_adaptive_floor="0.5"),
+            trial("crossq", 1, env__wind_adaptive_floor="0.5", env__settings__rs_feet_air_time="10"),
+            trial("sac", 0)]
+    assert [r.method for r in label_variants(runs)] == [
+        "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.1]",
+        "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.5]",
+        "crossq [env.settings.rs_feet_air_time=10, env.wind_adaptive_floor=0.5]",
+        "sac"]
