@@ -31,7 +31,7 @@ from gustrun import metric_names as N
 from gustrun.adaptive_wind import AdaptiveWind
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
-                            curriculum_level)
+                            curriculum_level, curriculum_settings)
 from gustwind.config import make_config
 from gustwind.rollout import EvaluationSummary, walks
 
@@ -303,6 +303,23 @@ class GustTrial(tune.Trainable):
         self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
 
+    def _follow_settings_curriculum(self) -> None:
+        """Set the env runners' training wind settings to the settings curriculum's stage at
+        this trial's env steps (env.settings_curriculum; counted across checkpoints, so a
+        --resume goes on at its stage)."""
+        settings = curriculum_settings(self.spec.env.settings_curriculum, self.env_steps,
+                                       self.spec.env.settings)
+        if settings is None or settings == getattr(self, "_wind_settings_now", None):
+            return
+
+        def set_settings(runner, settings=settings):
+            env = getattr(runner, "env", None)
+            if env is not None:  # a driver-side runner without an env samples nothing
+                env.unwrapped.call("set_wind_settings", settings)  # every sub-env
+
+        self.algo.env_runner_group.foreach_env_runner(set_settings, local_env_runner=True)
+        self._wind_settings_now = settings
+
     def _adaptive_from_test(self, metrics: dict) -> None:
         """wind_adaptive_score: tests: each tested level's share of test episodes that did
         not walk, the score its weight is made of until the next test."""
@@ -522,6 +539,7 @@ class GustTrial(tune.Trainable):
                     "tracked": {}, "per_episode": {}, "done": True,
                     "should_checkpoint": False}
         level = self._follow_curriculum()
+        self._follow_settings_curriculum()
         shares = self._follow_adaptive(level) if self.adaptive is not None else {}
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}

@@ -186,6 +186,11 @@ class WindConfig:
     """Scale the drag at levels 3-6 so the expected force equals the paper's Table 2 (docs/env.md)."""
     wind_sensor_noise_n: float = 0.0
     """Std of Gaussian noise on the measured wind force in the observation, N."""
+    wind_force_scale: float = 1.0
+    """Multiplies the wind's force at every level (after the Table 2 calibration, which would
+    cancel a change of drag_coefficient): 1 is the level's force; e.g. 0.63 at level 6 blows
+    level 5's mean force at level 6's speed and gusts. A curriculum's knob between levels
+    (env.settings_curriculum), or a test of a policy in a weaker or stronger wind."""
 
 
 @dataclass(frozen=True)
@@ -437,6 +442,13 @@ def parse_settings(items) -> dict:
     return out
 
 
+#: The settings env.settings_curriculum may change during training (GustyBipedEnv.
+#: set_wind_settings): the wind's, which the env reads afresh at every reset, but the levels
+#: drawn, which are env.wind_curriculum's.
+CURRICULUM_SETTINGS = tuple(f.name for f in dataclasses.fields(WindConfig)
+                            if f.name != "episode_wind_levels")
+
+
 #: Every settable field's default by name (FIELD_GROUP's fields of a default EnvConfig).
 _DEFAULTS = (lambda c: {name: getattr(getattr(c, group) if group else c, name)
                         for name, group in FIELD_GROUP.items()})(EnvConfig())
@@ -549,6 +561,9 @@ def validate_config(config: EnvConfig) -> None:
         raise ValueError("feet_air_time_threshold_s and feet_air_time_cap_s must satisfy 0 <= "
                          f"threshold <= cap (s), got {rw.feet_air_time_threshold_s!r} and "
                          f"{rw.feet_air_time_cap_s!r}")
+    if not 0 <= config.wind.wind_force_scale < math.inf:
+        raise ValueError("wind_force_scale must be a finite number >= 0 (1: the level's force), "
+                         f"got {config.wind.wind_force_scale!r}")
     if not config.wind.gust_sigma >= 0:
         raise ValueError(f"gust_sigma must be >= 0 (m/s)/sqrt(s), got {config.wind.gust_sigma!r}")
     if config.wind.gust_theta_per_s <= 0:

@@ -51,7 +51,8 @@ from gymnasium.envs.registration import EnvSpec
 from gustwind import ENV_ID
 from gustwind import info_keys as K
 from gustwind.actuator import Actuators
-from gustwind.config import DEFAULT_WIND_LEVEL, EnvConfig, check_wind_level, make_config
+from gustwind.config import (CURRICULUM_SETTINGS, DEFAULT_WIND_LEVEL, EnvConfig, check_wind_level,
+                             make_config, validate_config)
 from gustwind.gait import GaitTracker
 from gustwind.urdf import FOOT_LINK_NAMES, JOINT_NAMES, LINK_NAMES, write_urdf
 from gustwind.wind import WindModel
@@ -260,6 +261,19 @@ class GustyBipedEnv(gym.Env):
         under way keeps its wind)."""
         self.config = dataclasses.replace(
             self.config, wind_level=check_wind_level(level, "set_wind_level"))
+
+    def set_wind_settings(self, settings: dict) -> None:
+        """From the next reset on, blow with these wind settings (WindConfig fields by name,
+        gustwind.config.CURRICULUM_SETTINGS; env.settings_curriculum). The episode under way
+        keeps its wind. A bad name or value is a ValueError naming it; nothing changes."""
+        unknown = sorted(set(settings) - set(CURRICULUM_SETTINGS))
+        if unknown:
+            raise ValueError(f"set_wind_settings: {unknown} cannot change during training; it "
+                             f"takes the wind's settings, {', '.join(CURRICULUM_SETTINGS)}")
+        config = dataclasses.replace(
+            self.config, wind=dataclasses.replace(self.config.wind, **settings))
+        validate_config(config)
+        self.config = config
 
     def set_episode_wind_levels(self, levels) -> None:
         """From the next reset on, draw each episode's Beaufort level from ``levels`` (as

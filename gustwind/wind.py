@@ -69,6 +69,7 @@ class WindModel:
                                            c.wind_direction_sigma_rad, c.gust_dt_s, rng)
         self.drag_n_per_speed2 = 0.5 * c.air_density_kgpm3 * c.frontal_area_m2 * c.drag_coefficient
         self.calibration_factor = self._calibration_factor()
+        self.force_per_speed2 = c.wind_force_scale * self.calibration_factor * self.drag_n_per_speed2
         self.speed_mps = 0.0
         self.direction_rad = c.wind_direction_rad
         self.force_n = 0.0
@@ -91,7 +92,7 @@ class WindModel:
         if self.calm:
             return 0.0
         mean_v2 = self.mean_speed_mps ** 2 + self.gust.stationary_std ** 2
-        return self.calibration_factor * self.drag_n_per_speed2 * mean_v2
+        return self.config.wind_force_scale * self.calibration_factor * self.drag_n_per_speed2 * mean_v2
 
     def reset(self) -> np.ndarray:
         """Start a new episode: gust drawn from its stationary law, direction at its mean."""
@@ -116,7 +117,7 @@ class WindModel:
             return
         self.speed_mps = max(0.0, self.mean_speed_mps + self.gust.x)
         self.direction_rad = self.direction.x
-        self.force_n = self.calibration_factor * self.drag_n_per_speed2 * self.speed_mps ** 2
+        self.force_n = self.force_per_speed2 * self.speed_mps ** 2
         self.force_vec_n = np.array([self.force_n * math.cos(self.direction_rad),
                                      self.force_n * math.sin(self.direction_rad), 0.0])
 

@@ -53,6 +53,7 @@ from gustrun.schema.spec import (
     TrialSpec,
     budget_of,
     curriculum_level,
+    curriculum_settings,
 )
 
 __all__ = [
@@ -60,5 +61,5 @@ __all__ = [
     "AlgorithmSpec", "BudgetSpec", "CheckpointSpec", "EnvRunnersSpec", "EnvSpec", "EvaluationSpec", "Experiment",
     "ExperimentError", "Method", "ResourcesSpec", "TrackingSpec", "Trial", "TrialEnvSpec",
     "TrialResourcesSpec", "TrialSpec", "apply_override", "budget_of", "check_component_settings",
-    "curriculum_level", "load_experiment", "read_yaml",
+    "curriculum_level", "curriculum_settings", "load_experiment", "read_yaml",
 ]

@@ -58,6 +58,39 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
                                f"[{stages[0][1]}], got {exp.env.wind_levels}")
 
 
+def _check_settings_curriculum(exp: Experiment, err) -> None:
+    from gustwind.config import CURRICULUM_SETTINGS, make_config
+
+    stages = exp.env.settings_curriculum
+    where = "env.settings_curriculum"
+    if not stages:
+        err(where, "give at least one [env_steps, {setting: value}] stage, e.g. [[0, "
+                   "{wind_force_scale: 0.6}], [100000, {}]], or leave it out")
+        return
+    last = -1
+    for i, stage in enumerate(stages):
+        if (not isinstance(stage, (list, tuple)) or len(stage) != 2
+                or isinstance(stage[0], bool) or not isinstance(stage[0], int)
+                or not isinstance(stage[1], dict)):
+            err(f"{where}[{i}]", f"expected [env_steps, {{setting: value, ...}}], got {stage!r}")
+            return
+        steps, settings = stage
+        for name in settings:
+            if name not in CURRICULUM_SETTINGS:
+                err(f"{where}[{i}].{name}", "only the wind's settings change during training: "
+                    f"{', '.join(CURRICULUM_SETTINGS)} (the levels: env.wind_curriculum)")
+                return
+        try:  # the stage's values on the file's settings, as the env runners will have them
+            make_config(**{**exp.env.settings, **settings})
+        except (TypeError, ValueError) as e:
+            err(f"{where}[{i}]", str(e))
+        if steps <= last:
+            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
+        last = steps
+    if stages[0][0] != 0:
+        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+
+
 def check_semantics(exp: Experiment, err) -> None:
     """Report to ``err`` every rule of the file that joins fields (the types are the
     converter's): the grid is not empty, levels and seeds are valid, budgets, resources and
@@ -77,6 +110,8 @@ def check_semantics(exp: Experiment, err) -> None:
         err("env.wind_levels", f"duplicate levels in {exp.env.wind_levels}")
     if exp.env.wind_curriculum is not None:
         _check_curriculum(exp, err, check_wind_level)
+    if exp.env.settings_curriculum is not None:
+        _check_settings_curriculum(exp, err)
     if exp.env.wind_adaptive:
         stages = exp.env.wind_curriculum or []
         drawn = ([s for stage in stages if isinstance(stage, (list, tuple)) and len(stage) == 2

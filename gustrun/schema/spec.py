@@ -86,6 +86,14 @@ class EnvSpec:
     the share of its recent episodes (or test episodes) that count against it, so a mastered
     level is drawn ``floor / (1 + floor)`` as often as one that is never walked (0.1: a
     tenth; 1: half). Raise it to keep the levels already walked in the mix."""
+    settings_curriculum: Optional[list] = None
+    """Training wind settings that change with a trial's env steps: [[env_steps, {setting:
+    value, ...}], ...], e.g. [[0, {wind_force_scale: 0.6, gust_sigma: 0.0}], [100000,
+    {wind_force_scale: 0.8}], [200000, {}]]; from env step N on, new training episodes blow
+    with the last stage at or before N, each setting a stage does not name at the file's
+    value (env.settings, else the default). Only the wind's settings (gustwind.config.
+    CURRICULUM_SETTINGS: the force scale, gusts, direction); the levels are
+    wind_curriculum's. The checkpoint tests and the evaluation blow the file's wind."""
 
 
 @dataclass(frozen=True)
@@ -411,7 +419,10 @@ class Trial:
                              wind_adaptive=bool(e.env.wind_adaptive),
                              wind_adaptive_score=e.env.wind_adaptive_score,
                              wind_adaptive_share=e.env.wind_adaptive_share,
-                             wind_adaptive_floor=float(e.env.wind_adaptive_floor)),
+                             wind_adaptive_floor=float(e.env.wind_adaptive_floor),
+                             settings_curriculum=([[int(n), dict(v)] for n, v in
+                                                   e.env.settings_curriculum]
+                                                  if e.env.settings_curriculum else None)),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -447,6 +458,8 @@ class TrialEnvSpec:
     """EnvSpec.wind_adaptive_share: "episodes" or "env_steps"."""
     wind_adaptive_floor: float = 0.1
     """EnvSpec.wind_adaptive_floor: a level's weight beyond its score."""
+    settings_curriculum: Optional[list] = None
+    """[[env_steps, {wind setting: value}], ...] (EnvSpec.settings_curriculum), or None."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":
@@ -568,6 +581,24 @@ def draws_levels(stages) -> bool:
     """Whether a wind curriculum's stages are level lists (each episode draws from the
     stage's list; the checks make every stage the same kind)."""
     return bool(stages) and isinstance(stages[0][1], (list, tuple))
+
+
+def curriculum_settings(stages, env_steps: int, base: Mapping) -> Optional[dict]:
+    """The settings curriculum's wind settings at ``env_steps`` (env.settings_curriculum):
+    every setting some stage names, at the last stage's value at or before ``env_steps``,
+    else ``base``'s (the file's env.settings), else the default; None without one."""
+    if not stages:
+        return None
+    from gustwind.config import WindConfig
+
+    names = sorted({name for _, stage in stages for name in stage})
+    now = dict(stages[0][1])
+    for steps, stage in stages:
+        if env_steps >= steps:
+            now = dict(stage)
+    default = WindConfig()
+    return {name: now[name] if name in now else base.get(name, getattr(default, name))
+            for name in names}
 
 
 def curriculum_level(stages, env_steps: int):

@@ -230,3 +230,85 @@ def test_a_later_stage_always_ranks_above_an_earlier_one():
     assert _trial_at(stages, 300, [140.0], [])._checkpoint_score(6) == float("-inf")
     # Without a curriculum the score is return(100), as before.
     assert _trial_at(None, 300, [10.0, 30.0], [])._checkpoint_score(None) == 20.0
+
+
+# ----------------------------------------------------------- env.settings_curriculum --
+SETTINGS_BASE = BASE.replace("wind_curriculum: {stages}}}", "settings: {{gust_sigma: 0.5}}, "
+                             "settings_curriculum: {stages}}}")
+
+
+def _load_settings(tmp_path, stages):
+    path = tmp_path / "s.yaml"
+    path.write_text(SETTINGS_BASE.format(levels="[6]", stages=stages))
+    return load_experiment(str(path))
+
+
+def test_the_wind_settings_are_the_last_stage_reached_else_the_files():
+    from gustrun.schema import curriculum_settings
+
+    stages = [[0, {"wind_force_scale": 0.6, "gust_sigma": 0.0}], [100, {"wind_force_scale": 0.8}],
+              [200, {}]]
+    base = {"gust_sigma": 0.5}
+    got = [curriculum_settings(stages, n, base) for n in (0, 99, 100, 250)]
+    assert got == [{"gust_sigma": 0.0, "wind_force_scale": 0.6}] * 2 + [
+        {"gust_sigma": 0.5, "wind_force_scale": 0.8}, {"gust_sigma": 0.5, "wind_force_scale": 1.0}]
+    assert curriculum_settings(None, 10, base) is None
+
+
+def test_the_trial_spec_carries_the_settings_curriculum(tmp_path):
+    exp = _load_settings(tmp_path, "[[0, {wind_force_scale: 0.5}], [200, {}]]")
+    spec = exp.trials()[0].spec()
+    assert spec.env.settings_curriculum == [[0, {"wind_force_scale": 0.5}], [200, {}]]
+    assert TrialSpec.from_dict(spec.to_dict()).env.settings_curriculum == spec.env.settings_curriculum
+    assert spec.env.settings["gust_sigma"] == 0.5  # the tests' and the evaluation's wind
+
+
+@pytest.mark.parametrize("stages, words", [
+    ("[[10, {gust_sigma: 0.0}]]", "env.settings_curriculum[0]: the first stage starts at 0"),
+    ("[[0, {}], [200, {}], [200, {}]]", "env.settings_curriculum[2]: env_steps must grow"),
+    ("[[0, {}], [200, 0.5]]", "env.settings_curriculum[1]: expected [env_steps, {setting: value"),
+    ("[[0, {max_torque_nm: 1.0}]]", "env.settings_curriculum[0].max_torque_nm: only the wind's settings"),
+    ("[[0, {episode_wind_levels: [0, 6]}]]", "env.settings_curriculum[0].episode_wind_levels: only the wind"),
+    ("[[0, {wind_force_scale: -0.5}]]", "env.settings_curriculum[0]: wind_force_scale must be a finite number >= 0"),
+    ("[[0, {gust_sigma: fast}]]", "env.settings_curriculum[0]: gust_sigma must be a number"),
+    ("[]", "env.settings_curriculum: give at least one"),
+])
+def test_a_bad_settings_curriculum_is_a_one_line_error(tmp_path, stages, words):
+    with pytest.raises(ExperimentError, match=re.escape(words)):
+        _load_settings(tmp_path, stages)
+
+
+def test_the_force_scale_scales_the_wind_and_the_env_takes_new_wind_settings_at_reset():
+    env = GustyBipedEnv(wind_level=6)
+    try:
+        env.reset(seed=3)
+        full = [env.step(env.action_space.sample() * 0)[4][K.WIND_FORCE_N] for _ in range(5)]
+        env.set_wind_settings({"wind_force_scale": 0.5})
+        assert env.config.wind.wind_force_scale == 0.5
+        env.reset(seed=3)  # the same seed: the same gusts, half the force
+        half = [env.step(env.action_space.sample() * 0)[4][K.WIND_FORCE_N] for _ in range(5)]
+        assert half == pytest.approx([0.5 * f for f in full], rel=1e-9) and min(half) > 0
+        for bad, words in (({"max_torque_nm": 1.0}, "cannot change during training"),
+                           ({"wind_force_scale": float("inf")}, "wind_force_scale must be")):
+            with pytest.raises(ValueError, match=words):
+                env.set_wind_settings(bad)
+        assert env.config.wind.wind_force_scale == 0.5  # a refused change changes nothing
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_a_trial_follows_its_settings_curriculum(tmp_path):
+    """No wind force for the first 200 env steps (wind_force_scale 0), then the file's level-6
+    wind: the stages reach the env runners' envs, and the episodes feel it."""
+    (tmp_path / "s.yaml").write_text(SETTINGS_BASE.format(
+        levels="[6]", stages="[[0, {wind_force_scale: 0.0}], [200, {}]]"))
+    out = gustwind("train", "s.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("curriculum")
+    (run,) = client.search_runs([exp.experiment_id], filter_string="tags.role = 'trial'")
+    force = [m.value for m in sorted(client.get_metric_history(run.info.run_id, "env/wind_force_n"),
+                                     key=lambda m: m.step)]
+    assert force[0] == 0.0 and force[-1] > 0.5, force  # level 6: about 0.7 N
+    assert run.data.params["spec.env.settings_curriculum"].startswith("[[0, {")
