@@ -10,6 +10,7 @@ grows 2.84x but the force only 5.35x, about v^1.6), so no single area reproduces
 With ``calibrate_to_table2`` the drag at levels 3-6 is scaled by a per-level factor so that
 the expected force, 1/2 rho A Cd (v_mean^2 + sigma^2 / (2 theta)) x factor, equals Table 2
 (factors 1.49, 1.22, 1.08, 1.00); other levels use the plain formula (factor 1).
+``wind_force_scale`` multiplies the force after that (1: the level's).
 """
 from __future__ import annotations
 
@@ -92,7 +93,7 @@ class WindModel:
         if self.calm:
             return 0.0
         mean_v2 = self.mean_speed_mps ** 2 + self.gust.stationary_std ** 2
-        return self.config.wind_force_scale * self.calibration_factor * self.drag_n_per_speed2 * mean_v2
+        return self.force_per_speed2 * mean_v2
 
     def reset(self) -> np.ndarray:
         """Start a new episode: gust drawn from its stationary law, direction at its mean."""
