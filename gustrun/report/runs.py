@@ -313,35 +313,60 @@ _OVERRIDE_PREFIXES = ("spec.env.settings.", "spec.algorithm_settings.")
 UNSET = "unset"
 
 
+def _default_spec_params() -> dict:
+    """The ``spec.*`` params of the schema's defaults: what a trial that does not record a
+    setting (tracked by code older than the setting) ran at, a new setting's default being
+    the behaviour from before it."""
+    import dataclasses
+
+    from gustrun.schema.spec import (CheckpointSpec, EnvRunnersSpec, EvaluationSpec,
+                                     TrialEnvSpec, TrialResourcesSpec)
+    from gustrun.tracking import flatten
+
+    return flatten({"env": dataclasses.asdict(TrialEnvSpec()),
+                    "checkpoint": dataclasses.asdict(CheckpointSpec()),
+                    "evaluation": dataclasses.asdict(EvaluationSpec()),
+                    "env_runners": dataclasses.asdict(EnvRunnersSpec()),
+                    "resources": dataclasses.asdict(TrialResourcesSpec()),
+                    "init_from": None, "init_policy": None, "init_with": []}, "spec")
+
+
 def label_variants(runs: list[RunData]) -> list[RunData]:
     """Trials of one method that ran with other settings (a probe's ``--set``, another
     store's run) as methods of their own: each such trial's method gets the settings in
     which its method's trials differ, e.g. ``crossq [env.wind_adaptive_floor=0.5]``, so
     that every table and figure shows them side by side rather than as more seeds. Budgets
-    and tracking never count, and a setting only some trials record (an older code
-    version's) counts only where it is a user's override (``env.settings``,
-    ``algorithm_settings``), which a trial without it ran at its default (``unset``)."""
+    and tracking never count. A trial that does not record a setting ran at the schema's
+    default (older code), or, for a user's override (``env.settings``,
+    ``algorithm_settings``), at the env's or algorithm's default (``unset``); a setting
+    neither explains is left out."""
     from dataclasses import replace
+
+    defaults = _default_spec_params()
+
+    def value(r: RunData, key: str) -> Optional[str]:
+        if key in r.spec:
+            return r.spec[key]
+        if key.startswith(_OVERRIDE_PREFIXES):
+            return UNSET
+        return defaults.get(key)
 
     groups = defaultdict(list)
     for r in runs:
         groups[r.method].append(r)
     out = {id(r): r for r in runs}
     for method, trials in groups.items():
-        keys = set().union(*(r.spec for r in trials))
         varying = []
-        for key in sorted(keys):
+        for key in sorted(set().union(*(r.spec for r in trials))):
             if key in _NOT_VARIANTS or key.startswith(_NOT_VARIANT_PREFIXES):
                 continue
-            recorded = [r.spec[key] for r in trials if key in r.spec]
-            if len(recorded) < len(trials) and not key.startswith(_OVERRIDE_PREFIXES):
-                continue
-            if len(set(recorded)) > 1 or len(recorded) < len(trials):
+            values = [value(r, key) for r in trials]
+            if None not in values and len(set(values)) > 1:
                 varying.append(key)
         if not varying:
             continue
         for r in trials:
-            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={r.spec.get(k, UNSET)}" for k in varying)
+            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={value(r, k)}" for k in varying)
             out[id(r)] = replace(r, method=f"{method} [{label}]")
     return [out[id(r)] for r in runs]
 

@@ -305,8 +305,13 @@ def test_trials_of_one_method_with_other_settings_are_labelled_as_variants():
         return RunData(f"{method}{seed}{sorted(spec)}", method, 3, seed, np.zeros(1), spec=base)
 
     same = [trial("ddpg-D", 0), trial("ddpg-D", 1, budget__env_steps="500000"),
-            trial("ddpg-D", 2, checkpoint__test_workers="2")]  # recorded by newer code only
+            trial("ddpg-D", 2, env__future_field="3")]  # a record no default explains
+    del same[0].spec["spec.env.wind_adaptive_floor"]  # older code: ran at the default, 0.1
     assert [r.method for r in label_variants(same)] == ["ddpg-D"] * 3
+    older = trial("crossq", 0)
+    del older.spec["spec.env.wind_adaptive_floor"]
+    assert [r.method for r in label_variants([older, trial("crossq", 1, env__wind_adaptive_floor="0.5")])] == [
+        "crossq [env.wind_adaptive_floor=0.1]", "crossq [env.wind_adaptive_floor=0.5]"]
 
     runs = [trial("crossq", 1), trial("crossq", 1, env__wind_adaptive_floor="0.5"),
             trial("crossq", 1, env__wind_adaptive_floor="0.5", env__settings__rs_feet_air_time="10"),
