@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 from typing import Optional
 
 import numpy as np
@@ -11,6 +12,14 @@ from gustrun.report.runs import (
     DEFAULT_WINDOW, METHOD_TITLES, RunData, by_method_level, env_steps_of_episodes,
     methods_in_order, metric_history, return_band, running_mean,
 )
+
+
+
+def file_safe(name: str) -> str:
+    """A method's name as a file name: a variant's settings (``crossq [env.x=0.5, y=[1, 2]]``)
+    as ``crossq_env.x=0.5_y=1_2``: letters, digits and ``._=-`` only."""
+    text = re.sub(r"[\[\](){}\s,]+", "_", name).strip("_").replace("=_", "=")
+    return re.sub(r"[^A-Za-z0-9._=-]+", "-", text)
 
 
 def _pyplot():
@@ -76,7 +85,7 @@ def plot_reward_curves(runs: list[RunData], out_dir: str, window: int,
         fig.suptitle(f"{title}: {what}" if len(levels) > 1 else f"{title}\n{what}", fontsize=10)
         fig.tight_layout()
         suffix = "_env_steps" if x_axis == "env_steps" else ""
-        path = os.path.join(out_dir, f"reward_curves_{method}{suffix}.png")
+        path = os.path.join(out_dir, f"reward_curves_{file_safe(method)}{suffix}.png")
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)

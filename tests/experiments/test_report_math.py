@@ -321,3 +321,13 @@ def test_trials_of_one_method_with_other_settings_are_labelled_as_variants():
         "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.5]",
         "crossq [env.settings.rs_feet_air_time=10, env.wind_adaptive_floor=0.5]",
         "sac"]
+
+
+def test_a_variants_figure_files_have_safe_names():
+    from gustrun.report.plots import file_safe
+
+    assert file_safe("ddpg-D") == "ddpg-D"
+    assert file_safe("crossq [env.wind_adaptive_floor=0.5]") == "crossq_env.wind_adaptive_floor=0.5"
+    assert (file_safe("crossq [algorithm_settings.critic_hiddens=[256, 256], env.settings.x=10]")
+            == "crossq_algorithm_settings.critic_hiddens=256_256_env.settings.x=10")
+    assert file_safe("a/b c") == "a-b_c"
