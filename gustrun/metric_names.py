@@ -28,6 +28,9 @@ TRAIN_ITERATION = "train/iteration"
 #: With env.wind_curriculum: the Beaufort level the iteration's new episodes trained at
 #: (a stage of level lists: the strongest level they draw from).
 TRAIN_WIND_LEVEL = "train/wind_level"
+#: With env.settings_curriculum: each numeric wind setting a stage names, as the iteration's
+#: new episodes trained with it (TRAIN_WIND_SETTING_PREFIX + the setting's name).
+TRAIN_WIND_SETTING_PREFIX = "train/wind_setting/"
 #: env.wind_adaptive: each drawn level's share of the list the training episodes draw from.
 TRAIN_WIND_SHARE_PREFIX = "train/wind_share/"
 #: env.wind_adaptive: each level's share of its recent training episodes that fell.

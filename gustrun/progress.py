@@ -40,7 +40,7 @@ from ray import tune
 
 from gustrun.console import duration, fmt_value, runnable
 from gustrun.trial_errors import error_line
-from gustrun.schema.spec import curriculum_level
+from gustrun.schema.spec import curriculum_level, curriculum_settings
 
 #: Least time between two redraws of the live block (a terminal).
 LIVE_REFRESH_S = 0.5
@@ -178,6 +178,12 @@ class GridProgress:
                 if isinstance(level, list) else f"level {level}")
         with self._lock:
             self._event(f"[{name}] training wind now {what} (from env step {from_env_step})")
+
+    def wind_settings(self, name: str, settings: dict, from_env_step: int) -> None:
+        """The trial's training wind settings changed (env.settings_curriculum)."""
+        what = ", ".join(f"{k}={v}" for k, v in settings.items())
+        with self._lock:
+            self._event(f"[{name}] training wind settings now {what} (from env step {from_env_step})")
 
     def finished(self, name: str) -> None:
         with self._lock:
@@ -459,6 +465,8 @@ class ProgressCallback(tune.Callback):
         super().__init__()
         #: trial name -> the curriculum wind last said (GridProgress.wind)
         self._winds: dict = {}
+        #: trial name -> the settings curriculum's wind settings last said
+        self._wind_settings: dict = {}
 
     def on_step_end(self, iteration, trials, **info):
         if _ACTIVE is not None:
@@ -475,15 +483,22 @@ class ProgressCallback(tune.Callback):
         if _ACTIVE is None:
             return
         spec = trial.config["trial"]
-        stages = (spec.get("env") or {}).get("wind_curriculum")
+        env = spec.get("env") or {}
+        stages = env.get("wind_curriculum")
+        # The wind this iteration's episodes trained at (the trial sets it before each
+        # iteration from its env steps): said here, once per change, not by the trial.
+        before = int(result.get("env_steps_total", 0)) - int(result.get("env_steps_this_iter", 0))
         if stages:
-            # The wind this iteration's episodes trained at (the trial sets it before each
-            # iteration from its env steps): said here, once per change, not by the trial.
-            before = int(result.get("env_steps_total", 0)) - int(result.get("env_steps_this_iter", 0))
             level = curriculum_level(stages, before)
             if self._winds.get(spec["trial"]) != level:
                 self._winds[spec["trial"]] = level
                 _ACTIVE.wind(spec["trial"], level, before)
+        if env.get("settings_curriculum"):
+            settings = curriculum_settings(env["settings_curriculum"], before,
+                                           env.get("settings") or {})
+            if self._wind_settings.get(spec["trial"]) != settings:
+                self._wind_settings[spec["trial"]] = settings
+                _ACTIVE.wind_settings(spec["trial"], settings, before)
         # The run's budget (the file's; a --resume may have raised the trials' own).
         _ACTIVE.result(spec["trial"], result,
                        read_budget_override(spec["experiment"]) or spec["budget"])

@@ -611,6 +611,9 @@ class GustTrial(tune.Trainable):
         tracked[N.TIME_ITERATION_S] = float(result.get("time_this_iter_s", 0.0) or 0.0)
         if level is not None:
             tracked[N.TRAIN_WIND_LEVEL] = max(level) if isinstance(level, list) else level
+        for name, value in (getattr(self, "_wind_settings_now", None) or {}).items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                tracked[N.TRAIN_WIND_SETTING_PREFIX + name] = float(value)
         if any(w is not None for w in walked):
             tracked[N.ENV_WALKING_RATE] = _mean([float(w) for w in walked if w is not None])
         tracked.update(shares)

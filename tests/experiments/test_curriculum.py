@@ -312,3 +312,10 @@ def test_a_trial_follows_its_settings_curriculum(tmp_path):
                                      key=lambda m: m.step)]
     assert force[0] == 0.0 and force[-1] > 0.5, force  # level 6: about 0.7 N
     assert run.data.params["spec.env.settings_curriculum"].startswith("[[0, {")
+    scale = [m.value for m in sorted(client.get_metric_history(
+        run.info.run_id, "train/wind_setting/wind_force_scale"), key=lambda m: m.step)]
+    assert scale[0] == 0.0 and scale[-1] == 1.0 and sorted(scale) == scale, scale
+    # said once per change by the driver's progress display
+    assert "training wind settings now wind_force_scale=0.0 (from env step 0)" in out.stdout
+    assert re.search(r"training wind settings now wind_force_scale=1\.0 \(from env step 2\d\d\)",
+                     out.stdout), out.stdout[-2000:]
