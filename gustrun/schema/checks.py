@@ -10,6 +10,17 @@ from gustrun.schema.spec import (DDPG_VARIANTS, PER_TRIAL_RESOURCES, VARIANT_ALG
                                  EnvRunnersSpec, Experiment, ExperimentError)
 
 
+def _check_stage_steps(stages: list, where: str, err) -> None:
+    """A curriculum's stages start at env step 0 and their env steps grow."""
+    last = -1
+    for i, (steps, _) in enumerate(stages):
+        if steps <= last:
+            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
+        last = steps
+    if stages[0][0] != 0:
+        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+
+
 def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
     stages = exp.env.wind_curriculum
     where = "env.wind_curriculum"
@@ -17,7 +28,6 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
     if not stages:
         err(where, f"give at least one [env_steps, level] stage, {example}, or leave it out")
         return
-    last = -1
     lists = [isinstance(stage, (list, tuple)) and len(stage) == 2 and isinstance(stage[1], list)
              for stage in stages]
     for i, stage in enumerate(stages):
@@ -27,7 +37,7 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
             err(f"{where}[{i}]", f"expected [env_steps, level] (two integers) or [env_steps, "
                                  f"[levels]], got {stage!r}")
             return
-        steps, level = stage
+        _, level = stage
         try:
             if lists[i]:
                 if not level:
@@ -38,11 +48,7 @@ def _check_curriculum(exp: Experiment, err, check_wind_level) -> None:
                 check_wind_level(level, "the level")
         except ValueError as e:
             err(f"{where}[{i}]", str(e))
-        if steps <= last:
-            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
-        last = steps
-    if stages[0][0] != 0:
-        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+    _check_stage_steps(stages, where, err)
     if any(lists):
         if not all(lists):
             err(where, "give every stage's level as a list (e.g. [60000, [0, 1, 2, 3, 4]]) "
@@ -67,14 +73,13 @@ def _check_settings_curriculum(exp: Experiment, err) -> None:
         err(where, "give at least one [env_steps, {setting: value}] stage, e.g. [[0, "
                    "{wind_force_scale: 0.6}], [100000, {}]], or leave it out")
         return
-    last = -1
     for i, stage in enumerate(stages):
         if (not isinstance(stage, (list, tuple)) or len(stage) != 2
                 or isinstance(stage[0], bool) or not isinstance(stage[0], int)
                 or not isinstance(stage[1], dict)):
             err(f"{where}[{i}]", f"expected [env_steps, {{setting: value, ...}}], got {stage!r}")
             return
-        steps, settings = stage
+        _, settings = stage
         for name in settings:
             if name not in CURRICULUM_SETTINGS:
                 err(f"{where}[{i}].{name}", "only the wind's settings change during training: "
@@ -84,11 +89,7 @@ def _check_settings_curriculum(exp: Experiment, err) -> None:
             make_config(**{**exp.env.settings, **settings})
         except (TypeError, ValueError) as e:
             err(f"{where}[{i}]", str(e))
-        if steps <= last:
-            err(f"{where}[{i}]", f"env_steps must grow from stage to stage, got {steps} after {last}")
-        last = steps
-    if stages[0][0] != 0:
-        err(f"{where}[0]", f"the first stage starts at 0 env steps, got {stages[0][0]}")
+    _check_stage_steps(stages, where, err)
 
 
 def check_semantics(exp: Experiment, err) -> None:
