@@ -339,7 +339,9 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
     and tracking never count. A trial that does not record a setting ran at the schema's
     default (older code), or, for a user's override (``env.settings``,
     ``algorithm_settings``), at the env's or algorithm's default (``unset``); a setting
-    neither explains is left out."""
+    neither explains is left out. Where several settings differ, a trial's name gives only
+    those it moved from their defaults (``crossq [env.settings.rs_feet_air_time=10]``); a
+    trial at every one's default names them all."""
     from dataclasses import replace
 
     defaults = _default_spec_params()
@@ -350,6 +352,12 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
         if key.startswith(_OVERRIDE_PREFIXES):
             return UNSET
         return defaults.get(key)
+
+    def default(key: str) -> Optional[str]:
+        return UNSET if key.startswith(_OVERRIDE_PREFIXES) else defaults.get(key)
+
+    def shown(v: str) -> str:
+        return "none" if v in ("null", "None") else v
 
     groups = defaultdict(list)
     for r in runs:
@@ -366,7 +374,11 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
         if not varying:
             continue
         for r in trials:
-            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={value(r, k)}" for k in varying)
+            # with several settings varying, a trial is named by those it moved from the
+            # default (a trial at the defaults of them all, by them all)
+            named = [k for k in varying if value(r, k) != default(k)] if len(varying) > 1 else []
+            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={shown(value(r, k))}"
+                              for k in named or varying)
             out[id(r)] = replace(r, method=f"{method} [{label}]")
     return [out[id(r)] for r in runs]
 

@@ -317,10 +317,18 @@ def test_trials_of_one_method_with_other_settings_are_labelled_as_variants():
             trial("crossq", 1, env__wind_adaptive_floor="0.5", env__settings__rs_feet_air_time="10"),
             trial("sac", 0)]
     assert [r.method for r in label_variants(runs)] == [
-        "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.1]",
-        "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.5]",
+        "crossq [env.settings.rs_feet_air_time=unset, env.wind_adaptive_floor=0.1]",  # the defaults
+        "crossq [env.wind_adaptive_floor=0.5]",
         "crossq [env.settings.rs_feet_air_time=10, env.wind_adaptive_floor=0.5]",
         "sac"]
+    # a setting whose default is None reads "none"; each trial names what it moved
+    runs = [trial("crossq", 1, env__settings_curriculum="null"),
+            trial("crossq", 1, env__settings_curriculum="[[0, {}]]"),
+            trial("crossq", 1, env__settings_curriculum="null", env__settings__rs_feet_air_time="10")]
+    assert [r.method for r in label_variants(runs)] == [
+        "crossq [env.settings.rs_feet_air_time=unset, env.settings_curriculum=none]",
+        "crossq [env.settings_curriculum=[[0, {}]]]",
+        "crossq [env.settings.rs_feet_air_time=10]"]
 
 
 def test_a_variants_figure_files_have_safe_names():
