@@ -346,15 +346,11 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
 
     defaults = _default_spec_params()
 
-    def value(r: RunData, key: str) -> Optional[str]:
-        if key in r.spec:
-            return r.spec[key]
-        if key.startswith(_OVERRIDE_PREFIXES):
-            return UNSET
-        return defaults.get(key)
-
     def default(key: str) -> Optional[str]:
         return UNSET if key.startswith(_OVERRIDE_PREFIXES) else defaults.get(key)
+
+    def value(r: RunData, key: str) -> Optional[str]:
+        return r.spec[key] if key in r.spec else default(key)
 
     def shown(v: str) -> str:
         return "none" if v in ("null", "None") else v
