@@ -33,6 +33,9 @@ TRAIN_WIND_LEVEL = "train/wind_level"
 TRAIN_WIND_SETTING_PREFIX = "train/wind_setting/"
 #: env.wind_adaptive: each drawn level's share of the list the training episodes draw from.
 TRAIN_WIND_SHARE_PREFIX = "train/wind_share/"
+#: env.wind_force_adaptive: each adapted level's force scale, as the iteration's new episodes
+#: trained with it (TRAIN_WIND_FORCE_SCALE_PREFIX + "level<L>").
+TRAIN_WIND_FORCE_SCALE_PREFIX = "train/wind_force_scale/"
 #: env.wind_adaptive: each level's share of its recent training episodes that fell.
 TRAIN_WIND_FALLS_PREFIX = "train/wind_falls/"
 #: env.wind_adaptive_score: not_walking: each level's share of its recent training episodes

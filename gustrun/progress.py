@@ -38,6 +38,7 @@ from typing import Callable, Iterable, Optional, TextIO
 
 from ray import tune
 
+from gustrun import metric_names as N
 from gustrun.console import duration, fmt_value, runnable
 from gustrun.trial_errors import error_line
 from gustrun.schema.spec import curriculum_level, curriculum_settings
@@ -178,6 +179,12 @@ class GridProgress:
                 if isinstance(level, list) else f"level {level}")
         with self._lock:
             self._event(f"[{name}] training wind now {what} (from env step {from_env_step})")
+
+    def wind_force(self, name: str, scales: dict, from_env_step: int) -> None:
+        """The trial's adapted levels' training force scales changed (env.wind_force_adaptive)."""
+        what = ", ".join(f"level {lv} x{scale:.2f}" for lv, scale in sorted(scales.items()))
+        with self._lock:
+            self._event(f"[{name}] training wind force now {what} (from env step {from_env_step})")
 
     def wind_settings(self, name: str, settings: dict, from_env_step: int) -> None:
         """The trial's training wind settings changed (env.settings_curriculum)."""
@@ -467,6 +474,8 @@ class ProgressCallback(tune.Callback):
         self._winds: dict = {}
         #: trial name -> the settings curriculum's wind settings last said
         self._wind_settings: dict = {}
+        #: trial name -> the adapted levels' force scales last said
+        self._wind_force: dict = {}
 
     def on_step_end(self, iteration, trials, **info):
         if _ACTIVE is not None:
@@ -499,6 +508,12 @@ class ProgressCallback(tune.Callback):
             if self._wind_settings.get(spec["trial"]) != settings:
                 self._wind_settings[spec["trial"]] = settings
                 _ACTIVE.wind_settings(spec["trial"], settings, before)
+        prefix = N.TRAIN_WIND_FORCE_SCALE_PREFIX + "level"
+        scales = {int(k[len(prefix):]): float(v) for k, v in (result.get("tracked") or {}).items()
+                  if k.startswith(prefix)}
+        if scales and self._wind_force.get(spec["trial"]) != scales:
+            self._wind_force[spec["trial"]] = scales
+            _ACTIVE.wind_force(spec["trial"], scales, before)
         # The run's budget (the file's; a --resume may have raised the trials' own).
         _ACTIVE.result(spec["trial"], result,
                        read_budget_override(spec["experiment"]) or spec["budget"])

@@ -28,6 +28,7 @@ from algos.async_sampling import POLICY_LAG_MAX, POLICY_LAG_MEAN
 from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN
 from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
 from gustrun import metric_names as N
+from gustrun.adaptive_force import AdaptiveForce, ForceRule
 from gustrun.adaptive_wind import AdaptiveWind
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
@@ -211,6 +212,12 @@ class GustTrial(tune.Trainable):
         self.adaptive = (AdaptiveWind(per_env_step=self.adaptive_per_env_step,
                                       floor=self.adaptive_floor)
                          if self.spec.env.wind_adaptive else None)
+        #: env.wind_force_adaptive: each adapted level's training force scale
+        #: (gustrun.adaptive_force)
+        rule = self.spec.env.wind_force_adaptive
+        self.force_rule = (ForceRule(**{**rule, "levels": tuple(rule["levels"])})
+                           if rule else None)
+        self.force = AdaptiveForce(self.force_rule) if self.force_rule else None
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
 
@@ -319,6 +326,21 @@ class GustTrial(tune.Trainable):
 
         self.algo.env_runner_group.foreach_env_runner(set_settings, local_env_runner=True)
         self._wind_settings_now = settings
+
+    def _follow_force(self) -> None:
+        """env.wind_force_adaptive: set the env runners' level_force_scales to the adapted
+        levels' scales now (changed only after a judgement moved one)."""
+        scales = self.force.level_force_scales()
+        if scales == getattr(self, "_force_now", None):
+            return
+
+        def set_scales(runner, scales=scales):
+            env = getattr(runner, "env", None)
+            if env is not None:  # a driver-side runner without an env samples nothing
+                env.unwrapped.call("set_wind_settings", {"level_force_scales": scales})
+
+        self.algo.env_runner_group.foreach_env_runner(set_scales, local_env_runner=True)
+        self._force_now = scales
 
     def _adaptive_from_test(self, metrics: dict) -> None:
         """wind_adaptive_score: tests: each tested level's share of test episodes that did
@@ -540,6 +562,9 @@ class GustTrial(tune.Trainable):
                     "should_checkpoint": False}
         level = self._follow_curriculum()
         self._follow_settings_curriculum()
+        if self.force is not None:
+            self._follow_force()
+        trained_scales = dict(self.force.scales) if self.force is not None else {}
         shares = self._follow_adaptive(level) if self.adaptive is not None else {}
         result = self.algo.train()
         runners = result.get("env_runners", {}) or {}
@@ -562,6 +587,11 @@ class GustTrial(tune.Trainable):
                               else f.get(M.EPISODE_FELL, 0.0))
                     self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed),
                                          f.get(FACT_LENGTH))
+        if self.force is not None:
+            for f in facts:
+                if M.EPISODE_WIND_LEVEL in f:
+                    self.force.record(f[M.EPISODE_WIND_LEVEL], f.get(M.EPISODE_FELL, 0.0))
+            self.force.update()  # the next iteration's episodes blow the new scales
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;
             # the iteration that switches may end one episode of the old level in it).
@@ -614,6 +644,8 @@ class GustTrial(tune.Trainable):
         for name, value in (getattr(self, "_wind_settings_now", None) or {}).items():
             if isinstance(value, (int, float)) and not isinstance(value, bool):
                 tracked[N.TRAIN_WIND_SETTING_PREFIX + name] = float(value)
+        tracked.update({N.TRAIN_WIND_FORCE_SCALE_PREFIX + f"level{lv}": scale
+                        for lv, scale in trained_scales.items()})
         if any(w is not None for w in walked):
             tracked[N.ENV_WALKING_RATE] = _mean([float(w) for w in walked if w is not None])
         tracked.update(shares)
@@ -663,6 +695,7 @@ class GustTrial(tune.Trainable):
             "test_score": self.test_score if math.isfinite(self.test_score) else None,
             "iteration": self.iteration,
             "adaptive_wind": self.adaptive.state() if self.adaptive is not None else None,
+            "adaptive_force": self.force.state() if self.force is not None else None,
             "spec": self.spec.to_dict(), "score": (sum(self.returns) / len(self.returns)) if self.returns else None,
         }
         # What Tune ranks the checkpoints by (a test's score, a curriculum stage's returns):
@@ -730,6 +763,9 @@ class GustTrial(tune.Trainable):
             self.adaptive = AdaptiveWind(state.get("adaptive_wind"),
                                          per_env_step=self.adaptive_per_env_step,
                                          floor=self.adaptive_floor)
+        if self.force is not None:
+            self.force = AdaptiveForce(self.force_rule, state.get("adaptive_force"))
+            self._force_now = None  # the restored scales go to the env runners
         self._load_test_chosen(candidate)
 
     def cleanup(self):

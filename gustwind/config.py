@@ -191,6 +191,11 @@ class WindConfig:
     cancel a change of drag_coefficient): 1 is the level's force; e.g. 0.63 at level 6 blows
     level 5's mean force at level 6's speed and gusts. A curriculum's knob between levels
     (env.settings_curriculum), or a test of a policy in a weaker or stronger wind."""
+    level_force_scales: tuple = ()
+    """Per-level multipliers of the force, on top of wind_force_scale: entry L multiplies
+    level L's (e.g. [1, 1, 1, 1, 1, 0.8, 0.6] blows levels 5 and 6 at 80 % and 60 %); a level
+    beyond the list's end, or an empty list, keeps its force. What env.wind_force_adaptive
+    sets on the training env runners, level by level (gustrun.adaptive_force)."""
 
 
 @dataclass(frozen=True)
@@ -564,6 +569,14 @@ def validate_config(config: EnvConfig) -> None:
     if not 0 <= config.wind.wind_force_scale < math.inf:
         raise ValueError("wind_force_scale must be a finite number >= 0 (1: the level's force), "
                          f"got {config.wind.wind_force_scale!r}")
+    scales = config.wind.level_force_scales
+    if (isinstance(scales, (str, bytes)) or not isinstance(scales, (list, tuple))
+            or len(scales) > MAX_WIND_LEVEL + 1
+            or not all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+                       and 0 <= v < math.inf for v in scales)):
+        raise ValueError("level_force_scales must be a list of at most "
+                         f"{MAX_WIND_LEVEL + 1} finite numbers >= 0, entry L level L's force "
+                         f"multiplier (e.g. [1, 1, 1, 1, 1, 0.8, 0.6]), got {scales!r}")
     if not config.wind.gust_sigma >= 0:
         raise ValueError(f"gust_sigma must be >= 0 (m/s)/sqrt(s), got {config.wind.gust_sigma!r}")
     if config.wind.gust_theta_per_s <= 0:

@@ -336,6 +336,9 @@ class GustyBipedEnv(gym.Env):
             choices = wind.episode_wind_directions_rad
             wind = dataclasses.replace(
                 wind, wind_direction_rad=float(choices[rng.integers(len(choices))]))
+        if level < len(wind.level_force_scales):  # a level's own force multiplier
+            wind = dataclasses.replace(wind, wind_force_scale=wind.wind_force_scale
+                                       * float(wind.level_force_scales[level]))
         self._episode_wind_level = level
         self._wind = WindModel(wind, level, rng)
         self._wind.reset()

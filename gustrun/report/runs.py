@@ -341,13 +341,27 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
     ``algorithm_settings``), at the env's or algorithm's default (``unset``); a setting
     neither explains is left out. Where several settings differ, a trial's name gives only
     those it moved from their defaults (``crossq [env.settings.rs_feet_air_time=10]``); a
-    trial at every one's default names them all."""
+    trial at every one's default names them all. The fields of an optional group recorded
+    one by one (``env.wind_force_adaptive.start``, ...) read ``none`` in a trial without the
+    group, and a name gives them as one: ``crossq [env.wind_force_adaptive={levels: [5, 6],
+    start: 0.5}]`` or ``crossq [env.wind_force_adaptive=none]``."""
     from dataclasses import replace
 
     defaults = _default_spec_params()
 
+    def group(key: str) -> Optional[str]:
+        """The optional group (one whose default is None) ``key`` is a field of, if any."""
+        head = key.rpartition(".")[0]
+        while head:
+            if defaults.get(head) == "null":
+                return head
+            head = head.rpartition(".")[0]
+        return None
+
     def default(key: str) -> Optional[str]:
-        return UNSET if key.startswith(_OVERRIDE_PREFIXES) else defaults.get(key)
+        if key.startswith(_OVERRIDE_PREFIXES):
+            return UNSET
+        return defaults.get(key, "null" if group(key) else None)
 
     def value(r: RunData, key: str) -> Optional[str]:
         return r.spec[key] if key in r.spec else default(key)
@@ -373,10 +387,24 @@ def label_variants(runs: list[RunData]) -> list[RunData]:
             # with several settings varying, a trial is named by those it moved from the
             # default (a trial at the defaults of them all, by them all)
             named = [k for k in varying if value(r, k) != default(k)] if len(varying) > 1 else []
-            label = ", ".join(f"{k[len(SPEC_PREFIX):]}={shown(value(r, k))}"
-                              for k in named or varying)
+            parts: dict[str, list] = {}  # a name's part -> the group's fields in it
+            for k in named or varying:
+                parts.setdefault(group(k) or k, []).append(k)
+            label = ", ".join(f"{part[len(SPEC_PREFIX):]}={_group_label(part, keys, r, value)}"
+                              if group(keys[0]) else
+                              f"{part[len(SPEC_PREFIX):]}={shown(value(r, part))}"
+                              for part, keys in parts.items())
             out[id(r)] = replace(r, method=f"{method} [{label}]")
     return [out[id(r)] for r in runs]
+
+
+def _group_label(part: str, keys: list, r: RunData, value) -> str:
+    """An optional group's fields in a variant's name: ``{field: value, ...}``, or ``none``
+    where the trial ran without the group."""
+    fields = {k[len(part) + 1:]: value(r, k) for k in keys}
+    if all(v in ("null", "None") for v in fields.values()):
+        return "none"
+    return "{" + ", ".join(f"{name}: {v}" for name, v in fields.items()) + "}"
 
 
 def methods_in_order(runs: list[RunData]) -> list[str]:

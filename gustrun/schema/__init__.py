@@ -41,6 +41,7 @@ from gustrun.schema.spec import (
     CheckpointSpec,
     EnvRunnersSpec,
     EnvSpec,
+    ForceAdaptiveSpec,
     EvaluationSpec,
     Experiment,
     ExperimentError,
@@ -59,7 +60,7 @@ from gustrun.schema.spec import (
 __all__ = [
     "ALGORITHM_NAMES", "DDPG_VARIANTS", "PER_TRIAL_RESOURCES", "STATE_FILE", "TEST_CHOSEN_SUBDIR",
     "AlgorithmSpec", "BudgetSpec", "CheckpointSpec", "EnvRunnersSpec", "EnvSpec", "EvaluationSpec", "Experiment",
-    "ExperimentError", "Method", "ResourcesSpec", "TrackingSpec", "Trial", "TrialEnvSpec",
+    "ExperimentError", "ForceAdaptiveSpec", "Method", "ResourcesSpec", "TrackingSpec", "Trial", "TrialEnvSpec",
     "TrialResourcesSpec", "TrialSpec", "apply_override", "budget_of", "check_component_settings",
     "curriculum_level", "curriculum_settings", "load_experiment", "read_yaml",
 ]

@@ -92,6 +92,54 @@ def _check_settings_curriculum(exp: Experiment, err) -> None:
     _check_stage_steps(stages, where, err)
 
 
+def _drawn_levels(exp: Experiment) -> list:
+    """Every level some training episode may draw: a wind_curriculum's level lists, else
+    env.settings.episode_wind_levels."""
+    stages = exp.env.wind_curriculum or []
+    return ([s for stage in stages if isinstance(stage, (list, tuple)) and len(stage) == 2
+             and isinstance(stage[1], list) for s in stage[1]]
+            or list(exp.env.settings.get("episode_wind_levels") or []))
+
+
+def _check_force_adaptive(exp: Experiment, err, check_wind_level) -> None:
+    rule, where = exp.env.wind_force_adaptive, "env.wind_force_adaptive"
+    if not rule.levels:
+        err(f"{where}.levels", "name the levels whose training force adapts, e.g. [5, 6]")
+    drawn = set(_drawn_levels(exp))
+    for i, level in enumerate(rule.levels):
+        try:
+            check_wind_level(level, "the level")
+        except ValueError as e:
+            err(f"{where}.levels[{i}]", str(e))
+            continue
+        if level not in drawn:
+            err(f"{where}.levels[{i}]", f"level {level} is not one the training episodes draw "
+                f"({sorted(drawn) or 'none'}: env.settings.episode_wind_levels or a "
+                "wind_curriculum of level lists); drop it or add it to the draws")
+    if len(set(rule.levels)) != len(rule.levels):
+        err(f"{where}.levels", f"duplicate levels in {rule.levels}")
+    if not 0 < rule.start <= 1:
+        err(f"{where}.start", f"must be in (0, 1] (a share of the level's force), got {rule.start!r}")
+    if not 0 < rule.step <= 1:
+        err(f"{where}.step", f"must be in (0, 1], e.g. 0.05, got {rule.step!r}")
+    if not 0 <= rule.lower_at < rule.raise_at <= 1:
+        err(f"{where}.raise_at", "needs 0 <= lower_at < raise_at <= 1 (shares of episodes "
+            f"that survived), got lower_at {rule.lower_at!r} and raise_at {rule.raise_at!r}")
+    if rule.episodes < 1:
+        err(f"{where}.episodes", f"must be >= 1, got {rule.episodes!r}")
+    named = ["env.settings"] if "level_force_scales" in exp.env.settings else []
+    named += [f"env.settings_curriculum[{i}]"
+              for i, stage in enumerate(exp.env.settings_curriculum or [])
+              if isinstance(stage, (list, tuple)) and len(stage) == 2
+              and isinstance(stage[1], dict) and "level_force_scales" in stage[1]]
+    for name in named:
+        err(f"{name}.level_force_scales", "wind_force_adaptive sets the training levels' force "
+            "scales itself; remove level_force_scales or wind_force_adaptive")
+    if exp.checkpoint.select != "test":
+        err(where, "needs checkpoint.select: test (training returns at a changing force do not "
+            "rank checkpoints)")
+
+
 def check_semantics(exp: Experiment, err) -> None:
     """Report to ``err`` every rule of the file that joins fields (the types are the
     converter's): the grid is not empty, levels and seeds are valid, budgets, resources and
@@ -113,12 +161,10 @@ def check_semantics(exp: Experiment, err) -> None:
         _check_curriculum(exp, err, check_wind_level)
     if exp.env.settings_curriculum is not None:
         _check_settings_curriculum(exp, err)
+    if exp.env.wind_force_adaptive is not None:
+        _check_force_adaptive(exp, err, check_wind_level)
     if exp.env.wind_adaptive:
-        stages = exp.env.wind_curriculum or []
-        drawn = ([s for stage in stages if isinstance(stage, (list, tuple)) and len(stage) == 2
-                  and isinstance(stage[1], list) for s in stage[1]]
-                 or exp.env.settings.get("episode_wind_levels") or [])
-        if len(set(drawn)) < 2:
+        if len(set(_drawn_levels(exp))) < 2:
             err("env.wind_adaptive", "weights the levels each training episode draws from: give "
                 "env.settings.episode_wind_levels (e.g. [0, 1, 2, 3, 4, 5, 6]) or a "
                 "wind_curriculum of level lists, or remove wind_adaptive")

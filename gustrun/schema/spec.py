@@ -41,6 +41,27 @@ class ExperimentError(ValueError):
 
 # --------------------------------------------------------------------------- groups --
 @dataclass(frozen=True)
+class ForceAdaptiveSpec:
+    """env.wind_force_adaptive: each named level's training force grown as the policy
+    survives it (gustrun.adaptive_force): automatic domain randomisation of the force."""
+
+    levels: list[int] = field(default_factory=list)
+    """The levels whose training force adapts, e.g. [5, 6] (levels the episodes draw; the
+    others blow their full force)."""
+    start: float = 0.5
+    """A level's force scale at the start, and the lowest it goes back to (0.5: half its force)."""
+    step: float = 0.05
+    """How far one judgement moves a level's scale."""
+    raise_at: float = 0.4
+    """Raise a level's scale by ``step`` (to at most 1, its force) when at least this share of
+    its last ``episodes`` training episodes survived the episode."""
+    lower_at: float = 0.1
+    """Lower it by ``step`` (to no less than ``start``) when fewer than this share survived."""
+    episodes: int = 20
+    """Training episodes at a level per judgement; the count starts again after each."""
+
+
+@dataclass(frozen=True)
 class EnvSpec:
     """The environment: which wind levels (a grid axis), which reward, env settings."""
 
@@ -94,6 +115,13 @@ class EnvSpec:
     value (env.settings, else the default). Only the wind's settings (gustwind.config.
     CURRICULUM_SETTINGS: the force scale, gusts, direction); the levels are
     wind_curriculum's. The checkpoint tests and the evaluation blow the file's wind."""
+    wind_force_adaptive: Optional[ForceAdaptiveSpec] = None
+    """Grow each named level's training force as the policy survives it, e.g. {levels: [5,
+    6], start: 0.5}: a level starts at ``start`` times its force and, after every
+    ``episodes`` training episodes there, moves up by ``step`` (to at most its force) when
+    ``raise_at`` of them survived, down (to no less than ``start``) when fewer than
+    ``lower_at`` did (gustrun.adaptive_force). The checkpoint tests and the evaluation blow
+    the full force."""
 
 
 @dataclass(frozen=True)
@@ -422,7 +450,9 @@ class Trial:
                              wind_adaptive_floor=float(e.env.wind_adaptive_floor),
                              settings_curriculum=([[int(n), dict(v)] for n, v in
                                                    e.env.settings_curriculum]
-                                                  if e.env.settings_curriculum else None)),
+                                                  if e.env.settings_curriculum else None),
+                             wind_force_adaptive=(dataclasses.asdict(e.env.wind_force_adaptive)
+                                                  if e.env.wind_force_adaptive else None)),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -460,6 +490,8 @@ class TrialEnvSpec:
     """EnvSpec.wind_adaptive_floor: a level's weight beyond its score."""
     settings_curriculum: Optional[list] = None
     """[[env_steps, {wind setting: value}], ...] (EnvSpec.settings_curriculum), or None."""
+    wind_force_adaptive: Optional[dict] = None
+    """EnvSpec.wind_force_adaptive's fields (ForceAdaptiveSpec), or None."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":

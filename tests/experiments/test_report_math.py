@@ -329,6 +329,16 @@ def test_trials_of_one_method_with_other_settings_are_labelled_as_variants():
         "crossq [env.settings.rs_feet_air_time=unset, env.settings_curriculum=none]",
         "crossq [env.settings_curriculum=[[0, {}]]]",
         "crossq [env.settings.rs_feet_air_time=10]"]
+    # an optional group recorded field by field: one part of the name, none without it
+    force = {"env__wind_force_adaptive__levels": "[5, 6]", "env__wind_force_adaptive__start": "0.5",
+             "env__wind_force_adaptive__step": "0.05"}
+    runs = [trial("crossq", 1), trial("crossq", 1, env__wind_force_adaptive="null"),
+            trial("crossq", 1, **force),
+            trial("crossq", 1, **{**force, "env__wind_force_adaptive__start": "0.25"})]
+    assert [r.method for r in label_variants(runs)] == [
+        "crossq [env.wind_force_adaptive=none]", "crossq [env.wind_force_adaptive=none]",
+        "crossq [env.wind_force_adaptive={levels: [5, 6], start: 0.5, step: 0.05}]",
+        "crossq [env.wind_force_adaptive={levels: [5, 6], start: 0.25, step: 0.05}]"]
 
 
 def test_a_variants_figure_files_have_safe_names():

@@ -208,7 +208,7 @@ def test_docs_list_every_field_of_the_file_format():
     from gustrun.schema.spec import LOADER_FIELDS
 
     text = (ROOT / "docs" / "experiments.md").read_text()
-    for cls in (S.Experiment, S.EnvSpec, S.AlgorithmSpec, S.BudgetSpec, S.EnvRunnersSpec,
+    for cls in (S.Experiment, S.EnvSpec, S.ForceAdaptiveSpec, S.AlgorithmSpec, S.BudgetSpec, S.EnvRunnersSpec,
                 S.ResourcesSpec, S.CheckpointSpec, S.EvaluationSpec, S.TrackingSpec):
         for f in dataclasses.fields(cls):
             if f.name not in LOADER_FIELDS and not dataclasses.is_dataclass(f.type if not isinstance(f.type, str) else None):

@@ -1,0 +1,89 @@
+"""env.wind_force_adaptive: each strong level's training force grown as the policy survives it.
+
+A strong level's full force, blown at once, knocks the policy over within a second in
+nearly every training episode (docs/results/every_wind.md: level 6 at 75 % of its force
+survived 1-3 % of its training episodes), so the learner sees falls there and little else. A
+fixed force curriculum (env.settings_curriculum) grows the force on a schedule whether or not
+the policy keeps up. Here each level named in ``levels`` starts at ``start`` times its force
+and moves by ``step`` after every ``episodes`` training episodes at that level: up (to at
+most 1, the level's force) when at least ``raise_at`` of them survived the episode, down (to
+no less than ``start``) when fewer than ``lower_at`` did; the count starts again after each
+judgement. That is automatic domain randomisation (OpenAI et al. 2019, "Solving Rubik's
+Cube"), with the force of each level as the range and the training episodes' survival as the
+performance at its edge.
+
+The env runners get the scales as ``level_force_scales`` (gustwind.config.WindConfig: entry L
+multiplies level L's force). Only the training wind: the checkpoint tests and the evaluation
+blow the file's force, so they say how far the policy is from the goal while the training
+force grows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ForceRule:
+    """The rule's numbers (EnvSpec.wind_force_adaptive's fields)."""
+
+    levels: tuple
+    start: float = 0.5
+    step: float = 0.05
+    raise_at: float = 0.4
+    lower_at: float = 0.1
+    episodes: int = 20
+
+
+class AdaptiveForce:
+    """Each adapted level's force scale and the training episodes counted since it last moved."""
+
+    def __init__(self, rule: ForceRule, state: dict | None = None):
+        self.rule = rule
+        state = dict(state or {})
+        scales = state.get("scales") or {}
+        counts = state.get("counts") or {}
+        self.scales: dict[int, float] = {
+            int(lv): float(scales.get(str(lv), scales.get(lv, rule.start))) for lv in rule.levels}
+        #: level -> [episodes, survived] since its scale last moved
+        self.counts: dict[int, list] = {
+            int(lv): [int(c) for c in (counts.get(str(lv)) or counts.get(lv) or (0, 0))]
+            for lv in rule.levels}
+
+    def record(self, level: float, fell: float) -> None:
+        """One finished training episode at ``level`` (fell: 1.0 if it fell)."""
+        level = int(round(level))
+        if level in self.counts:
+            count = self.counts[level]
+            count[0] += 1
+            count[1] += int(not fell)
+
+    def update(self) -> dict[int, float]:
+        """Judge every level with ``episodes`` counted since its last move: raise, lower or
+        keep its scale, and count afresh. Returns the levels that moved, with their new scale."""
+        r, moved = self.rule, {}
+        for level, (n, survived) in self.counts.items():
+            if n < r.episodes:
+                continue
+            share, scale = survived / n, self.scales[level]
+            if share >= r.raise_at:
+                scale = min(1.0, scale + r.step)
+            elif share < r.lower_at:
+                scale = max(r.start, scale - r.step)
+            scale = round(scale, 6)  # no drift from repeated float steps
+            if scale != self.scales[level]:
+                self.scales[level] = moved[level] = scale
+            self.counts[level] = [0, 0]
+        return moved
+
+    def level_force_scales(self) -> list[float]:
+        """The env setting ``level_force_scales``: entry L is level L's scale (1 for a level
+        not adapted), up to the strongest adapted level."""
+        out = [1.0] * (max(self.scales) + 1)
+        for level, scale in self.scales.items():
+            out[level] = scale
+        return out
+
+    def state(self) -> dict:
+        """What a checkpoint keeps, so a --resume goes on with the same scales and counts."""
+        return {"scales": {str(lv): s for lv, s in self.scales.items()},
+                "counts": {str(lv): list(c) for lv, c in self.counts.items()}}

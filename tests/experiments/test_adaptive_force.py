@@ -1,0 +1,152 @@
+"""env.wind_force_adaptive: each strong level's training force grown as the policy survives it."""
+import json
+import re
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from gustrun.adaptive_force import AdaptiveForce, ForceRule
+from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
+from gustwind import info_keys as K
+from gustwind.env import GustyBipedEnv
+from gw_exp_helpers import gustwind
+
+
+def _episodes(force, level, n, survived):
+    for i in range(n):
+        force.record(float(level), 0.0 if i < survived else 1.0)
+
+
+def test_a_level_is_raised_when_it_survives_and_lowered_when_it_falls():
+    rule = ForceRule(levels=(5, 6), start=0.5, step=0.1, raise_at=0.4, lower_at=0.1, episodes=10)
+    force = AdaptiveForce(rule)
+    assert force.scales == {5: 0.5, 6: 0.5}
+    assert force.level_force_scales() == [1.0] * 5 + [0.5, 0.5]
+    _episodes(force, 5, 9, survived=9)       # not yet judged: 9 of 10 episodes
+    force.record(3.0, 0.0)                   # a level not adapted is not counted
+    assert force.update() == {} and force.scales[5] == 0.5
+    _episodes(force, 5, 1, survived=1)       # 10 of 10 survived: up one step
+    _episodes(force, 6, 10, survived=3)      # 3 of 10: between the bars, kept
+    assert force.update() == {5: 0.6} and force.scales == {5: 0.6, 6: 0.5}
+    assert force.counts == {5: [0, 0], 6: [0, 0]}  # each judged level counts afresh
+    _episodes(force, 5, 10, survived=0)      # all fell: back down, no lower than start
+    assert force.update() == {5: 0.5}
+    _episodes(force, 5, 10, survived=0)
+    assert force.update() == {} and force.scales[5] == 0.5
+    for _ in range(8):                        # up to the level's force and no further
+        _episodes(force, 6, 10, survived=4)
+        force.update()
+    assert force.scales[6] == 1.0 and force.level_force_scales()[6] == 1.0
+    # A checkpoint keeps the scales and the counts under way.
+    _episodes(force, 5, 4, survived=2)
+    again = AdaptiveForce(rule, json.loads(json.dumps(force.state())))
+    assert again.scales == force.scales and again.counts == {5: [4, 2], 6: [0, 0]}
+
+
+def test_the_env_scales_each_levels_force_by_its_entry():
+    env = GustyBipedEnv(wind_level=6)
+    try:
+        def forces():
+            env.reset(seed=3)
+            return [env.step(env.action_space.sample() * 0)[4][K.WIND_FORCE_N] for _ in range(5)]
+
+        full = forces()
+        env.set_wind_settings({"level_force_scales": [1, 1, 1, 1, 1, 1, 0.6]})
+        assert forces() == pytest.approx([0.6 * f for f in full], rel=1e-9)
+        env.set_wind_settings({"wind_force_scale": 0.5})  # the two multiply
+        assert forces() == pytest.approx([0.3 * f for f in full], rel=1e-9)
+        env.set_wind_settings({"wind_force_scale": 1.0, "level_force_scales": [1, 1, 1, 0.2]})
+        assert forces() == pytest.approx(full, rel=1e-9)  # beyond the list: the level's force
+        for bad in ([1, -0.5], [1, float("nan")], "0.5", [1] * 14):
+            with pytest.raises(ValueError, match="level_force_scales must be a list"):
+                env.set_wind_settings({"level_force_scales": bad})
+    finally:
+        env.close()
+
+
+BASE = """
+name: force
+env: {wind_levels: [3], settings: {episode_wind_levels: [0, 6]},
+      wind_force_adaptive: {levels: [6]}}
+algorithms:
+  - name: ddpg
+    variants: [D]
+    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}
+seeds: [0]
+budget: {env_steps: 600, iteration_env_steps: 100}
+checkpoint: {every_iterations: 3, select: test, test_episodes: 1}
+evaluation: {episodes: 0, video: false}
+resources: {local_num_cpus: 1}
+"""
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("levels: [6]", "levels: [5]", "env.wind_force_adaptive.levels[0]: level 5 is not one the training episodes draw"),
+    ("levels: [6]", "levels: []", "env.wind_force_adaptive.levels: name the levels"),
+    ("levels: [6]", "levels: [6, 6]", "env.wind_force_adaptive.levels: duplicate"),
+    ("levels: [6]", "levels: [13]", "env.wind_force_adaptive.levels[0]: the level must be a Beaufort level"),
+    ("levels: [6]", "levels: [6], start: 0", "env.wind_force_adaptive.start: must be in (0, 1]"),
+    ("levels: [6]", "levels: [6], step: 1.5", "env.wind_force_adaptive.step: must be in (0, 1]"),
+    ("levels: [6]", "levels: [6], raise_at: 0.1, lower_at: 0.2", "env.wind_force_adaptive.raise_at: needs 0 <= lower_at < raise_at <= 1"),
+    ("levels: [6]", "levels: [6], episodes: 0", "env.wind_force_adaptive.episodes: must be >= 1"),
+    ("levels: [6]", "levels: [6], every: 3", "env.wind_force_adaptive.every: unknown field"),
+    ("episode_wind_levels: [0, 6]}", "episode_wind_levels: [0, 6], level_force_scales: [1]}",
+     "env.settings.level_force_scales: wind_force_adaptive sets"),
+    ("select: test", "select: return", "env.wind_force_adaptive: needs checkpoint.select: test"),
+])
+def test_a_bad_wind_force_adaptive_is_a_one_line_error(tmp_path, old, new, words):
+    assert old in BASE
+    (tmp_path / "f.yaml").write_text(BASE.replace(old, new))
+    with pytest.raises(ExperimentError, match=re.escape(words)):
+        load_experiment(str(tmp_path / "f.yaml"))
+
+
+def test_the_trial_spec_carries_the_rule_with_its_defaults(tmp_path):
+    (tmp_path / "f.yaml").write_text(BASE)
+    (trial,) = load_experiment(str(tmp_path / "f.yaml")).trials()
+    assert trial.spec().env.wind_force_adaptive == {
+        "levels": [6], "start": 0.5, "step": 0.05, "raise_at": 0.4, "lower_at": 0.1,
+        "episodes": 20}
+
+
+@pytest.mark.slow
+def test_a_trial_grows_the_force_of_a_level_it_survives_and_resumes_with_it(tmp_path):
+    """Episodes of 0.25 s end at the time limit before the wind can blow a tiny net over:
+    each judgement of level 6 finds it survived, so its scale climbs 0.25 -> 1 a step at a
+    time, the env runners blow it (the force per unit of scale stays level 6's), and the
+    tests blow the full force all along. A --resume goes on with the checkpoint's scale."""
+    (tmp_path / "f.yaml").write_text(BASE.replace(
+        "settings: {episode_wind_levels: [0, 6]}",
+        "settings: {episode_wind_levels: [6], episode_duration_s: 0.25}").replace(
+        "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4, lower_at: 0.0}"))
+    out = gustwind("train", "f.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("force").experiment_id],
+                                filter_string="tags.role = 'trial'")
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    scale, force = history("train/wind_force_scale/level6"), history("env/wind_force_n")
+    assert scale[0] == 0.25 and scale[-1] == 1.0 and sorted(scale) == scale, scale
+    per_scale = [f / s for f, s in zip(force, scale)]
+    assert min(per_scale) > 0.5 and max(per_scale) < 1.0, per_scale  # level 6: about 0.7 N
+    assert "training wind force now level 6 x0.25 (from env step 0)" in out.stdout
+    assert "training wind force now level 6 x0.50" in out.stdout
+    assert run.data.params["spec.env.wind_force_adaptive.levels"] == "[6]"
+    assert run.data.params["spec.env.wind_force_adaptive.start"] == "0.25"
+    state = json.loads(sorted(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))[-1].read_text())
+    assert state["adaptive_force"]["scales"] == {"6": 1.0}
+    # Resumed from a checkpoint whose record is planted at 0.5 with a count under way.
+    for path in tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE):
+        state = json.loads(path.read_text())
+        state["adaptive_force"] = {"scales": {"6": 0.5}, "counts": {"6": [3, 3]}}
+        path.write_text(json.dumps(state))
+    out = gustwind("train", "f.yaml", "--local", "--resume", "--set", "budget.env_steps=700",
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert history("train/wind_force_scale/level6")[len(scale)] == 0.5
