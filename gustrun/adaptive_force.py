@@ -6,9 +6,11 @@ survived 1-3 % of its training episodes), so the learner sees falls there and li
 fixed force curriculum (env.settings_curriculum) grows the force on a schedule whether or not
 the policy keeps up. Here each level named in ``levels`` starts at ``start`` times its force
 and moves by ``step`` after every ``episodes`` training episodes at that level: up (to at
-most 1, the level's force) when at least ``raise_at`` of them survived the episode, down (to
-no less than ``start``) when fewer than ``lower_at`` did; the count starts again after each
-judgement. That is automatic domain randomisation (OpenAI et al. 2019, "Solving Rubik's
+most 1, the level's force) when at least ``raise_at`` of them passed, down (to no less than
+``start``) when fewer than ``lower_at`` did; the count starts again after each judgement. An
+episode passes when it walked (``judge: walked``, the default: the tests' walking verdict on
+the training episode, exploration and all) or, with ``judge: survived``, when it did not fall
+(a policy that stands in the wind passes that one: docs/results/every_wind.md). That is automatic domain randomisation (OpenAI et al. 2019, "Solving Rubik's
 Cube"), with the force of each level as the range and the training episodes' survival as the
 performance at its edge.
 
@@ -24,14 +26,15 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class ForceRule:
-    """The rule's numbers (EnvSpec.wind_force_adaptive's fields)."""
+    """The rule: gustrun.schema.ForceAdaptiveSpec's fields (their home, with the defaults)."""
 
     levels: tuple
-    start: float = 0.5
-    step: float = 0.05
-    raise_at: float = 0.4
-    lower_at: float = 0.1
-    episodes: int = 20
+    start: float
+    step: float
+    raise_at: float
+    lower_at: float
+    episodes: int
+    judge: str
 
 
 class AdaptiveForce:
@@ -44,27 +47,28 @@ class AdaptiveForce:
         counts = state.get("counts") or {}
         self.scales: dict[int, float] = {
             int(lv): float(scales.get(str(lv), scales.get(lv, rule.start))) for lv in rule.levels}
-        #: level -> [episodes, survived] since its scale last moved
+        #: level -> [episodes, passed] since its scale last moved
         self.counts: dict[int, list] = {
             int(lv): [int(c) for c in (counts.get(str(lv)) or counts.get(lv) or (0, 0))]
             for lv in rule.levels}
 
-    def record(self, level: float, fell: float) -> None:
-        """One finished training episode at ``level`` (fell: 1.0 if it fell)."""
+    def record(self, level: float, passed: bool) -> None:
+        """One finished training episode at ``level``; ``passed``: it walked (or, judged by
+        survival, did not fall)."""
         level = int(round(level))
         if level in self.counts:
             count = self.counts[level]
             count[0] += 1
-            count[1] += int(not fell)
+            count[1] += int(bool(passed))
 
     def update(self) -> dict[int, float]:
         """Judge every level with ``episodes`` counted since its last move: raise, lower or
         keep its scale, and count afresh. Returns the levels that moved, with their new scale."""
         r, moved = self.rule, {}
-        for level, (n, survived) in self.counts.items():
+        for level, (n, passed) in self.counts.items():
             if n < r.episodes:
                 continue
-            share, scale = survived / n, self.scales[level]
+            share, scale = passed / n, self.scales[level]
             if share >= r.raise_at:
                 scale = min(1.0, scale + r.step)
             elif share < r.lower_at:

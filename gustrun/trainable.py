@@ -588,9 +588,10 @@ class GustTrial(tune.Trainable):
                     self.adaptive.record(f[M.EPISODE_WIND_LEVEL], float(missed),
                                          f.get(FACT_LENGTH))
         if self.force is not None:
-            for f in facts:
+            for f, w in zip(facts, walked):
                 if M.EPISODE_WIND_LEVEL in f:
-                    self.force.record(f[M.EPISODE_WIND_LEVEL], f.get(M.EPISODE_FELL, 0.0))
+                    self.force.record(f[M.EPISODE_WIND_LEVEL], bool(w) if self.force_rule.judge
+                                      == "walked" else not f.get(M.EPISODE_FELL, 0.0))
             self.force.update()  # the next iteration's episodes blow the new scales
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;

@@ -52,13 +52,16 @@ class ForceAdaptiveSpec:
     """A level's force scale at the start, and the lowest it goes back to (0.5: half its force)."""
     step: float = 0.05
     """How far one judgement moves a level's scale."""
-    raise_at: float = 0.4
+    raise_at: float = 0.3
     """Raise a level's scale by ``step`` (to at most 1, its force) when at least this share of
-    its last ``episodes`` training episodes survived the episode."""
+    its last ``episodes`` training episodes passed (``judge``)."""
     lower_at: float = 0.1
-    """Lower it by ``step`` (to no less than ``start``) when fewer than this share survived."""
+    """Lower it by ``step`` (to no less than ``start``) when fewer than this share passed."""
     episodes: int = 20
     """Training episodes at a level per judgement; the count starts again after each."""
+    judge: Literal["walked", "survived"] = "walked"
+    """What passes a training episode: it walked (the tests' walking verdict on it,
+    exploration and all), or it survived (did not fall; standing still in the wind passes)."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +122,7 @@ class EnvSpec:
     """Grow each named level's training force as the policy survives it, e.g. {levels: [5,
     6], start: 0.5}: a level starts at ``start`` times its force and, after every
     ``episodes`` training episodes there, moves up by ``step`` (to at most its force) when
-    ``raise_at`` of them survived, down (to no less than ``start``) when fewer than
+    ``raise_at`` of them walked (``judge``), down (to no less than ``start``) when fewer than
     ``lower_at`` did (gustrun.adaptive_force). The checkpoint tests and the evaluation blow
     the full force."""
 

@@ -14,11 +14,12 @@ from gw_exp_helpers import gustwind
 
 def _episodes(force, level, n, survived):
     for i in range(n):
-        force.record(float(level), 0.0 if i < survived else 1.0)
+        force.record(float(level), i < survived)
 
 
 def test_a_level_is_raised_when_it_survives_and_lowered_when_it_falls():
-    rule = ForceRule(levels=(5, 6), start=0.5, step=0.1, raise_at=0.4, lower_at=0.1, episodes=10)
+    rule = ForceRule(levels=(5, 6), start=0.5, step=0.1, raise_at=0.4, lower_at=0.1, episodes=10,
+                     judge="walked")
     force = AdaptiveForce(rule)
     assert force.scales == {5: 0.5, 6: 0.5}
     assert force.level_force_scales() == [1.0] * 5 + [0.5, 0.5]
@@ -92,6 +93,7 @@ resources: {local_num_cpus: 1}
     ("levels: [6]", "levels: [6], raise_at: 0.1, lower_at: 0.2", "env.wind_force_adaptive.raise_at: needs 0 <= lower_at < raise_at <= 1"),
     ("levels: [6]", "levels: [6], episodes: 0", "env.wind_force_adaptive.episodes: must be >= 1"),
     ("levels: [6]", "levels: [6], every: 3", "env.wind_force_adaptive.every: unknown field"),
+    ("levels: [6]", "levels: [6], judge: stood", "env.wind_force_adaptive.judge: expected one of"),
     ("episode_wind_levels: [0, 6]}", "episode_wind_levels: [0, 6], level_force_scales: [1]}",
      "env.settings.level_force_scales: wind_force_adaptive sets"),
     ("select: test", "select: return", "env.wind_force_adaptive: needs checkpoint.select: test"),
@@ -107,20 +109,20 @@ def test_the_trial_spec_carries_the_rule_with_its_defaults(tmp_path):
     (tmp_path / "f.yaml").write_text(BASE)
     (trial,) = load_experiment(str(tmp_path / "f.yaml")).trials()
     assert trial.spec().env.wind_force_adaptive == {
-        "levels": [6], "start": 0.5, "step": 0.05, "raise_at": 0.4, "lower_at": 0.1,
-        "episodes": 20}
+        "levels": [6], "start": 0.5, "step": 0.05, "raise_at": 0.3, "lower_at": 0.1,
+        "episodes": 20, "judge": "walked"}
 
 
 @pytest.mark.slow
 def test_a_trial_grows_the_force_of_a_level_it_survives_and_resumes_with_it(tmp_path):
     """Episodes of 0.25 s end at the time limit before the wind can blow a tiny net over:
-    each judgement of level 6 finds it survived, so its scale climbs 0.25 -> 1 a step at a
-    time, the env runners blow it (the force per unit of scale stays level 6's), and the
+    judged by survival, each judgement of level 6 passes, so its scale climbs 0.25 -> 1 a
+    step at a time, the env runners blow it (the force per unit of scale stays level 6's), and the
     tests blow the full force all along. A --resume goes on with the checkpoint's scale."""
     (tmp_path / "f.yaml").write_text(BASE.replace(
         "settings: {episode_wind_levels: [0, 6]}",
         "settings: {episode_wind_levels: [6], episode_duration_s: 0.25}").replace(
-        "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4, lower_at: 0.0}"))
+        "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4, lower_at: 0.0, judge: survived}"))
     out = gustwind("train", "f.yaml", "--local", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
@@ -150,3 +152,22 @@ def test_a_trial_grows_the_force_of_a_level_it_survives_and_resumes_with_it(tmp_
                    cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert history("train/wind_force_scale/level6")[len(scale)] == 0.5
+
+
+@pytest.mark.slow
+def test_judged_by_walking_a_level_it_only_stands_in_keeps_its_start(tmp_path):
+    """The same 0.25 s episodes survive and walk nowhere: judged by walking (the default)
+    level 6 never passes, so its scale stays at the start where survival raised it."""
+    (tmp_path / "f.yaml").write_text(BASE.replace(
+        "settings: {episode_wind_levels: [0, 6]}",
+        "settings: {episode_wind_levels: [6], episode_duration_s: 0.25}").replace(
+        "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4}"))
+    out = gustwind("train", "f.yaml", "--local", "--set", "budget.env_steps=400", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("force").experiment_id],
+                                filter_string="tags.role = 'trial'")
+    scale = [m.value for m in client.get_metric_history(run.info.run_id,
+                                                         "train/wind_force_scale/level6")]
+    assert len(scale) == 4 and set(scale) == {0.25}
+    assert run.data.metrics["env/fall_rate"] < 1.0  # it survived some: survival would pass them
