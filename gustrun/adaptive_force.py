@@ -1,4 +1,4 @@
-"""env.wind_force_adaptive: each strong level's training force grown as the policy survives it.
+"""env.wind_force_adaptive: each strong level's training force grown as the policy masters it.
 
 A strong level's full force, blown at once, knocks the policy over within a second in
 nearly every training episode (docs/results/every_wind.md: level 6 at 75 % of its force
@@ -10,9 +10,9 @@ most 1, the level's force) when at least ``raise_at`` of them passed, down (to n
 ``start``) when fewer than ``lower_at`` did; the count starts again after each judgement. An
 episode passes when it walked (``judge: walked``, the default: the tests' walking verdict on
 the training episode, exploration and all) or, with ``judge: survived``, when it did not fall
-(a policy that stands in the wind passes that one: docs/results/every_wind.md). That is automatic domain randomisation (OpenAI et al. 2019, "Solving Rubik's
-Cube"), with the force of each level as the range and the training episodes' survival as the
-performance at its edge.
+(a policy that stands in the wind passes that one: docs/results/every_wind.md). That is
+automatic domain randomisation (OpenAI et al. 2019, "Solving Rubik's Cube"), with each
+level's force as the range and its training episodes' walks as the performance at its edge.
 
 The env runners get the scales as ``level_force_scales`` (gustwind.config.WindConfig: entry L
 multiplies level L's force). Only the training wind: the checkpoint tests and the evaluation
