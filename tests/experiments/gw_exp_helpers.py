@@ -10,6 +10,16 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 GUSTWIND = str(pathlib.Path(sys.executable).parent / "gustwind")
 SMOKE = str(ROOT / "experiments" / "smoke.yaml")
+#: The end-to-end tests' tiny learner as an experiment file's ``algorithms:`` block: DDPG
+#: variant D, 16-16 nets, learning from 32 env steps (a trial of a few hundred env steps
+#: runs in under a minute).
+TINY_DDPG = """algorithms:
+  - name: ddpg
+    variants: [D]
+    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
+               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
+               rollout_fragment_length: 25}
+"""
 
 
 def clean_env(**extra) -> dict:

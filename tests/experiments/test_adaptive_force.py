@@ -9,7 +9,7 @@ from gustrun.adaptive_force import AdaptiveForce, ForceRule
 from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
 from gustwind import info_keys as K
 from gustwind.env import GustyBipedEnv
-from gw_exp_helpers import gustwind
+from gw_exp_helpers import TINY_DDPG, gustwind
 
 
 def _episodes(force, level, n, survived):
@@ -69,13 +69,7 @@ BASE = """
 name: force
 env: {wind_levels: [3], settings: {episode_wind_levels: [0, 6]},
       wind_force_adaptive: {levels: [6]}}
-algorithms:
-  - name: ddpg
-    variants: [D]
-    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
-               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
-               rollout_fragment_length: 25}
-seeds: [0]
+""" + TINY_DDPG + """seeds: [0]
 budget: {env_steps: 600, iteration_env_steps: 100}
 checkpoint: {every_iterations: 3, select: test, test_episodes: 1}
 evaluation: {episodes: 0, video: false}

@@ -11,7 +11,7 @@ from algos import metrics as M
 from gustrun.report import RunData, make_report, wind_draws_markdown
 from gustrun.trainable import walked_in_training
 from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
-from gw_exp_helpers import gustwind
+from gw_exp_helpers import TINY_DDPG, gustwind
 
 
 def test_the_levels_it_falls_in_take_the_draws():
@@ -118,13 +118,7 @@ def test_a_training_episode_is_judged_as_the_tests_judge_walking():
 BASE = """
 name: adaptive
 env: {wind_levels: [3], wind_adaptive: true, settings: {episode_wind_levels: [0, 6]}}
-algorithms:
-  - name: ddpg
-    variants: [D]
-    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
-               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
-               rollout_fragment_length: 25}
-seeds: [0]
+""" + TINY_DDPG + """seeds: [0]
 budget: {env_steps: 600, iteration_env_steps: 100}
 checkpoint: {every_iterations: 3, select: test, test_episodes: 1}
 evaluation: {episodes: 0, video: false}

@@ -8,20 +8,14 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from gustrun.trainable import TEST_WALK_WEIGHT, UNSCORED
-from gw_exp_helpers import gustwind
+from gw_exp_helpers import TINY_DDPG, gustwind
 
 pytestmark = pytest.mark.slow
 
 EXPERIMENT = """
 name: select
 env: {wind_levels: [3]}
-algorithms:
-  - name: ddpg
-    variants: [D]
-    settings: {actor_hiddens: [16, 16], critic_hiddens: [16, 16], train_batch_size: 16,
-               num_steps_sampled_before_learning_starts: 32, updates_per_step: 0.1,
-               rollout_fragment_length: 25}
-seeds: [0]
+""" + TINY_DDPG + """seeds: [0]
 budget: {env_steps: 600, iteration_env_steps: 100}
 checkpoint: {every_iterations: 2, select: test, test_episodes: 2}
 evaluation: {episodes: 1, video: false}
