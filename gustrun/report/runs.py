@@ -88,6 +88,9 @@ class RunData:
     #: what wind_falls counts: "falls", or "not walking" (env.wind_adaptive_score:
     #: not_walking, ``train/wind_not_walking/level<L>``)
     wind_score: str = "falls"
+    #: env.wind_force_adaptive: level -> per-iteration training force scale
+    #: (``train/wind_force_scale/level<L>``), aligned with ``iter_episodes``
+    wind_force: dict = field(default_factory=dict)
     #: the trial's recorded settings (its ``spec.*`` MLflow params), for telling apart
     #: trials of one method that ran with other settings (:func:`label_variants`)
     spec: dict = field(default_factory=dict)
@@ -296,6 +299,8 @@ def load_runs(client, experiment_name: str, *, all_grids: bool = False,
             wind_share=_per_level_history(client, r.info.run_id, r.data.metrics,
                                           N.TRAIN_WIND_SHARE_PREFIX, iterations[0]),
             **_wind_scores(client, r.info.run_id, r.data.metrics, iterations[0]),
+            wind_force=_per_level_history(client, r.info.run_id, r.data.metrics,
+                                          N.TRAIN_WIND_FORCE_SCALE_PREFIX, iterations[0]),
             spec={k: v for k, v in r.data.params.items() if k.startswith(SPEC_PREFIX)},
         ))
     return exp.experiment_id, parent, data

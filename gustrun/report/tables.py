@@ -396,7 +396,9 @@ def wind_draws_markdown(runs: list[RunData]) -> Optional[str]:
         "`env.wind_adaptive_score: not_walking`: that were not stable walking), both at the "
         "window's end. Under `env.wind_adaptive_score: tests` the draws follow the last "
         "checkpoint test at each level (`checkpoint_levels.md`), and **falls** are still the "
-        "training episodes'.",
+        "training episodes'. With `env.wind_force_adaptive`, **force** = the level's "
+        "training force scale at the window's end (100: its full force; the tests blow the "
+        "full force).",
     ]
     for method in methods_in_order(drawn):
         for r in sorted((r for r in drawn if r.method == method),
@@ -416,7 +418,8 @@ def _wind_draws_table(r: RunData, title: str) -> list[str]:
                                     else (np.zeros(0),) * 3)
     levels = sorted({int(v) for v in levels_of} | set(r.wind_share))
     parts = [name for name, have in (("steps", len(r.wind_episodes)), ("draws", r.wind_share),
-                                     (r.wind_score, r.wind_falls)) if have]
+                                     (r.wind_score, r.wind_falls), ("force", r.wind_force))
+             if have]
     lines = [f"## {title}, wind {r.wind_level}, seed {r.seed} ({' / '.join(parts)}, %)", "",
              "| Env steps | Episodes | " + " | ".join(f"Level {lv}" for lv in levels) + " |",
              "| ---: | ---: | " + " | ".join("---:" for _ in levels) + " |"]
@@ -432,9 +435,13 @@ def _wind_draws_table(r: RunData, title: str) -> list[str]:
             if "steps" in parts:
                 at = window & (levels_of == lv)
                 numbers.append(_percent(np.nansum(lengths[at]) / total if total else np.nan))
-            for name, per_level in (("draws", r.wind_share), (r.wind_score, r.wind_falls)):
+            for name, per_level in (("draws", r.wind_share), (r.wind_score, r.wind_falls),
+                                    ("force", r.wind_force)):
                 if name in parts:
                     got = per_level.get(lv)
+                    if name == "force" and got is None:
+                        numbers.append("100")  # a level not adapted blows its full force
+                        continue
                     numbers.append(_percent(got[i] if got is not None and i < got.size
                                             else np.nan))
             cells.append(" / ".join(numbers))

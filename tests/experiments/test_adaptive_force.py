@@ -6,6 +6,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from gustrun.adaptive_force import AdaptiveForce, ForceRule
+from gustrun.report import make_report
 from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
 from gustwind import info_keys as K
 from gustwind.env import GustyBipedEnv
@@ -63,6 +64,23 @@ def test_the_env_scales_each_levels_force_by_its_entry():
                 env.set_wind_settings({"level_force_scales": bad})
     finally:
         env.close()
+
+
+def test_the_report_gives_each_levels_training_force_beside_its_share_of_the_env_steps():
+    import numpy as np
+
+    from gustrun.report import RunData, wind_draws_markdown
+
+    # Level 6's force adapted (half, then 60 %); level 0 blows its full force all along.
+    r = RunData("a", "crossq", 3, 0, np.zeros(4),
+                iter_episodes=np.array([2.0, 4.0]), iter_env_steps=np.array([550.0, 1100.0]),
+                test_at_episodes=np.array([2.0, 4.0]),
+                wind_episodes=np.array([[1, 0, 500], [2, 6, 50], [3, 0, 500], [4, 6, 50]]),
+                wind_force={6: np.array([0.5, 0.6])})
+    text = wind_draws_markdown([r])
+    assert "(steps / force, %)" in text and "**force** = the level's training force" in text
+    assert "| 550 | 2 | 91 / 100 | 9 / 50 |" in text
+    assert "| 1,100 | 4 | 91 / 100 | 9 / 60 |" in text
 
 
 BASE = """
@@ -135,6 +153,10 @@ def test_a_trial_grows_the_force_of_a_level_it_survives_and_resumes_with_it(tmp_
     assert "training wind force now level 6 x0.50" in out.stdout
     assert run.data.params["spec.env.wind_force_adaptive.levels"] == "[6]"
     assert run.data.params["spec.env.wind_force_adaptive.start"] == "0.25"
+    paths = make_report("force", tracking_uri=f"sqlite:///{tmp_path}/mlflow.db",
+                        out_dir=str(tmp_path / "report"), log_to_mlflow=False)
+    (draws,) = [p for p in paths if p.endswith("wind_draws.md")]
+    assert "(steps / force, %)" in open(draws).read()
     state = json.loads(sorted(tmp_path.glob("runs/**/checkpoint_*/" + STATE_FILE))[-1].read_text())
     assert state["adaptive_force"]["scales"] == {"6": 1.0}
     # Resumed from a checkpoint whose record is planted at 0.5 with a count under way.
