@@ -21,45 +21,30 @@ force grows.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class ForceRule:
-    """The rule: gustrun.schema.ForceAdaptiveSpec's fields (their home, with the defaults)."""
-
-    levels: tuple
-    start: float
-    step: float
-    raise_at: float
-    lower_at: float
-    episodes: int
-    judge: str
+from gustrun.schema import ForceAdaptiveSpec
 
 
 class AdaptiveForce:
     """Each adapted level's force scale and the training episodes counted since it last moved."""
 
-    def __init__(self, rule: ForceRule, state: dict | None = None):
+    def __init__(self, rule: ForceAdaptiveSpec, state: dict | None = None):
         self.rule = rule
-        state = dict(state or {})
-        scales = state.get("scales") or {}
-        counts = state.get("counts") or {}
+        scales = (state or {}).get("scales") or {}  # a checkpoint's state(): str keys
+        counts = (state or {}).get("counts") or {}
         self.scales: dict[int, float] = {
-            int(lv): float(scales.get(str(lv), scales.get(lv, rule.start))) for lv in rule.levels}
+            int(lv): float(scales.get(str(lv), rule.start)) for lv in rule.levels}
         #: level -> [episodes, passed] since its scale last moved
         self.counts: dict[int, list] = {
-            int(lv): [int(c) for c in (counts.get(str(lv)) or counts.get(lv) or (0, 0))]
-            for lv in rule.levels}
+            int(lv): [int(c) for c in counts.get(str(lv), (0, 0))] for lv in rule.levels}
 
-    def record(self, level: float, passed: bool) -> None:
-        """One finished training episode at ``level``; ``passed``: it walked (or, judged by
-        survival, did not fall)."""
+    def record(self, level: float, walked: bool, fell: bool) -> None:
+        """One finished training episode at ``level``: it passes when it ``walked`` (judge
+        walked) or did not fall (judge survived)."""
         level = int(round(level))
         if level in self.counts:
             count = self.counts[level]
             count[0] += 1
-            count[1] += int(bool(passed))
+            count[1] += int(bool(walked) if self.rule.judge == "walked" else not fell)
 
     def update(self) -> dict[int, float]:
         """Judge every level with ``episodes`` counted since its last move: raise, lower or

@@ -28,7 +28,7 @@ from algos.async_sampling import POLICY_LAG_MAX, POLICY_LAG_MEAN
 from algos.episode_metrics import EPISODE_FACTS, FACT_LENGTH, FACT_RETURN
 from algos.off_policy import OFF_POLICY_RESULTS, UPDATES_PER_ENV_STEP
 from gustrun import metric_names as N
-from gustrun.adaptive_force import AdaptiveForce, ForceRule
+from gustrun.adaptive_force import AdaptiveForce
 from gustrun.adaptive_wind import AdaptiveWind
 from gustrun.rllib_config import RETURN_WINDOW, build_rllib_config
 from gustrun.schema import (STATE_FILE, TEST_CHOSEN_SUBDIR, BudgetSpec, TrialSpec, budget_of,
@@ -215,9 +215,7 @@ class GustTrial(tune.Trainable):
         #: env.wind_force_adaptive: each adapted level's training force scale
         #: (gustrun.adaptive_force)
         rule = self.spec.env.wind_force_adaptive
-        self.force_rule = (ForceRule(**{**rule, "levels": tuple(rule["levels"])})
-                           if rule else None)
-        self.force = AdaptiveForce(self.force_rule) if self.force_rule else None
+        self.force = AdaptiveForce(rule) if rule is not None else None
         #: the walking verdict's leg length (its top speed) for the training episodes
         self.leg_length_m = make_config(**self.spec.env.settings).robot.leg_length_m
 
@@ -590,8 +588,8 @@ class GustTrial(tune.Trainable):
         if self.force is not None:
             for f, w in zip(facts, walked):
                 if M.EPISODE_WIND_LEVEL in f:
-                    self.force.record(f[M.EPISODE_WIND_LEVEL], bool(w) if self.force_rule.judge
-                                      == "walked" else not f.get(M.EPISODE_FELL, 0.0))
+                    self.force.record(f[M.EPISODE_WIND_LEVEL], walked=bool(w),
+                                      fell=bool(f.get(M.EPISODE_FELL, 0.0)))
             self.force.update()  # the next iteration's episodes blow the new scales
         if level is not None:
             # Episodes of this iteration blew at `level` (set before it, at the next reset;
@@ -765,7 +763,7 @@ class GustTrial(tune.Trainable):
                                          per_env_step=self.adaptive_per_env_step,
                                          floor=self.adaptive_floor)
         if self.force is not None:
-            self.force = AdaptiveForce(self.force_rule, state.get("adaptive_force"))
+            self.force = AdaptiveForce(self.force.rule, state.get("adaptive_force"))
             self._force_now = None  # the restored scales go to the env runners
         self._load_test_chosen(candidate)
 

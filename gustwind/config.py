@@ -570,8 +570,7 @@ def validate_config(config: EnvConfig) -> None:
         raise ValueError("wind_force_scale must be a finite number >= 0 (1: the level's force), "
                          f"got {config.wind.wind_force_scale!r}")
     scales = config.wind.level_force_scales
-    if (isinstance(scales, (str, bytes)) or not isinstance(scales, (list, tuple))
-            or len(scales) > MAX_WIND_LEVEL + 1
+    if (not isinstance(scales, (list, tuple)) or len(scales) > MAX_WIND_LEVEL + 1
             or not all(isinstance(v, numbers.Real) and not isinstance(v, bool)
                        and 0 <= v < math.inf for v in scales)):
         raise ValueError("level_force_scales must be a list of at most "

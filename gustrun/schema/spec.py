@@ -454,8 +454,7 @@ class Trial:
                              settings_curriculum=([[int(n), dict(v)] for n, v in
                                                    e.env.settings_curriculum]
                                                   if e.env.settings_curriculum else None),
-                             wind_force_adaptive=(dataclasses.asdict(e.env.wind_force_adaptive)
-                                                  if e.env.wind_force_adaptive else None)),
+                             wind_force_adaptive=e.env.wind_force_adaptive),
             algorithm_settings=dict(self.method.settings),
             budget=e.budget, env_runners=self.method.env_runners,
             resources=self.method.resources, checkpoint=e.checkpoint,
@@ -493,8 +492,8 @@ class TrialEnvSpec:
     """EnvSpec.wind_adaptive_floor: a level's weight beyond its score."""
     settings_curriculum: Optional[list] = None
     """[[env_steps, {wind setting: value}], ...] (EnvSpec.settings_curriculum), or None."""
-    wind_force_adaptive: Optional[dict] = None
-    """EnvSpec.wind_force_adaptive's fields (ForceAdaptiveSpec), or None."""
+    wind_force_adaptive: Optional[ForceAdaptiveSpec] = None
+    """EnvSpec.wind_force_adaptive's rule, or None."""
 
     @classmethod
     def of_stored(cls, record: Mapping) -> "TrialEnvSpec":
@@ -600,9 +599,11 @@ def _from_stored(cls, data: Mapping):
     kwargs = {}
     for f in dataclasses.fields(cls):
         if f.name in data:
-            value = data[f.name]
-            if dataclasses.is_dataclass(hints[f.name]) and isinstance(value, Mapping):
-                value = _from_stored(hints[f.name], value)
+            value, tp = data[f.name], hints[f.name]
+            if typing.get_origin(tp) is typing.Union:  # Optional[X]: X, where value is given
+                tp = next(a for a in typing.get_args(tp) if a is not type(None))
+            if dataclasses.is_dataclass(tp) and isinstance(value, Mapping):
+                value = _from_stored(tp, value)
             kwargs[f.name] = value
     return cls(**kwargs)
 

@@ -1,46 +1,53 @@
-"""env.wind_force_adaptive: each strong level's training force grown as the policy survives it."""
+"""env.wind_force_adaptive: each strong level's training force grown as the policy walks in it."""
 import json
 import re
 
 import pytest
 from mlflow.tracking import MlflowClient
 
-from gustrun.adaptive_force import AdaptiveForce, ForceRule
+from gustrun.adaptive_force import AdaptiveForce
 from gustrun.report import make_report
-from gustrun.schema import STATE_FILE, ExperimentError, load_experiment
+from gustrun.schema import STATE_FILE, ExperimentError, ForceAdaptiveSpec, load_experiment
 from gustwind import info_keys as K
 from gustwind.env import GustyBipedEnv
 from gw_exp_helpers import TINY_DDPG, gustwind
 
 
-def _episodes(force, level, n, survived):
+def _episodes(force, level, n, walked):
     for i in range(n):
-        force.record(float(level), i < survived)
+        force.record(float(level), walked=i < walked, fell=False)
 
 
 def test_a_level_is_raised_when_it_survives_and_lowered_when_it_falls():
-    rule = ForceRule(levels=(5, 6), start=0.5, step=0.1, raise_at=0.4, lower_at=0.1, episodes=10,
-                     judge="walked")
+    rule = ForceAdaptiveSpec(levels=[5, 6], start=0.5, step=0.1, raise_at=0.4, lower_at=0.1,
+                             episodes=10)
     force = AdaptiveForce(rule)
     assert force.scales == {5: 0.5, 6: 0.5}
     assert force.level_force_scales() == [1.0] * 5 + [0.5, 0.5]
-    _episodes(force, 5, 9, survived=9)       # not yet judged: 9 of 10 episodes
-    force.record(3.0, 0.0)                   # a level not adapted is not counted
+    _episodes(force, 5, 9, walked=9)       # not yet judged: 9 of 10 episodes
+    force.record(3.0, walked=True, fell=False)  # a level not adapted is not counted
     assert force.update() == {} and force.scales[5] == 0.5
-    _episodes(force, 5, 1, survived=1)       # 10 of 10 survived: up one step
-    _episodes(force, 6, 10, survived=3)      # 3 of 10: between the bars, kept
+    _episodes(force, 5, 1, walked=1)       # 10 of 10 walked: up one step
+    _episodes(force, 6, 10, walked=3)      # 3 of 10: between the bars, kept
     assert force.update() == {5: 0.6} and force.scales == {5: 0.6, 6: 0.5}
     assert force.counts == {5: [0, 0], 6: [0, 0]}  # each judged level counts afresh
-    _episodes(force, 5, 10, survived=0)      # all fell: back down, no lower than start
+    _episodes(force, 5, 10, walked=0)      # all fell: back down, no lower than start
     assert force.update() == {5: 0.5}
-    _episodes(force, 5, 10, survived=0)
+    _episodes(force, 5, 10, walked=0)
     assert force.update() == {} and force.scales[5] == 0.5
     for _ in range(8):                        # up to the level's force and no further
-        _episodes(force, 6, 10, survived=4)
+        _episodes(force, 6, 10, walked=4)
         force.update()
     assert force.scales[6] == 1.0 and force.level_force_scales()[6] == 1.0
+    # Judged by survival, an episode that stood (no walk, no fall) passes; a fall does not.
+    stood = AdaptiveForce(ForceAdaptiveSpec(levels=[6], judge="survived"))
+    stood.record(6, walked=False, fell=False)
+    stood.record(6, walked=False, fell=True)
+    force.record(6, walked=False, fell=False)
+    assert stood.counts[6] == [2, 1] and force.counts[6] == [1, 0]
+    force.counts[6] = [0, 0]
     # A checkpoint keeps the scales and the counts under way.
-    _episodes(force, 5, 4, survived=2)
+    _episodes(force, 5, 4, walked=2)
     again = AdaptiveForce(rule, json.loads(json.dumps(force.state())))
     assert again.scales == force.scales and again.counts == {5: [4, 2], 6: [0, 0]}
 
@@ -120,9 +127,11 @@ def test_a_bad_wind_force_adaptive_is_a_one_line_error(tmp_path, old, new, words
 def test_the_trial_spec_carries_the_rule_with_its_defaults(tmp_path):
     (tmp_path / "f.yaml").write_text(BASE)
     (trial,) = load_experiment(str(tmp_path / "f.yaml")).trials()
-    assert trial.spec().env.wind_force_adaptive == {
-        "levels": [6], "start": 0.5, "step": 0.05, "raise_at": 0.3, "lower_at": 0.1,
-        "episodes": 20, "judge": "walked"}
+    spec = trial.spec()
+    assert spec.env.wind_force_adaptive == ForceAdaptiveSpec(
+        levels=[6], start=0.5, step=0.05, raise_at=0.3, lower_at=0.1, episodes=20, judge="walked")
+    # ... and it survives the trip through Tune's and the checkpoints' plain data
+    assert type(spec).from_dict(spec.to_dict()).env.wind_force_adaptive == spec.env.wind_force_adaptive
 
 
 @pytest.mark.slow
