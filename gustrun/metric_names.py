@@ -69,6 +69,10 @@ CHECKPOINT_TEST_PREFIX = "checkpoint_test/"
 #: checkpoint.test_online_policy: the same test of the online policy, where the tested one
 #: is an average of its weights.
 CHECKPOINT_TEST_ONLINE_PREFIX = "checkpoint_test_online/"
+#: env.wind_force_adaptive judge tests: the deterministic policy at each adapted level's
+#: current training force, beside every checkpoint test (FORCE_EDGE_TEST_PREFIX +
+#: "level<L>/walking_rate", ... and "level<L>/force_scale", the scale it blew).
+FORCE_EDGE_TEST_PREFIX = "force_edge_test/"
 EVAL_PREFIX = "eval/"
 EVAL_DISTANCE_M_MEAN = EVAL_PREFIX + "distance_m_mean"
 EVAL_SURVIVAL_RATE = EVAL_PREFIX + "survival_rate"

@@ -57,6 +57,11 @@ def policy_of(script: bytes) -> Callable[[np.ndarray], np.ndarray]:
     return policy
 
 
+#: Envs an episode worker keeps open (the least recently used closes first): a test of
+#: every level 0-6 in each of five directions is 35.
+MAX_WORKER_ENVS = 48
+
+
 @ray.remote(num_cpus=0)
 class EpisodeWorker:
     """Runs judged episodes of the policy it was last given, one env per (env, wind level)."""
@@ -76,7 +81,11 @@ class EpisodeWorker:
         from gustwind.rollout import judged_episode
 
         key = (json.dumps(env_kwargs, sort_keys=True, default=str), int(wind_level))
-        if key not in self._envs:
+        if key in self._envs:
+            self._envs[key] = self._envs.pop(key)  # the newest used last
+        else:
+            while len(self._envs) >= MAX_WORKER_ENVS:  # e.g. a force that keeps changing
+                self._envs.pop(next(iter(self._envs))).close()
             self._envs[key] = GustyBipedEnv(wind_level=int(wind_level), **env_kwargs)
         return judged_episode(self._envs[key], self._policy, seed)
 

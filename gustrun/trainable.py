@@ -340,6 +340,28 @@ class GustTrial(tune.Trainable):
         self.algo.env_runner_group.foreach_env_runner(set_scales, local_env_runner=True)
         self._force_now = scales
 
+    def _force_edge_test(self) -> dict:
+        """env.wind_force_adaptive judge tests: the checkpoint test's episodes and directions
+        at each adapted level, blown at its current training force; the share of each level's
+        that walked moves its scale (the next iteration's episodes blow the new one). Returns
+        the FORCE_EDGE_TEST_PREFIX metrics, with the scale each level was tested at."""
+        module = self.algo.get_module()
+        scales = dict(self.force.scales)
+        cells = self._test_summaries(module, self._test_workers(), levels=sorted(scales),
+                                     settings={"level_force_scales": self.force.level_force_scales()})
+        walked: dict[int, list] = {}
+        for level, _, summary in cells:
+            walked.setdefault(int(level), []).extend(summary.walking)
+        metrics = {}
+        for level, runs in walked.items():
+            prefix = f"{N.FORCE_EDGE_TEST_PREFIX}level{level}/"
+            metrics[prefix + "walking_rate"] = sum(runs) / len(runs)
+            metrics[prefix + "force_scale"] = scales[level]
+            metrics[prefix + "episodes"] = float(len(runs))
+        self.force.judge_tests({lv: metrics[f"{N.FORCE_EDGE_TEST_PREFIX}level{lv}/walking_rate"]
+                                for lv in walked})
+        return metrics
+
     def _adaptive_from_test(self, metrics: dict) -> None:
         """wind_adaptive_score: tests: each tested level's share of test episodes that did
         not walk, the score its weight is made of until the next test."""
@@ -409,16 +431,17 @@ class GustTrial(tune.Trainable):
             self._keep_test_chosen(module)
         return metrics
 
-    def _test_summaries(self, module, workers) -> list:
-        """The deterministic policy's test episodes at each checkpoint test level (and each
-        of checkpoint.test_wind_directions, where given), as ``(level, direction, summary)``
-        cells, direction None for the trial's own test wind (on the episode workers too
-        where there are some)."""
+    def _test_summaries(self, module, workers, levels=None, settings=None) -> list:
+        """The deterministic policy's test episodes at each checkpoint test level (or each of
+        ``levels``; and each of checkpoint.test_wind_directions, where given), as ``(level,
+        direction, summary)`` cells, direction None for the trial's own test wind (on the
+        episode workers too where there are some); ``settings`` go on top of the test's env
+        settings."""
         from gustrun.evaluate import evaluate_policy, module_policy
         from gustwind.wind import WIND_DIRECTIONS as DIRECTIONS
 
         was_training = module.training
-        env_kwargs = self.spec.env.test_env_kwargs()
+        env_kwargs = {**self.spec.env.test_env_kwargs(), **(settings or {})}
         directions = self.spec.checkpoint.test_wind_directions or [None]
         try:
             if workers is None:
@@ -431,7 +454,7 @@ class GustTrial(tune.Trainable):
                 workers.played = 0
                 policy = policy_of(script)
             cells = []
-            for level in self.spec.checkpoint_test_levels:
+            for level in (self.spec.checkpoint_test_levels if levels is None else levels):
                 for direction in directions:
                     kwargs = {**env_kwargs, **(DIRECTIONS[direction] if direction else {})}
                     cells.append((level, direction, evaluate_policy(
@@ -666,6 +689,8 @@ class GustTrial(tune.Trainable):
             tracked.update(self._checkpoint_test())
             if self.adaptive is not None and self.adaptive_score == "tests":
                 self._adaptive_from_test(tracked)
+            if self.force is not None and self.force.rule.judge == "tests":
+                tracked.update(self._force_edge_test())
         score = self._checkpoint_score(level)
         improved = ck.best and self.returns and score > self.best
         if improved:

@@ -127,6 +127,9 @@ def _check_force_adaptive(exp: Experiment, err, check_wind_level) -> None:
             f"that survived), got lower_at {rule.lower_at!r} and raise_at {rule.raise_at!r}")
     if rule.episodes < 1:
         err(f"{where}.episodes", f"must be >= 1, got {rule.episodes!r}")
+    if rule.judge == "tests" and not exp.checkpoint.test_episodes:
+        err(f"{where}.judge", "tests judges each level at the checkpoint tests: give "
+            "checkpoint.test_episodes > 0, or judge walked or survived")
     named = ["env.settings"] if "level_force_scales" in exp.env.settings else []
     named += [f"env.settings_curriculum[{i}]"
               for i, stage in enumerate(exp.env.settings_curriculum or [])

@@ -58,10 +58,14 @@ class ForceAdaptiveSpec:
     lower_at: float = 0.1
     """Lower it by ``step`` (to no less than ``start``) when fewer than this share passed."""
     episodes: int = 20
-    """Training episodes at a level per judgement; the count starts again after each."""
-    judge: Literal["walked", "survived"] = "walked"
-    """What passes a training episode: it walked (the tests' walking verdict on it,
-    exploration and all), or it survived (did not fall; standing still in the wind passes)."""
+    """Training episodes at a level per judgement; the count starts again after each (judge
+    tests: unused, a judgement at every checkpoint test)."""
+    judge: Literal["walked", "survived", "tests"] = "walked"
+    """What moves a level's scale: its training episodes that walked (the tests' walking
+    verdict on them, exploration and all) or survived (did not fall; standing still in the
+    wind passes), judged every ``episodes`` of them; or ``tests``: at every checkpoint test,
+    the deterministic policy's episodes at the level's current training force (the test's
+    episodes and directions) that walked."""
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
 """env.wind_force_adaptive: each strong level's training force grown as the policy walks in it."""
 import json
+import pathlib
 import re
 
 import pytest
@@ -50,6 +51,17 @@ def test_a_level_is_raised_when_it_survives_and_lowered_when_it_falls():
     _episodes(force, 5, 4, walked=2)
     again = AdaptiveForce(rule, json.loads(json.dumps(force.state())))
     assert again.scales == force.scales and again.counts == {5: [4, 2], 6: [0, 0]}
+
+
+def test_judged_by_tests_the_edge_tests_move_the_scales_and_training_episodes_do_not():
+    force = AdaptiveForce(ForceAdaptiveSpec(levels=[5, 6], step=0.25, raise_at=0.5,
+                                            lower_at=0.25, episodes=1, judge="tests"))
+    _episodes(force, 6, 10, walked=10)     # training walks count for nothing under tests
+    assert force.counts == {5: [0, 0], 6: [0, 0]} and force.update() == {}
+    assert force.judge_tests({5: 0.5, 6: 0.25, 3: 1.0}) == {5: 0.75}  # 6 between the bars
+    assert force.judge_tests({5: 1.0, 6: 0.0}) == {5: 1.0}  # 6 at its start: no lower
+    assert force.judge_tests({5: 1.0}) == {} and force.scales == {5: 1.0, 6: 0.5}
+    assert force.judge_tests({5: 0.0}) == {5: 0.75}
 
 
 def test_the_env_scales_each_levels_force_by_its_entry():
@@ -113,13 +125,15 @@ resources: {local_num_cpus: 1}
     ("levels: [6]", "levels: [6], episodes: 0", "env.wind_force_adaptive.episodes: must be >= 1"),
     ("levels: [6]", "levels: [6], every: 3", "env.wind_force_adaptive.every: unknown field"),
     ("levels: [6]", "levels: [6], judge: stood", "env.wind_force_adaptive.judge: expected one of"),
+    ("test_episodes: 1", "test_episodes: 0", "env.wind_force_adaptive.judge: tests judges each level"),
     ("episode_wind_levels: [0, 6]}", "episode_wind_levels: [0, 6], level_force_scales: [1]}",
      "env.settings.level_force_scales: wind_force_adaptive sets"),
     ("select: test", "select: return", "env.wind_force_adaptive: needs checkpoint.select: test"),
 ])
 def test_a_bad_wind_force_adaptive_is_a_one_line_error(tmp_path, old, new, words):
-    assert old in BASE
-    (tmp_path / "f.yaml").write_text(BASE.replace(old, new))
+    base = BASE.replace("{levels: [6]}", "{levels: [6], judge: tests}") if "test_episodes" in old else BASE
+    assert old in base
+    (tmp_path / "f.yaml").write_text(base.replace(old, new))
     with pytest.raises(ExperimentError, match=re.escape(words)):
         load_experiment(str(tmp_path / "f.yaml"))
 
@@ -196,3 +210,46 @@ def test_judged_by_walking_a_level_it_only_stands_in_keeps_its_start(tmp_path):
                                                          "train/wind_force_scale/level6")]
     assert len(scale) == 4 and set(scale) == {0.25}
     assert run.data.metrics["env/fall_rate"] < 1.0  # it survived some: survival would pass them
+
+
+WALKER = pathlib.Path(__file__).parents[2] / "docs/results/policies/crossq_head_wind_from_walker_seed0_61k.pt"
+
+
+@pytest.mark.slow
+def test_judged_by_tests_a_walker_is_raised_where_it_walks_and_lowered_where_it_falls(tmp_path):
+    """The committed head-wind walker (nets and all), not learning (its warm-up outlasts the
+    run), judged at level 5 head-on by its edge test, seed 20000: it walks at half the
+    force, falls at 75 % and walks again at half, so the scale goes 0.5 -> 0.75 -> 0.5 ->
+    0.75, the training episodes blowing each scale the test before chose; the checkpoint
+    tests blow the full force, where it walks. (An iteration is longer than an episode: the
+    tracked step is the episode count.)"""
+    (tmp_path / "f.yaml").write_text(f"""
+name: edge
+env: {{wind_levels: [5], settings: {{wind_direction_rad: 3.1416, episode_wind_levels: [5]}},
+      wind_force_adaptive: {{levels: [5], start: 0.5, step: 0.25, judge: tests}}}}
+algorithms:
+  - name: crossq
+    init: {WALKER}
+    settings: {{critic_hiddens: [128, 128], actor_hiddens: [256, 256], train_batch_size: 32,
+               num_steps_sampled_before_learning_starts: 100000, policy_average_tau: 0.001}}
+seeds: [0]
+budget: {{env_steps: 2000, iteration_env_steps: 500}}
+checkpoint: {{every_iterations: 1, select: test, test_episodes: 1}}
+evaluation: {{episodes: 0, video: false}}
+resources: {{local_num_cpus: 1}}
+""")
+    out = gustwind("train", "f.yaml", "--local", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("edge").experiment_id],
+                                filter_string="tags.role = 'trial'")
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    assert history("force_edge_test/level5/force_scale") == [0.5, 0.75, 0.5, 0.75]
+    assert history("force_edge_test/level5/walking_rate") == [1.0, 0.0, 1.0, 0.0]
+    assert history("train/wind_force_scale/level5") == [0.5, 0.75, 0.5, 0.75]
+    assert set(history("checkpoint_test/walking_rate")) == {1.0}  # the full force
+    assert run.data.params["spec.env.wind_force_adaptive.judge"] == "tests"
