@@ -289,6 +289,16 @@ class GustTrial(tune.Trainable):
         return True
 
     # ------------------------------------------------------------------ training --
+    def _call_envs(self, method: str, arg) -> None:
+        """Call ``method(arg)`` of every sub-env of every env runner (the training wind's
+        setters: gustwind.env.GustyBipedEnv.set_wind_level and the like)."""
+        def call(runner, method=method, arg=arg):
+            env = getattr(runner, "env", None)
+            if env is not None:  # a driver-side runner without an env samples nothing
+                env.unwrapped.call(method, arg)  # every sub-env
+
+        self.algo.env_runner_group.foreach_env_runner(call, local_env_runner=True)
+
     def _follow_curriculum(self):
         """Set the env runners' training wind to the curriculum's level at this trial's env
         steps (counted across checkpoints); the level, or None without a curriculum."""
@@ -297,14 +307,8 @@ class GustTrial(tune.Trainable):
             return level
 
         # An integer stage blows one level; a list stage has each episode draw from it.
-        method = "set_episode_wind_levels" if isinstance(level, list) else "set_wind_level"
-
-        def set_level(runner, level=level, method=method):
-            env = getattr(runner, "env", None)
-            if env is not None:  # a driver-side runner without an env samples nothing
-                env.unwrapped.call(method, level)  # every sub-env
-
-        self.algo.env_runner_group.foreach_env_runner(set_level, local_env_runner=True)
+        self._call_envs("set_episode_wind_levels" if isinstance(level, list) else "set_wind_level",
+                        level)
         self._wind_level_now = level  # the driver's progress display says it (ProgressCallback)
         return level
 
@@ -316,13 +320,7 @@ class GustTrial(tune.Trainable):
                                        self.spec.env.settings)
         if settings is None or settings == getattr(self, "_wind_settings_now", None):
             return
-
-        def set_settings(runner, settings=settings):
-            env = getattr(runner, "env", None)
-            if env is not None:  # a driver-side runner without an env samples nothing
-                env.unwrapped.call("set_wind_settings", settings)  # every sub-env
-
-        self.algo.env_runner_group.foreach_env_runner(set_settings, local_env_runner=True)
+        self._call_envs("set_wind_settings", settings)
         self._wind_settings_now = settings
 
     def _follow_force(self) -> None:
@@ -331,13 +329,7 @@ class GustTrial(tune.Trainable):
         scales = self.force.level_force_scales()
         if scales == getattr(self, "_force_now", None):
             return
-
-        def set_scales(runner, scales=scales):
-            env = getattr(runner, "env", None)
-            if env is not None:  # a driver-side runner without an env samples nothing
-                env.unwrapped.call("set_wind_settings", {"level_force_scales": scales})
-
-        self.algo.env_runner_group.foreach_env_runner(set_scales, local_env_runner=True)
+        self._call_envs("set_wind_settings", {"level_force_scales": scales})
         self._force_now = scales
 
     def _force_edge_test(self) -> dict:
@@ -387,12 +379,7 @@ class GustTrial(tune.Trainable):
         recent falls (gustrun.adaptive_wind); each level's share of it, for the metrics."""
         drawn = self.adaptive.draw_list(self._drawn_levels(level))
         if drawn != getattr(self, "_adaptive_now", None):
-            def set_levels(runner, drawn=drawn):
-                env = getattr(runner, "env", None)
-                if env is not None:
-                    env.unwrapped.call("set_episode_wind_levels", drawn)
-
-            self.algo.env_runner_group.foreach_env_runner(set_levels, local_env_runner=True)
+            self._call_envs("set_episode_wind_levels", drawn)
             self._adaptive_now = drawn
         return {N.TRAIN_WIND_SHARE_PREFIX + f"level{lv}": drawn.count(lv) / len(drawn)
                 for lv in sorted(set(drawn))}
