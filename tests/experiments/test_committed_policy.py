@@ -24,3 +24,19 @@ def test_committed_curriculum_policy_walks_at_level_6(tmp_path):
     verdict = json.loads(out.stdout.strip().splitlines()[-1])
     assert verdict["wind_level"] == 6
     assert verdict["walked_fraction"] == 1.0 and verdict["distance_m_mean"] > 4.0
+
+
+def test_the_best_policy_for_every_wind_walks_from_every_side_in_calm_air_and_at_level_4(tmp_path):
+    """Issue 26's best policy for every wind (README "A walking policy") walks in calm air
+    and at level 4 with the wind from either side, head-on and behind (its robustness map:
+    every episode at levels 0-4). Level 6 from every side is the goal it does not reach yet."""
+    policy = ROOT / "docs" / "results" / "policies" / "crossq_every_wind_force_curriculum_seed0_276k.pt"
+    out = gustwind("evaluate", str(policy), "--robustness", "--wind-level", "0", "4", "--directions",
+                   "to_left", "to_right", "head", "tail", "--episodes", "2", "--out", str(tmp_path / "map"),
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    cells = json.loads((tmp_path / "map" / "robustness.json").read_text())["cells"]
+    assert {(c["wind_level"], c["direction"]) for c in cells} == {
+        (lv, d) for lv in (0, 4) for d in ("to_left", "to_right", "head", "tail")}
+    assert [c for c in cells if c["walked_fraction"] < 1.0] == []
+    assert min(c["distance_m_mean"] for c in cells if c["wind_level"] == 0) > 4.0
