@@ -19,6 +19,22 @@ def _episodes(force, level, n, walked):
         force.record(float(level), walked=i < walked, fell=False)
 
 
+def _train(tmp_path, experiment, *args):
+    """`gustwind train f.yaml --local ARGS` in tmp_path: its output, its trial's MLflow run,
+    and a metric's history (by step) of that run."""
+    out = gustwind("train", "f.yaml", "--local", *args, cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name(experiment).experiment_id],
+                                filter_string="tags.role = 'trial'")
+
+    def history(key):
+        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
+                                        key=lambda m: m.step)]
+
+    return out, run, history
+
+
 def test_a_level_is_raised_when_it_survives_and_lowered_when_it_falls():
     rule = ForceAdaptiveSpec(levels=[5, 6], start=0.5, step=0.1, raise_at=0.4, lower_at=0.1,
                              episodes=10)
@@ -158,16 +174,7 @@ def test_a_trial_grows_the_force_of_a_level_it_survives_and_resumes_with_it(tmp_
         "settings: {episode_wind_levels: [0, 6]}",
         "settings: {episode_wind_levels: [6], episode_duration_s: 0.25}").replace(
         "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4, lower_at: 0.0, judge: survived}"))
-    out = gustwind("train", "f.yaml", "--local", cwd=tmp_path)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    (run,) = client.search_runs([client.get_experiment_by_name("force").experiment_id],
-                                filter_string="tags.role = 'trial'")
-
-    def history(key):
-        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
-                                        key=lambda m: m.step)]
-
+    out, run, history = _train(tmp_path, "force")
     scale, force = history("train/wind_force_scale/level6"), history("env/wind_force_n")
     assert scale[0] == 0.25 and scale[-1] == 1.0 and sorted(scale) == scale, scale
     per_scale = [f / s for f, s in zip(force, scale)]
@@ -201,13 +208,8 @@ def test_judged_by_walking_a_level_it_only_stands_in_keeps_its_start(tmp_path):
         "settings: {episode_wind_levels: [0, 6]}",
         "settings: {episode_wind_levels: [6], episode_duration_s: 0.25}").replace(
         "{levels: [6]}", "{levels: [6], start: 0.25, step: 0.25, episodes: 4}"))
-    out = gustwind("train", "f.yaml", "--local", "--set", "budget.env_steps=400", cwd=tmp_path)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    (run,) = client.search_runs([client.get_experiment_by_name("force").experiment_id],
-                                filter_string="tags.role = 'trial'")
-    scale = [m.value for m in client.get_metric_history(run.info.run_id,
-                                                         "train/wind_force_scale/level6")]
+    _, run, history = _train(tmp_path, "force", "--set", "budget.env_steps=400")
+    scale = history("train/wind_force_scale/level6")
     assert len(scale) == 4 and set(scale) == {0.25}
     assert run.data.metrics["env/fall_rate"] < 1.0  # it survived some: survival would pass them
 
@@ -238,16 +240,7 @@ checkpoint: {{every_iterations: 1, select: test, test_episodes: 1}}
 evaluation: {{episodes: 0, video: false}}
 resources: {{local_num_cpus: 1}}
 """)
-    out = gustwind("train", "f.yaml", "--local", cwd=tmp_path)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    (run,) = client.search_runs([client.get_experiment_by_name("edge").experiment_id],
-                                filter_string="tags.role = 'trial'")
-
-    def history(key):
-        return [m.value for m in sorted(client.get_metric_history(run.info.run_id, key),
-                                        key=lambda m: m.step)]
-
+    _, run, history = _train(tmp_path, "edge")
     assert history("force_edge_test/level5/force_scale") == [0.5, 0.75, 0.5, 0.75]
     assert history("force_edge_test/level5/walking_rate") == [1.0, 0.0, 1.0, 0.0]
     assert history("train/wind_force_scale/level5") == [0.5, 0.75, 0.5, 0.75]
