@@ -3,6 +3,7 @@
     gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
+    gustwind distill FILE [--out STUDENT.pt]
     gustwind report EXPERIMENT [--tracking-uri URI ...] [--out DIR] [--threshold 135] [--finished-only]
     gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
@@ -114,6 +115,11 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--with-nets", action="store_true",
                    help="also carry the checkpoint's nets (critics, targets, averaged policy): "
                         "a start for algorithms[i].init on any machine (about 1 MB more)")
+
+    d = sub.add_parser("distill", help="one policy from teachers that each walk some wind cells "
+                                       "(DAgger; gustrun/distill.py has the file's format)")
+    d.add_argument("file", help="a distill file (YAML: name, env, teachers, student, dagger)")
+    d.add_argument("--out", help="the student's policy file (.pt; default reports/distill/NAME.pt)")
 
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
@@ -421,7 +427,7 @@ def main(argv=None) -> int:
     from gustrun import console
 
     console.quiet_driver()
-    if args.command in ("check", "train", "export", "evaluate"):
+    if args.command in ("check", "train", "export", "evaluate", "distill"):
         from algos.console import quiet_known_notices
 
         quiet_known_notices()
@@ -455,6 +461,10 @@ def main(argv=None) -> int:
                 return _fail(str(e))
         if args.command == "export":
             return _export(args)
+        if args.command == "distill":
+            from gustrun.distill import main_distill
+
+            return main_distill(args.file, args.out)
         if args.command == "evaluate":
             return _evaluate(args)
         if args.command == "report":
