@@ -3,7 +3,7 @@
     gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
-    gustwind distill FILE [--out STUDENT.pt]
+    gustwind distill FILE [--out STUDENT.pt] [--tracking-uri URI]
     gustwind report EXPERIMENT [--tracking-uri URI ...] [--out DIR] [--threshold 135] [--finished-only]
     gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
@@ -120,6 +120,8 @@ def _parser() -> argparse.ArgumentParser:
                                        "(DAgger; gustrun/distill.py has the file's format)")
     d.add_argument("file", help="a distill file (YAML: name, env, teachers, student, dagger)")
     d.add_argument("--out", help="the student's policy file (.pt; default reports/distill/NAME.pt)")
+    d.add_argument("--tracking-uri", help="MLflow store for the run (as for train; default "
+                                          "$MLFLOW_TRACKING_URI, else sqlite:///mlflow.db)")
 
     c = sub.add_parser("check", help="validate an experiment file and list its trials")
     c.add_argument("file")
@@ -464,7 +466,7 @@ def main(argv=None) -> int:
         if args.command == "distill":
             from gustrun.distill import main_distill
 
-            return main_distill(args.file, args.out)
+            return main_distill(args.file, args.out, args.tracking_uri)
         if args.command == "evaluate":
             return _evaluate(args)
         if args.command == "report":

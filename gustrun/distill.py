@@ -330,7 +330,53 @@ def _fit(net, obs, act, dagger: DaggerSpec, rng) -> float:
     return loss
 
 
-def distill(spec: DistillSpec, out: str, *, say=print) -> dict:
+class _Tracker:
+    """The distillation's MLflow run (experiment ``spec.name``, tag role=distill): its
+    settings as params, each round's loss, labels, beta and walks as metrics (step = the
+    round), the student and its record as artifacts."""
+
+    def __init__(self, spec: DistillSpec, uri: str):
+        from mlflow.tracking import MlflowClient
+
+        self.client = MlflowClient(uri)
+        found = self.client.get_experiment_by_name(spec.name)
+        experiment = found.experiment_id if found else self.client.create_experiment(spec.name)
+        self.run_id = self.client.create_run(experiment, run_name=spec.name,
+                                             tags={"role": "distill"}).info.run_id
+        params = {f"dagger.{k}": v for k, v in dataclasses.asdict(spec.dagger).items()}
+        params["student.hiddens"] = spec.hiddens
+        params["env.reward"] = spec.reward
+        params.update({f"env.settings.{k}": v for k, v in spec.settings.items()})
+        for i, t in enumerate(spec.teachers):
+            params.update({f"teachers.{i}.{k}": v for k, v in dataclasses.asdict(t).items()})
+        from mlflow.entities import Param
+
+        self.client.log_batch(self.run_id, params=[Param(k, str(v)[:500])
+                                                   for k, v in params.items()])
+
+    def round(self, record: dict) -> None:
+        from mlflow.entities import Metric
+
+        now, step = int(time.time() * 1000), int(record["round"])
+        values = {"distill/loss": record["loss"], "distill/labels": record["labels"],
+                  "distill/beta": record["beta"]}
+        by_level: dict[int, list] = {}
+        for cell, share in record["walked"].items():
+            by_level.setdefault(int(cell.split(":")[0]), []).append(share)
+        values.update({f"distill/walking_rate/level{lv}": sum(v) / len(v)
+                       for lv, v in by_level.items()})
+        values["distill/walking_rate"] = (sum(record["walked"].values())
+                                          / len(record["walked"]))
+        self.client.log_batch(self.run_id, metrics=[Metric(k, float(v), now, step)
+                                                    for k, v in values.items()])
+
+    def end(self, paths: list[str], status: str = "FINISHED") -> None:
+        for path in paths:
+            self.client.log_artifact(self.run_id, path)
+        self.client.set_terminated(self.run_id, status)
+
+
+def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[str] = None) -> dict:
     """Run the DAgger rounds of ``spec`` and write the student as a policy file at ``out``;
     returns the record written beside it (``<out>.json``): each round's beta, labels, loss
     and the share of its episodes that walked per cell."""
@@ -349,6 +395,7 @@ def distill(spec: DistillSpec, out: str, *, say=print) -> dict:
     rng = np.random.default_rng(d.seed)
     obs_all, act_all, rounds = [], [], []
     net, script, started = None, None, time.monotonic()
+    tracker = _Tracker(spec, tracking_uri) if tracking_uri else None
     context = multiprocessing.get_context("spawn")  # not fork: torch's threads do not copy
     with ProcessPoolExecutor(max(1, int(d.workers)), mp_context=context) as pool:
         for it in range(int(d.iterations)):
@@ -372,6 +419,8 @@ def distill(spec: DistillSpec, out: str, *, say=print) -> dict:
             share = {cell: sum(w) / len(w) for cell, w in walked.items()}
             rounds.append({"round": it, "beta": beta, "labels": int(len(obs)), "loss": loss,
                            "walked": share})
+            if tracker is not None:
+                tracker.round(rounds[-1])
             by_level: dict[int, list] = {}
             for cell, w in walked.items():
                 by_level.setdefault(int(cell.split(":")[0]), []).extend(w)
@@ -403,22 +452,33 @@ def distill(spec: DistillSpec, out: str, *, say=print) -> dict:
     record = {"spec": dataclasses.asdict(spec), "rounds": rounds, "out": out}
     with open(out[:-len(POLICY_SUFFIX)] + ".json", "w") as f:
         json.dump(record, f, indent=1)
+    if tracker is not None:
+        tracker.end([out, out[:-len(POLICY_SUFFIX)] + ".json"])
     return record
 
 
-def main_distill(path: str, out: Optional[str]) -> int:
-    """`gustwind distill FILE --out STUDENT.pt`: the exit status (2 with a one-line error
-    before any rollout)."""
+def main_distill(path: str, out: Optional[str], tracking_uri: Optional[str] = None) -> int:
+    """`gustwind distill FILE --out STUDENT.pt [--tracking-uri URI]`: the exit status (2 with
+    a one-line error before any rollout)."""
+    from gustrun.tracking import TrackingError, check_reachable, resolve_tracking_uri
+
     try:
         spec = load_distill(path)
     except DistillError as e:
         print(f"gustwind distill: {path}: {e}", file=sys.stderr)
+        return 2
+    uri = resolve_tracking_uri(tracking_uri)
+    try:
+        check_reachable(uri)
+    except TrackingError as e:
+        print(f"gustwind distill: {e}", file=sys.stderr)
         return 2
     out = out or os.path.join("reports", "distill", spec.name + ".pt")
     n = len(spec.cells())
     print(f"distill {spec.name}: {len(spec.teachers)} teacher(s), {n} cells, "
           f"{spec.dagger.iterations} rounds of {spec.dagger.episodes} episode(s) a cell, "
           f"{spec.dagger.workers} worker(s)", flush=True)
-    record = distill(spec, out, say=lambda line: print(line, flush=True))
+    record = distill(spec, out, say=lambda line: print(line, flush=True), tracking_uri=uri)
     print(f"wrote {record['out']}")
+    print(f"the run is in {uri} (experiment {spec.name}, tag role=distill)")
     return 0

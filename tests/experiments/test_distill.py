@@ -78,7 +78,8 @@ def test_a_distilled_student_is_a_policy_file_that_names_its_teachers(tmp_path):
     mirrored wind), every step labelled; the second the student plays half the steps. The
     student evaluates as any exported policy, in the settings the cells were played in."""
     (tmp_path / "d.yaml").write_text(FILE)
-    out = gustwind("distill", "d.yaml", "--out", "s.pt", cwd=tmp_path)
+    out = gustwind("distill", "d.yaml", "--out", "s.pt", "--tracking-uri",
+                   f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "[round 1/2] beta 1.000: walked L6 2/2; 800 labels" in out.stdout
     record = json.loads((tmp_path / "s.json").read_text())
@@ -93,5 +94,18 @@ def test_a_distilled_student_is_a_policy_file_that_names_its_teachers(tmp_path):
     assert meta["env"]["settings"] == {"profile": "mathworks"} and meta["trial"] == "pair"
     assert [t["mirror"] for t in meta["distilled_from"]] == [False, True]
     assert "mirrored at levels [6] x ['to_right']" in meta["note"]
+    # The MLflow run: its settings, each round's numbers, the student.
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("pair").experiment_id],
+                                filter_string="tags.role = 'distill'")
+    assert run.data.params["teachers.1.mirror"] == "True"
+    assert run.data.params["dagger.iterations"] == "2"
+    walks = sorted(client.get_metric_history(run.info.run_id, "distill/walking_rate/level6"),
+                   key=lambda m: m.step)
+    assert [m.step for m in walks] == [0, 1] and walks[0].value == 1.0
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"s.pt", "s.json"}
+    assert run.info.status == "FINISHED"
     action = policy(np.zeros(44, dtype=np.float32))
     assert action.shape == (10,) and np.all(np.abs(action) <= 1.0)
