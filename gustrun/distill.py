@@ -84,6 +84,10 @@ class DaggerSpec:
     """The first rollout's seed (each round's and cell's episodes take their own)."""
     workers: int = 2
     """Processes that play the rollouts."""
+    balance: bool = True
+    """Weigh the labels so that every cell counts the same in the loss: a cell where the
+    student falls within a second gives a tenth of the labels of one it walks for 10 s, and
+    the hard cells are the ones to learn."""
 
 
 @dataclass(frozen=True)
@@ -149,7 +153,11 @@ def load_distill(path: str) -> DistillSpec:
     if "name" not in raw or not isinstance(raw["name"], str) or not raw["name"]:
         raise DistillError("name: give the distillation a name, e.g. name: every_wind_distilled")
     dagger = DaggerSpec(**_fields(DaggerSpec, raw.pop("dagger", None) or {}, "dagger"))
+    if not isinstance(dagger.balance, bool):
+        raise DistillError(f"dagger.balance: true or false, got {dagger.balance!r}")
     for f in dataclasses.fields(DaggerSpec):
+        if f.name == "balance":
+            continue
         value = getattr(dagger, f.name)
         share, positive = f.name in ("beta", "beta_decay"), f.name == "lr"
         low = 0 if share or positive or f.name == "seed" else 1
@@ -303,8 +311,16 @@ def _rollout(teacher: TeacherSpec, env_kwargs: dict, level: int, direction: str,
     return np.stack(obs_seen), np.stack(labels), bool(facts.walking), float(facts.distance_m)
 
 
-def _fit(net, obs, act, dagger: DaggerSpec, rng) -> float:
-    """``dagger.epochs`` passes of Adam over the labels; the last pass's mean loss."""
+def cell_weights(which: np.ndarray) -> np.ndarray:
+    """Each label's weight from its cell's index (``dagger.balance``): every cell with labels
+    the same total weight, the weights' mean 1."""
+    counts = np.bincount(which).astype(np.float64)
+    return len(which) / (np.count_nonzero(counts) * counts[which])
+
+
+def _fit(net, obs, act, dagger: DaggerSpec, rng, weights=None) -> float:
+    """``dagger.epochs`` passes of Adam over the labels (each label's squared error times its
+    weight, where given: mean 1); the last pass's mean loss."""
     import torch
 
     torch.manual_seed(int(rng.integers(2 ** 31)))
@@ -312,6 +328,7 @@ def _fit(net, obs, act, dagger: DaggerSpec, rng) -> float:
         net._optimizer = torch.optim.Adam(net.parameters(), lr=dagger.lr)
     opt = net._optimizer
     x, y = torch.as_tensor(obs), torch.as_tensor(act)
+    w = torch.ones(len(x)) if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     net.train()
     loss_sum, batches = 0.0, 0
     for _ in range(dagger.epochs):
@@ -319,7 +336,7 @@ def _fit(net, obs, act, dagger: DaggerSpec, rng) -> float:
         loss_sum, batches = 0.0, 0
         for start in range(0, len(x), dagger.batch_size):
             idx = order[start:start + dagger.batch_size]
-            loss = torch.mean((net(x[idx]) - y[idx]) ** 2)
+            loss = torch.mean(w[idx, None] * (net(x[idx]) - y[idx]) ** 2)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -392,8 +409,9 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
     env_kwargs = {**{k: v for k, v in spec.settings.items() if k not in RANDOMISED_WIND_FIELDS},
                   "reward": spec.reward}
     cells = sorted(spec.cells().items())
+    index = {cell: i for i, (cell, _) in enumerate(cells)}
     rng = np.random.default_rng(d.seed)
-    obs_all, act_all, rounds = [], [], []
+    obs_all, act_all, cell_of, rounds = [], [], [], []
     net, script, started = None, None, time.monotonic()
     tracker = _Tracker(spec, tracking_uri) if tracking_uri else None
     context = multiprocessing.get_context("spawn")  # not fork: torch's threads do not copy
@@ -408,13 +426,15 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
                 obs, act, walk, _ = job.result()
                 obs_all.append(obs)
                 act_all.append(act)
+                cell_of.append(np.full(len(obs), index[(lv, di)]))
                 walked.setdefault(f"{lv}:{di}", []).append(walk)
             obs, act = np.concatenate(obs_all), np.concatenate(act_all)
             if net is None:
                 std = obs.std(axis=0)
                 net = _student_net(obs.shape[1], act.shape[1], spec.hiddens, obs.mean(axis=0),
                                    np.where(std > 1e-6, std, 1.0))
-            loss = _fit(net, obs, act, d, rng)
+            weights = cell_weights(np.concatenate(cell_of)) if d.balance else None
+            loss = _fit(net, obs, act, d, rng, weights)
             script = _scripted_bytes(net, obs.shape[1])
             share = {cell: sum(w) / len(w) for cell, w in walked.items()}
             rounds.append({"round": it, "beta": beta, "labels": int(len(obs)), "loss": loss,

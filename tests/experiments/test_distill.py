@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from gustrun.distill import DaggerSpec, DistillError, _fit, _student_net, load_distill
+from gustrun.distill import DaggerSpec, DistillError, _fit, _student_net, cell_weights, load_distill
 from gw_exp_helpers import ROOT, gustwind
 
 LEVEL6 = ROOT / "docs" / "results" / "policies" / "d_td3_curriculum_level6_seed0_200k.pt"
@@ -40,6 +40,7 @@ dagger: {{iterations: 2, episodes: 1, epochs: 2, workers: 1}}
     ("iterations: 2", "iterations: 2.5", "dagger.iterations: must be a whole number >= 1"),
     ("epochs: 2", "epochs: 2, beta: 1.5", "dagger.beta: must be in [0, 1]"),
     ("epochs: 2", "epochs: 2, lr: 0", "dagger.lr: must be a number > 0"),
+    ("epochs: 2", "epochs: 2, balance: 1", "dagger.balance: true or false"),
     ("hiddens: [32, 32]", "hiddens: [32, 0]", "student.hiddens: a list of layer widths"),
     ("{profile: mathworks}", "{profile: mathworks, max_torqe_nm: 1}", "env.settings:"),
     ("name: pair", "name: ''", "name: give the distillation a name"),
@@ -69,6 +70,13 @@ def test_the_student_fits_its_labels():
     net = _student_net(44, 10, [64, 64], obs.mean(axis=0), obs.std(axis=0))
     loss = _fit(net, obs, act, DaggerSpec(epochs=30, batch_size=256), rng)
     assert loss < 0.05 * float(act.var())
+
+
+def test_balanced_every_cell_weighs_the_same_in_the_loss():
+    which = np.array([0] * 300 + [2] * 30 + [3] * 70)  # cell 1 gave no labels
+    w = cell_weights(which)
+    assert w.mean() == pytest.approx(1.0)
+    assert [w[which == c].sum() for c in (0, 2, 3)] == pytest.approx([400 / 3] * 3)
 
 
 @pytest.mark.slow
