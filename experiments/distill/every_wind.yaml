@@ -10,15 +10,16 @@
 #   - head-on at levels 4-6: the head-wind specialist (8/10 at 4, 10/10 at 5; at 6 it
 #     stands, 7/10 survive, and no policy walks there);
 #   - level 6 tail: the earlier every-wind policy (5/10; the best one 3/10).
-# The cells are played in the every-wind policy's own settings (the direction wandering
-# 0.3 rad about each cell's), which its goal check used too.
+# The cells are played in the four fixed directions (no wander), where the teachers were
+# measured: with the every-wind policy's own wander (wind_direction_sigma_rad 0.3, which its
+# goal check used) the specialists walk few of their cells (docs/distill.md).
 # Time: about 20-40 min on one core.
 #   .venv/bin/gustwind distill experiments/distill/every_wind.yaml --out runs/distilled.pt
 #   .venv/bin/gustwind evaluate runs/distilled.pt --robustness --wind-level 0 1 2 3 4 5 6 \
 #       --directions to_left to_right head tail --episodes 10 --seed 40000 --workers 2
 name: every_wind_distilled
 env:
-  settings: {profile: mathworks, wind_direction_sigma_rad: 0.3}
+  settings: {profile: mathworks}
 teachers:
   - policy: docs/results/policies/crossq_every_wind_force_curriculum_seed0_276k.pt
     levels: [0, 1, 2, 3]
