@@ -12,7 +12,8 @@ lines of a block (output, YAML, formulas) are not. Each command is then one of:
 - **checked** where it trains, needs a cluster, a server or the runs of an earlier command:
   a `gustwind` command is parsed by gustwind's own parser, and `train`'s file and grid options
   (`--set`, `--seed`, `--only`, `--smoke`) validated by `gustwind check` (`gustwind evaluate
-  runs/...`, the trials of such a training, is parsed only); a `ray` command is
+  runs/...`, the trials of such a training, is parsed only); `gustwind distill`'s file
+  checked as the command checks it, without its rollouts; a `ray` command is
   parsed by Ray's own CLI (its entrypoint or script checked in turn); a script's options are
   looked up in its `--help`; a pytest command is collected; `mlflow ui`'s options are looked up
   in its help; `bash` scripts are syntax-checked;
@@ -206,6 +207,14 @@ def _gustwind(args: list[str], command: str) -> None:
         _run([str(VENV_BIN / "gustwind"), *args], command)
     elif parsed.command in ("report", "export"):
         pass  # parsed: they need the runs or checkpoints of a training before them
+    elif parsed.command == "distill":
+        from gustrun.distill import DistillError, load_distill
+
+        try:  # the file checked as the command checks it (from the root), without rollouts
+            with contextlib.chdir(ROOT):
+                load_distill(parsed.file)
+        except DistillError as e:
+            pytest.fail(f"`{command}`: {e}")
 
 
 def _python(args: list[str], command: str) -> None:
