@@ -30,12 +30,14 @@ TABLE2 = {3: (4.31, 0.132), 4: (6.67, 0.257), 5: (9.31, 0.442), 6: (12.22, 0.706
 WANDER_SIGMA_RAD = 0.5
 #: Named wind directions, by where the wind blows to with the walker facing +x, and the env
 #: settings (WindConfig fields) of each: the robustness map's columns and the checkpoint
-#: tests' ``test_wind_directions``.
+#: tests' ``test_wind_directions``. A fixed direction holds still (sigma 0) whatever wander
+#: the policy trained with: a policy's settings go under these.
 WIND_DIRECTIONS: dict[str, dict] = {
-    "to_left": {"wind_direction_rad": math.pi / 2},       # +y, the env's default crosswind
-    "to_right": {"wind_direction_rad": -math.pi / 2},
-    "head": {"wind_direction_rad": math.pi},              # against the walk
-    "tail": {"wind_direction_rad": 0.0},                  # with it
+    "to_left": {"wind_direction_rad": math.pi / 2,        # +y, the env's default crosswind
+                "wind_direction_sigma_rad": 0.0},
+    "to_right": {"wind_direction_rad": -math.pi / 2, "wind_direction_sigma_rad": 0.0},
+    "head": {"wind_direction_rad": math.pi, "wind_direction_sigma_rad": 0.0},  # against the walk
+    "tail": {"wind_direction_rad": 0.0, "wind_direction_sigma_rad": 0.0},      # with it
     "wandering": {"wind_direction_rad": math.pi / 2, "wind_direction_sigma_rad": WANDER_SIGMA_RAD},
 }
 

@@ -179,3 +179,19 @@ def test_every_tool_spells_the_wind_level_flag_one_way_with_one_default():
     assert parser.parse_args(["--wind-level", "6"]).wind_level == 6
     with pytest.raises(SystemExit):
         parser.parse_args(["--wind-level", "13"])
+
+
+def test_a_named_fixed_direction_holds_still_over_a_policys_own_wander():
+    """The maps' and the checkpoint tests' to_left, to_right, head and tail go over the
+    policy's settings: a policy trained with a wandering direction is tested in a fixed one
+    there (and in a wandering one under `wandering`)."""
+    from gustwind.wind import WANDER_SIGMA_RAD, WIND_DIRECTIONS
+
+    trained = {"wind_direction_sigma_rad": 0.3}
+    for name in ("to_left", "to_right", "head", "tail"):
+        config = WindConfig(**{**trained, **WIND_DIRECTIONS[name]})
+        wind = WindModel(config, 5, np.random.default_rng(0))
+        wind.reset()
+        angles = {round(math.atan2(*wind.step()[1::-1]), 9) for _ in range(200)}
+        assert angles == {round(math.remainder(config.wind_direction_rad, 2 * math.pi), 9)}, name
+    assert WindConfig(**{**trained, **WIND_DIRECTIONS["wandering"]}).wind_direction_sigma_rad == WANDER_SIGMA_RAD
