@@ -3,7 +3,7 @@
     gustwind train FILE [--local] [--smoke] [--tracking-uri URI] [--resume] [--storage DIR] [--address ADDR]
     gustwind evaluate CHECKPOINT|POLICY.pt [--wind-level L [L ...]] [--episodes N] [--video out.mp4]
     gustwind export CHECKPOINT --out POLICY.pt
-    gustwind distill FILE [--out STUDENT.pt] [--tracking-uri URI]
+    gustwind distill FILE [--out STUDENT.pt] [--seed N] [--tracking-uri URI]
     gustwind report EXPERIMENT [--tracking-uri URI ...] [--out DIR] [--threshold 135] [--finished-only]
     gustwind check FILE [--smoke] [--print]
     (train and check: [--set PATH=VALUE] [--seed N] [--only method=M|level=L|seed=S], repeatable)
@@ -120,6 +120,8 @@ def _parser() -> argparse.ArgumentParser:
                                        "(DAgger; gustrun/distill.py has the file's format)")
     d.add_argument("file", help="a distill file (YAML: name, env, teachers, student, dagger)")
     d.add_argument("--out", help="the student's policy file (.pt; default reports/distill/NAME.pt)")
+    d.add_argument("--seed", type=int, help="the first rollout's seed and the student's "
+                                            "(replaces the file's dagger.seed)")
     d.add_argument("--tracking-uri", help="MLflow store for the run (as for train; default "
                                           "$MLFLOW_TRACKING_URI, else sqlite:///mlflow.db)")
 
@@ -466,7 +468,7 @@ def main(argv=None) -> int:
         if args.command == "distill":
             from gustrun.distill import main_distill
 
-            return main_distill(args.file, args.out, args.tracking_uri)
+            return main_distill(args.file, args.out, args.tracking_uri, args.seed)
         if args.command == "evaluate":
             return _evaluate(args)
         if args.command == "report":

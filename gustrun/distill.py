@@ -411,6 +411,7 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
     cells = sorted(spec.cells().items())
     index = {cell: i for i, (cell, _) in enumerate(cells)}
     rng = np.random.default_rng(d.seed)
+    torch.manual_seed(d.seed)  # the student's first weights
     obs_all, act_all, cell_of, rounds = [], [], [], []
     net, script, started = None, None, time.monotonic()
     tracker = _Tracker(spec, tracking_uri) if tracking_uri else None
@@ -477,13 +478,18 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
     return record
 
 
-def main_distill(path: str, out: Optional[str], tracking_uri: Optional[str] = None) -> int:
-    """`gustwind distill FILE --out STUDENT.pt [--tracking-uri URI]`: the exit status (2 with
-    a one-line error before any rollout)."""
+def main_distill(path: str, out: Optional[str], tracking_uri: Optional[str] = None,
+                 seed: Optional[int] = None) -> int:
+    """`gustwind distill FILE --out STUDENT.pt [--seed N] [--tracking-uri URI]`: the exit
+    status (2 with a one-line error before any rollout). ``seed`` replaces dagger.seed."""
     from gustrun.tracking import TrackingError, check_reachable, resolve_tracking_uri
 
     try:
         spec = load_distill(path)
+        if seed is not None:
+            if seed < 0:
+                raise DistillError(f"--seed: must be a whole number >= 0, got {seed}")
+            spec = dataclasses.replace(spec, dagger=dataclasses.replace(spec.dagger, seed=seed))
     except DistillError as e:
         print(f"gustwind distill: {path}: {e}", file=sys.stderr)
         return 2
@@ -497,7 +503,7 @@ def main_distill(path: str, out: Optional[str], tracking_uri: Optional[str] = No
     n = len(spec.cells())
     print(f"distill {spec.name}: {len(spec.teachers)} teacher(s), {n} cells, "
           f"{spec.dagger.iterations} rounds of {spec.dagger.episodes} episode(s) a cell, "
-          f"{spec.dagger.workers} worker(s)", flush=True)
+          f"seeds {spec.dagger.seed} on, {spec.dagger.workers} worker(s)", flush=True)
     record = distill(spec, out, say=lambda line: print(line, flush=True), tracking_uri=uri)
     print(f"wrote {record['out']}")
     print(f"the run is in {uri} (experiment {spec.name}, tag role=distill)")

@@ -117,3 +117,20 @@ def test_a_distilled_student_is_a_policy_file_that_names_its_teachers(tmp_path):
     assert run.info.status == "FINISHED"
     action = policy(np.zeros(44, dtype=np.float32))
     assert action.shape == (10,) and np.all(np.abs(action) <= 1.0)
+
+
+@pytest.mark.slow
+def test_the_same_file_and_seed_give_the_same_student(tmp_path):
+    (tmp_path / "d.yaml").write_text(FILE.replace("iterations: 2", "iterations: 1"))
+    students = []
+    for name, seed in (("a", "50000"), ("b", "50000"), ("c", "150000")):
+        out = gustwind("distill", "d.yaml", "--out", f"{name}.pt", "--seed", seed,
+                       "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", cwd=tmp_path)
+        assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+        assert f"seeds {seed} on" in out.stdout
+        import torch
+
+        students.append(torch.jit.load(str(tmp_path / f"{name}.pt")).state_dict())
+    same = [bool((students[0][k] == students[1][k]).all()) for k in students[0]]
+    other = [bool((students[0][k] == students[2][k]).all()) for k in students[0]]
+    assert all(same) and not all(other)
