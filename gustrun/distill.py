@@ -402,7 +402,7 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
 
     import torch
 
-    from gustrun.evaluate import POLICY_META, POLICY_SUFFIX
+    from gustrun.evaluate import POLICY_SUFFIX
     from gustwind.config import RANDOMISED_WIND_FIELDS
 
     d = spec.dagger
@@ -446,8 +446,22 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
             for cell, w in walked.items():
                 by_level.setdefault(int(cell.split(":")[0]), []).extend(w)
             levels = " ".join(f"L{lv} {sum(w)}/{len(w)}" for lv, w in sorted(by_level.items()))
+            record = _write_student(spec, net, out, rounds, obs_all)  # a cut run keeps it
             say(f"[round {it + 1}/{d.iterations}] beta {beta:.3f}: walked {levels}; "
                 f"{len(obs):,} labels, loss {loss:.4f}  (elapsed {time.monotonic() - started:.0f} s)")
+    if tracker is not None:
+        tracker.end([record["out"], record["out"][:-len(POLICY_SUFFIX)] + ".json"])
+    return record
+
+
+def _write_student(spec: DistillSpec, net, out: str, rounds: list, obs_all: list) -> dict:
+    """The student as a policy file at ``out`` (its metadata: the env it was taught in, its
+    teachers, the rounds so far) and its record beside it (``<out>.json``); the record."""
+    import torch
+
+    from gustrun.evaluate import POLICY_META, POLICY_SUFFIX
+
+    d = spec.dagger
     meta = {
         "format": 1,
         "env": {"reward": spec.reward, "settings": spec.settings},
@@ -455,9 +469,9 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
         "trial": spec.name,
         "algorithm_settings": {"actor_hiddens": list(spec.hiddens)},
         "env_steps": int(sum(len(o) for o in obs_all)),
-        "episodes": int(d.iterations * d.episodes * len(cells)),
-        "checkpoint": None,
-        "note": f"distilled (DAgger, {d.iterations} rounds) from "
+        "episodes": int(len(rounds) * d.episodes * len(spec.cells())),
+        "checkpoint": f"round {len(rounds)} of {d.iterations}",
+        "note": f"distilled (DAgger, {len(rounds)} of {d.iterations} rounds, seed {d.seed}) from "
                 + "; ".join(f"{os.path.basename(t.policy)}{' mirrored' if t.mirror else ''} at "
                             f"levels {t.levels} x {t.directions}" for t in spec.teachers),
         "nets": False,
@@ -466,15 +480,13 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
     if not out.endswith(POLICY_SUFFIX):
         out += POLICY_SUFFIX
     os.makedirs(os.path.dirname(os.path.abspath(out)) or ".", exist_ok=True)
-    obs_dim = int(obs_all[0].shape[1])
     net.eval()
+    obs_dim = int(obs_all[0].shape[1])
     torch.jit.save(torch.jit.trace(net, torch.zeros(1, obs_dim)), out,
                    _extra_files={POLICY_META: json.dumps(meta, indent=1)})
     record = {"spec": dataclasses.asdict(spec), "rounds": rounds, "out": out}
     with open(out[:-len(POLICY_SUFFIX)] + ".json", "w") as f:
         json.dump(record, f, indent=1)
-    if tracker is not None:
-        tracker.end([out, out[:-len(POLICY_SUFFIX)] + ".json"])
     return record
 
 

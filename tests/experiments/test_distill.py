@@ -100,6 +100,7 @@ def test_a_distilled_student_is_a_policy_file_that_names_its_teachers(tmp_path):
 
     policy, meta = load_policy_file(str(tmp_path / "s.pt"))
     assert meta["env"]["settings"] == {"profile": "mathworks"} and meta["trial"] == "pair"
+    assert meta["checkpoint"] == "round 2 of 2"  # written after every round
     assert [t["mirror"] for t in meta["distilled_from"]] == [False, True]
     assert "mirrored at levels [6] x ['to_right']" in meta["note"]
     # The MLflow run: its settings, each round's numbers, the student.
