@@ -40,3 +40,20 @@ def test_the_best_policy_for_every_wind_walks_from_every_side_in_calm_air_and_at
         (lv, d) for lv in (0, 4) for d in ("to_left", "to_right", "head", "tail")}
     assert [c for c in cells if c["walked_fraction"] < 1.0] == []
     assert min(c["distance_m_mean"] for c in cells if c["wind_level"] == 0) > 4.0
+
+
+def test_the_distilled_policy_walks_in_calm_air_and_at_level_6_to_the_left_and_behind(tmp_path):
+    """Issue 26 item 5: the distilled policy for every wind (README "A walking policy",
+    docs/distill.md) walks in calm air from every side and at level 6 with the wind to its
+    left and behind (9/10 and 10/10 in its goal check); level 6 head-on it falls in, and to
+    its right it walks 8/10."""
+    policy = ROOT / "docs" / "results" / "policies" / "distilled_every_wind_seed150000.pt"
+    out = gustwind("evaluate", str(policy), "--robustness", "--wind-level", "0", "6", "--directions",
+                   "to_left", "to_right", "head", "tail", "--episodes", "2", "--out", str(tmp_path / "map"),
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    cells = {(c["wind_level"], c["direction"]): c
+             for c in json.loads((tmp_path / "map" / "robustness.json").read_text())["cells"]}
+    walking = {cell for cell, c in cells.items() if c["walked_fraction"] == 1.0}
+    assert {(0, d) for d in ("to_left", "to_right", "head", "tail")} | {(6, "to_left"), (6, "tail")} <= walking
+    assert cells[(6, "to_left")]["distance_m_mean"] > 4.0 and cells[(6, "tail")]["distance_m_mean"] > 4.0
