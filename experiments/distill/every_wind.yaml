@@ -9,7 +9,8 @@
 #     mirror image (10/10 and 10/10);
 #   - head-on at levels 4-6: the head-wind specialist (8/10 at 4, 10/10 at 5; at 6 it
 #     stands, 7/10 survive, and no policy walks there);
-#   - level 6 tail: the earlier every-wind policy (5/10; the best one 3/10).
+#   - level 6 tail: the earlier every-wind policy (5/10 in the check whose directions wandered
+#     0.3 rad; in fixed directions the best one walks 9/10 there, measured after this file).
 # The cells are played in the four fixed directions (no wander), where the teachers were
 # measured: with the every-wind policy's own wander (wind_direction_sigma_rad 0.3, which its
 # goal check used) the specialists walk few of their cells (docs/distill.md).
