@@ -255,19 +255,16 @@ def _scripted_bytes(net, obs_dim: int) -> bytes:
 
 @functools.lru_cache(maxsize=1)
 def _student_policy(script: bytes):
-    import torch
+    """The student of ``script`` as obs -> action, loaded once per worker and round."""
+    from gustrun.test_workers import policy_of
 
-    net = torch.jit.load(io.BytesIO(script), map_location="cpu")
-
-    def policy(obs):
-        with torch.no_grad():
-            return net(torch.as_tensor(obs[None], dtype=torch.float32))[0].numpy()
-
-    return policy
+    return policy_of(script)
 
 
 @functools.lru_cache(maxsize=8)
-def _teacher_policy(path: str, mirror: bool):
+def teacher_policy(path: str, mirror: bool):
+    """obs -> action of the policy at ``path`` (an exported file, a checkpoint or a trial),
+    or of its mirror image: the observation mirrored in, the action mirrored out."""
     from algos.console import quiet_known_notices
     from gustrun.evaluate import load_any_policy
     from gustwind.symmetry import mirror_action, mirror_observation
@@ -290,7 +287,7 @@ def _rollout(teacher: TeacherSpec, env_kwargs: dict, level: int, direction: str,
     from gustwind.rollout import judged_episode
 
     torch.set_num_threads(1)
-    teach = _teacher_policy(teacher.policy, teacher.mirror)
+    teach = teacher_policy(teacher.policy, teacher.mirror)
     learn = _student_policy(student) if student is not None else None
     rng = np.random.default_rng(seed)
     obs_seen, labels = [], []
@@ -318,15 +315,12 @@ def cell_weights(which: np.ndarray) -> np.ndarray:
     return len(which) / (np.count_nonzero(counts) * counts[which])
 
 
-def _fit(net, obs, act, dagger: DaggerSpec, rng, weights=None) -> float:
-    """``dagger.epochs`` passes of Adam over the labels (each label's squared error times its
-    weight, where given: mean 1); the last pass's mean loss."""
+def _fit(net, opt, obs, act, dagger: DaggerSpec, rng, weights=None) -> float:
+    """``dagger.epochs`` passes of the optimiser ``opt`` over the labels (each label's squared
+    error times its weight, where given: mean 1); the last pass's mean loss."""
     import torch
 
     torch.manual_seed(int(rng.integers(2 ** 31)))
-    if not hasattr(net, "_optimizer"):
-        net._optimizer = torch.optim.Adam(net.parameters(), lr=dagger.lr)
-    opt = net._optimizer
     x, y = torch.as_tensor(obs), torch.as_tensor(act)
     w = torch.ones(len(x)) if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     net.train()
@@ -434,8 +428,9 @@ def distill(spec: DistillSpec, out: str, *, say=print, tracking_uri: Optional[st
                 std = obs.std(axis=0)
                 net = _student_net(obs.shape[1], act.shape[1], spec.hiddens, obs.mean(axis=0),
                                    np.where(std > 1e-6, std, 1.0))
+                opt = torch.optim.Adam(net.parameters(), lr=d.lr)
             weights = cell_weights(np.concatenate(cell_of)) if d.balance else None
-            loss = _fit(net, obs, act, d, rng, weights)
+            loss = _fit(net, opt, obs, act, d, rng, weights)
             script = _scripted_bytes(net, obs.shape[1])
             share = {cell: sum(w) / len(w) for cell, w in walked.items()}
             rounds.append({"round": it, "beta": beta, "labels": int(len(obs)), "loss": loss,

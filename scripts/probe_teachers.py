@@ -19,10 +19,10 @@ import json
 
 
 def main() -> None:
+    from gustrun.distill import teacher_policy
     from gustrun.evaluate import load_any_policy
     from gustrun.schema import TrialEnvSpec
     from gustwind.rollout import evaluate_policy
-    from gustwind.symmetry import mirror_action, mirror_observation
     from gustwind.wind import WIND_DIRECTIONS
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -32,13 +32,7 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seed", type=int, default=40_000)
     a = p.parse_args()
-    policy, spec = load_any_policy(a.policy)
-    if a.mirror:
-        inner = policy
-
-        def policy(obs):
-            return mirror_action(inner(mirror_observation(obs)))
-
+    policy, spec = teacher_policy(a.policy, a.mirror), load_any_policy(a.policy)[1]
     env_kwargs = TrialEnvSpec.of_stored(spec).test_env_kwargs()
     for cell in a.cells:
         level, direction = cell.split(":")

@@ -68,7 +68,10 @@ def test_the_student_fits_its_labels():
     w = rng.normal(size=(44, 10)).astype(np.float32) / 20
     act = np.tanh((obs - 3.0) @ w).astype(np.float32)
     net = _student_net(44, 10, [64, 64], obs.mean(axis=0), obs.std(axis=0))
-    loss = _fit(net, obs, act, DaggerSpec(epochs=30, batch_size=256), rng)
+    import torch
+
+    loss = _fit(net, torch.optim.Adam(net.parameters(), lr=1e-3), obs, act,
+                DaggerSpec(epochs=30, batch_size=256), rng)
     assert loss < 0.05 * float(act.var())
 
 
